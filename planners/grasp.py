@@ -1,0 +1,161 @@
+"""Parallel-gripper grasps: contacts + finger direction, finger angles and gripper poses."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from planners.errors import PlanningError
+from planners.graph import DexterousManipulationGraph
+
+#: Finger directions shorter than this after projection onto a tangent plane are degenerate.
+_DEGENERATE = 1e-9
+
+
+def _unit(v: npt.ArrayLike, what: str) -> npt.NDArray[np.float64]:
+    a = np.asarray(v, dtype=np.float64).reshape(-1)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise PlanningError(f"{what} must be 3 finite numbers, got {v!r}")
+    n = float(np.linalg.norm(a))
+    if n < _DEGENERATE:
+        raise PlanningError(f"{what} must be a non-zero vector, got {v!r}")
+    return a / n
+
+
+@dataclass(frozen=True, eq=False)
+class Grasp:
+    """A parallel-gripper grasp on the object, in SI units and the object frame.
+
+    Both fingers share one orientation (symmetry of a parallel gripper), so a grasp is the
+    two fingertip contacts and one finger direction.
+
+    Attributes:
+        contact_in_object: (3,) float64, principal fingertip contact, metres.
+        secondary_contact_in_object: (3,) float64, secondary fingertip contact, metres.
+        finger_direction_in_object: (3,) float64, unit vector along the fingers from the
+            fingertip toward the gripper base (the paper's finger orientation ``q_f``).
+    """
+
+    contact_in_object: npt.NDArray[np.float64]
+    secondary_contact_in_object: npt.NDArray[np.float64]
+    finger_direction_in_object: npt.NDArray[np.float64]
+
+    def __post_init__(self) -> None:
+        for name in ("contact_in_object", "secondary_contact_in_object"):
+            a = np.asarray(getattr(self, name), dtype=np.float64).reshape(-1)
+            if a.shape != (3,) or not np.all(np.isfinite(a)):
+                raise PlanningError(f"{name} must be 3 finite numbers (metres), got {a!r}")
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+        d = _unit(self.finger_direction_in_object, "finger_direction_in_object")
+        d.setflags(write=False)
+        object.__setattr__(self, "finger_direction_in_object", d)
+
+    @property
+    def opening_m(self) -> float:
+        """Distance between the two fingertip contacts, metres."""
+        return float(np.linalg.norm(self.secondary_contact_in_object - self.contact_in_object))
+
+    def pose_in_object(self) -> npt.NDArray[np.float64]:
+        """The gripper pose ``T_object_gripper`` (4x4) of this grasp, see :func:`gripper_pose`."""
+        return gripper_pose(
+            self.contact_in_object,
+            self.secondary_contact_in_object,
+            self.finger_direction_in_object,
+        )
+
+
+def finger_directions(
+    graph: DexterousManipulationGraph, node: int, bins: npt.ArrayLike | None = None
+) -> npt.NDArray[np.float64]:
+    """World finger directions of angle bins at a node.
+
+    ``d(phi) = cos(phi) y + sin(phi) z`` in the node's component frame, projected onto the
+    node's tangent plane and normalised; it points from the fingertip toward the gripper base.
+
+    Args:
+        graph: The DMG.
+        node: Node index.
+        bins: (B,) angle bins, or None for all ``K`` bins.
+
+    Returns:
+        (B, 3) float64 unit directions in the object frame.
+    """
+    k = graph.params.n_angles
+    b = np.arange(k) if bins is None else np.asarray(bins, dtype=np.int64).reshape(-1)
+    phi = b * graph.params.angle_res_rad
+    frame = graph.component_frames[graph.node_component[node]]
+    d = np.cos(phi)[:, None] * frame[1] + np.sin(phi)[:, None] * frame[2]
+    n = graph.node_normals_in_object[node]
+    d = d - (d @ n)[:, None] * n
+    norm = np.linalg.norm(d, axis=1, keepdims=True)
+    return np.asarray(d / np.maximum(norm, _DEGENERATE), dtype=np.float64)
+
+
+def direction_to_angle(
+    graph: DexterousManipulationGraph, node: int, direction: npt.ArrayLike
+) -> float:
+    """Angle (radians, [0, 2 pi)) of a finger direction in the frame of ``node``'s component.
+
+    The direction is projected onto the component's yz plane; its angle there is
+    ``atan2(d . z, d . y)`` (the inverse of :func:`finger_directions`).
+
+    Raises:
+        PlanningError: If the direction is (nearly) parallel to the component's x axis.
+    """
+    d = _unit(direction, "finger direction")
+    frame = graph.component_frames[graph.node_component[node]]
+    y, z = float(d @ frame[1]), float(d @ frame[2])
+    if np.hypot(y, z) < 1e-6:
+        raise PlanningError(
+            "the finger direction is along the surface normal, so it has no angle in the "
+            "contact's tangent plane; give a direction tangent to the surface"
+        )
+    return float(np.mod(np.arctan2(z, y), 2.0 * np.pi))
+
+
+def gripper_pose(
+    contact_in_object: npt.ArrayLike,
+    secondary_contact_in_object: npt.ArrayLike,
+    finger_direction_in_object: npt.ArrayLike,
+) -> npt.NDArray[np.float64]:
+    """Gripper pose ``T_object_gripper`` (4x4, metres) of a grasp.
+
+    Convention of the gripper frame: origin midway between the fingertip contacts (the TCP),
+    ``x`` = closing axis from the principal toward the secondary fingertip, ``z`` = approach
+    direction from the gripper base toward the fingertips (so the finger direction is
+    ``-z``), ``y = z x x``. The finger direction is orthogonalised against ``x``.
+    """
+    p1 = np.asarray(contact_in_object, dtype=np.float64)
+    p2 = np.asarray(secondary_contact_in_object, dtype=np.float64)
+    x = _unit(p2 - p1, "closing axis (secondary - principal contact)")
+    z = -np.asarray(finger_direction_in_object, dtype=np.float64)
+    z = z - (z @ x) * x
+    z = _unit(z, "approach axis (finger direction orthogonal to the closing axis)")
+    y = np.cross(z, x)
+    t = np.eye(4)
+    t[:3, 0], t[:3, 1], t[:3, 2], t[:3, 3] = x, y, z, 0.5 * (p1 + p2)
+    return t
+
+
+def pose_from_position_quaternion(
+    position: npt.ArrayLike, quaternion_wxyz: npt.ArrayLike
+) -> npt.NDArray[np.float64]:
+    """4x4 pose from a position (metres) and a unit quaternion ``(w, x, y, z)``."""
+    q = np.asarray(quaternion_wxyz, dtype=np.float64).reshape(-1)
+    if q.shape != (4,) or not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-9:
+        raise PlanningError(f"quaternion must be 4 finite numbers (w, x, y, z), got {q!r}")
+    w, x, y, z = q / np.linalg.norm(q)
+    r = np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+    t = np.eye(4)
+    t[:3, :3] = r
+    t[:3, 3] = np.asarray(position, dtype=np.float64).reshape(3)
+    return t

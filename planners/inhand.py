@@ -1,0 +1,252 @@
+"""In-hand path search (Algorithm 6): Dijkstra over (principal node, angle bin, secondary node)."""
+
+from __future__ import annotations
+
+import heapq
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from planners.errors import InvalidParameterError
+from planners.graph import DexterousManipulationGraph
+from planners.secondary import SecondaryTable
+
+#: Extra cost hook: (from principal node, to principal node, angle bin) -> cost >= 0, metres.
+EdgeCostHook = Callable[[int, int, int], float]
+
+
+@dataclass(frozen=True)
+class CostModel:
+    """Edge costs of the in-hand search (paper section V-B and the execution section VII).
+
+    Costs are in metres of fingertip travel; rotations are converted by a cost per radian.
+
+    Attributes:
+        rotation_cost_m_per_rad: Cost of rotating the fingers by one radian.
+        pull_penalty: Factor (>= 1) on the length of a "pull" translation, one whose
+            direction ``t`` has ``d . t > 0`` for the finger direction ``d`` (fingertip moving
+            toward the gripper base: the object leaves the grasp and must be pulled, not
+            pushed, by the second gripper). 1 disables it.
+        large_rotation_threshold_rad: Rotations that take the fingers farther than this from
+            the start angle pay ``large_rotation_cost_m_per_rad`` on top (grippers may collide).
+        large_rotation_cost_m_per_rad: That extra cost per radian; 0 disables it.
+        secondary_rule: ``"adjacent"`` (default): along a translation the secondary finger
+            stays on its node or moves to a DMG neighbour of it. ``"component"``: any valid
+            secondary node of the secondary's component (the paper's Algorithm 6).
+        extra_cost: Optional hook adding a cost >= 0 to each translation.
+    """
+
+    rotation_cost_m_per_rad: float = 0.01
+    pull_penalty: float = 1.0
+    large_rotation_threshold_rad: float = math.pi / 2
+    large_rotation_cost_m_per_rad: float = 0.0
+    secondary_rule: str = "adjacent"
+    extra_cost: EdgeCostHook | None = None
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.rotation_cost_m_per_rad) and self.rotation_cost_m_per_rad >= 0):
+            raise InvalidParameterError("rotation_cost_m_per_rad must be >= 0, e.g. 0.01")
+        if not (math.isfinite(self.pull_penalty) and self.pull_penalty >= 1.0):
+            raise InvalidParameterError("pull_penalty must be a factor >= 1 (1 = no penalty)")
+        if (
+            not self.large_rotation_cost_m_per_rad >= 0
+            or not self.large_rotation_threshold_rad >= 0
+        ):
+            raise InvalidParameterError("large-rotation threshold and cost must be >= 0")
+        if self.secondary_rule not in ("adjacent", "component"):
+            raise InvalidParameterError(
+                f"secondary_rule must be 'adjacent' or 'component', got {self.secondary_rule!r}"
+            )
+
+
+@dataclass(frozen=True)
+class GraspState:
+    """A discrete grasp on the DMG: a secondary-table pair and an angle bin.
+
+    Attributes:
+        pair: Index into the :class:`SecondaryTable` (gives both nodes and the hit).
+        node: Principal node.
+        secondary_node: Secondary node.
+        bin: Finger angle bin in the principal node's component frame.
+    """
+
+    pair: int
+    node: int
+    secondary_node: int
+    bin: int
+
+
+@dataclass(frozen=True)
+class InHandPath:
+    """A solution of the in-hand search: consecutive states differ by one primitive step.
+
+    Attributes:
+        states: The visited states, first = start, last = goal; consecutive states are a
+            rotation by one bin (same pair) or a translation to a neighbouring principal node
+            (same bin).
+        cost: Total cost, metres.
+    """
+
+    states: tuple[GraspState, ...]
+    cost: float
+
+
+@dataclass(frozen=True)
+class InHandResult:
+    """Outcome of one in-hand query: a path, or None and the reason why not."""
+
+    path: InHandPath | None
+    reason: str
+    expanded: int = 0
+
+
+class InHandSearch:
+    """Precomputed search structure for one graph + secondary table (read-only).
+
+    Per pair, the joint mask as a Python int bit set and the translation successors
+    ``(pair', length, a, b)`` where ``cos(phi) a + sin(phi) b > 0`` tells a pull. Built once
+    and shared by all queries; nothing is written into the graph or the table.
+    """
+
+    def __init__(self, graph: DexterousManipulationGraph, table: SecondaryTable) -> None:
+        self.graph = graph
+        self.table = table
+        k = graph.params.n_angles
+        self.k = k
+        self.res = graph.params.angle_res_rad
+        self.bits = [
+            int.from_bytes(np.packbits(m, bitorder="little").tobytes(), "little")
+            for m in table.joint
+        ]
+        self.cos = [math.cos(b * self.res) for b in range(k)]
+        self.sin = [math.sin(b * self.res) for b in range(k)]
+        self._succ: dict[str, list[list[tuple[int, float, float, float]]]] = {}
+
+    def successors(self, rule: str) -> list[list[tuple[int, float, float, float]]]:
+        """Translation successors of every pair under a secondary rule (cached)."""
+        if rule not in self._succ:
+            self._succ[rule] = self._build_successors(rule)
+        return self._succ[rule]
+
+    def _build_successors(self, rule: str) -> list[list[tuple[int, float, float, float]]]:
+        g, t = self.graph, self.table
+        contacts = g.node_contacts_in_object
+        normals = g.node_normals_in_object
+        comp = g.node_component
+        frames = g.component_frames
+        out: list[list[tuple[int, float, float, float]]] = []
+        for p in range(t.n_pairs):
+            n1, n2 = int(t.principal[p]), int(t.secondary[p])
+            near2 = set(g.neighbors(n2).tolist()) | {n2}
+            f = frames[comp[n1]]
+            n = normals[n1]
+            row: list[tuple[int, float, float, float]] = []
+            for m1 in g.neighbors(n1).tolist():
+                vec = contacts[m1] - contacts[n1]
+                length = float(np.linalg.norm(vec))
+                nt = float(n @ vec)
+                a = float(f[1] @ vec - (f[1] @ n) * nt)
+                b = float(f[2] @ vec - (f[2] @ n) * nt)
+                for q in range(int(t.indptr[m1]), int(t.indptr[m1 + 1])):
+                    m2 = int(t.secondary[q])
+                    ok = m2 in near2 if rule == "adjacent" else comp[m2] == comp[n2]
+                    if ok:
+                        row.append((q, length, a, b))
+            out.append(row)
+        return out
+
+    def search(
+        self, start: GraspState, goal: GraspState, cost: CostModel | None = None
+    ) -> InHandResult:
+        """Cheapest in-hand path from ``start`` to ``goal`` (A* = Dijkstra with a potential).
+
+        The potential (Euclidean distance to the goal contact + rotation cost of the
+        remaining circular angle difference) is consistent, so the result is a Dijkstra
+        optimum; ties are broken by the integer state key, so results are deterministic.
+        """
+        cost = cost or CostModel()
+        g, t, k = self.graph, self.table, self.k
+        comp = g.node_component
+        if (
+            comp[start.node] != comp[goal.node]
+            or comp[start.secondary_node] != comp[goal.secondary_node]
+        ):
+            return InHandResult(None, "start and goal lie in different DMG components (eq. 6)")
+        for name, st in (("start", start), ("goal", goal)):
+            if not (self.bits[st.pair] >> st.bin) & 1:
+                return InHandResult(None, f"the {name} angle is not free for both fingers")
+        succ = self.successors(cost.secondary_rule)
+        rot = cost.rotation_cost_m_per_rad * self.res
+        big_bins = cost.large_rotation_threshold_rad / self.res
+        big = cost.large_rotation_cost_m_per_rad * self.res
+        hook = cost.extra_cost
+        pull = cost.pull_penalty
+        gd = np.linalg.norm(
+            g.node_contacts_in_object - g.node_contacts_in_object[goal.node], axis=1
+        )
+        hnode = gd.tolist()
+        principal = t.principal.tolist()
+        bits, cosl, sinl = self.bits, self.cos, self.sin
+        half = k // 2
+
+        def cdist(a: int, b: int) -> int:
+            d = (b - a) % k
+            return k - d if d > half else d
+
+        def h(p: int, b: int) -> float:
+            return hnode[principal[p]] + rot * cdist(b, goal.bin)
+
+        s0 = start.pair * k + start.bin
+        goal_key = goal.pair * k + goal.bin
+        best: dict[int, float] = {s0: 0.0}
+        prev: dict[int, int] = {}
+        heap: list[tuple[float, float, int]] = [(h(start.pair, start.bin), 0.0, s0)]
+        closed: set[int] = set()
+        while heap:
+            _, gs, s = heapq.heappop(heap)
+            if s in closed:
+                continue
+            closed.add(s)
+            if s == goal_key:
+                return InHandResult(self._path(prev, s, gs), "ok", len(closed))
+            p, b = divmod(s, k)
+            pb = bits[p]
+            db = cdist(start.bin, b)
+            for nb in ((b + 1) % k, (b - 1) % k):
+                if (pb >> nb) & 1:
+                    c = gs + rot
+                    dn = cdist(start.bin, nb)
+                    if big and dn > big_bins and dn > db:
+                        c += big
+                    key = p * k + nb
+                    if c < best.get(key, math.inf):
+                        best[key], prev[key] = c, s
+                        heapq.heappush(heap, (c + h(p, nb), c, key))
+            n1 = principal[p]
+            for q, length, a, bb in succ[p]:
+                if not (bits[q] >> b) & 1:
+                    continue
+                c = length * pull if (cosl[b] * a + sinl[b] * bb) > 0 else length
+                if hook is not None:
+                    c += max(0.0, float(hook(n1, principal[q], b)))
+                c += gs
+                key = q * k + b
+                if c < best.get(key, math.inf):
+                    best[key], prev[key] = c, s
+                    heapq.heappush(heap, (c + h(q, b), c, key))
+        return InHandResult(
+            None, "no in-hand path: every route is blocked for one of the fingers", len(closed)
+        )
+
+    def _path(self, prev: dict[int, int], end: int, total: float) -> InHandPath:
+        keys = [end]
+        while keys[-1] in prev:
+            keys.append(prev[keys[-1]])
+        t, k = self.table, self.k
+        states = tuple(
+            GraspState(p, int(t.principal[p]), int(t.secondary[p]), b)
+            for p, b in (divmod(key, k) for key in reversed(keys))
+        )
+        return InHandPath(states, float(total))

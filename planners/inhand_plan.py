@@ -1,0 +1,131 @@
+"""From an in-hand search result to waypoints and (simplified) primitives (V-C .. V-E)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from planners.angle_sequence import choose_angles
+from planners.context import PlannerContext
+from planners.grasp_map import MappedGrasp
+from planners.inhand import CostModel, InHandPath
+from planners.plan_types import InHandSequence, Waypoint
+from planners.primitives import Rotation, Translation, build_primitives, simplify
+
+
+def _direction(ctx: PlannerContext, node: int, angle_rad: float) -> npt.NDArray[np.float64]:
+    g = ctx.graph
+    f = g.component_frames[g.node_component[node]]
+    n = g.node_normals_in_object[node]
+    d = math.cos(angle_rad) * f[1] + math.sin(angle_rad) * f[2]
+    d = d - (d @ n) * n
+    return np.asarray(d / max(float(np.linalg.norm(d)), 1e-12))
+
+
+def waypoint(
+    ctx: PlannerContext,
+    contact: npt.ArrayLike,
+    secondary: npt.ArrayLike,
+    angle_rad: float,
+    node: int,
+    secondary_node: int,
+) -> Waypoint:
+    """A waypoint (angle reported in [0, 360) degrees of the node's component frame)."""
+    a = float(np.mod(angle_rad, 2 * math.pi))
+    return Waypoint(
+        contact_m=tuple(np.asarray(contact, dtype=np.float64)),
+        secondary_contact_m=tuple(np.asarray(secondary, dtype=np.float64)),
+        angle_deg=math.degrees(a) % 360.0,
+        node=int(node),
+        secondary_node=int(secondary_node),
+        finger_direction=tuple(_direction(ctx, node, a)),
+    )
+
+
+def mapped_waypoint(ctx: PlannerContext, m: MappedGrasp) -> Waypoint:
+    """The waypoint of an exact (mapped) grasp."""
+    return waypoint(
+        ctx,
+        m.grasp.contact_in_object,
+        m.grasp.secondary_contact_in_object,
+        m.angle_rad,
+        m.state.node,
+        m.state.secondary_node,
+    )
+
+
+def sequence_from_path(
+    ctx: PlannerContext,
+    path: InHandPath,
+    start: MappedGrasp,
+    goal: MappedGrasp,
+    strategy: str = "fewest-rotations",
+) -> InHandSequence:
+    """Turn a search path into waypoints and simplified primitives.
+
+    The node path (stations = runs of equal (principal, secondary) pairs) is kept; the
+    angles along it are re-chosen by ``strategy`` (:func:`choose_angles`) within each
+    station's joint free mask. The first translation starts at the true start contact and
+    the last ends at the true goal contact, so the translations sum to goal - start.
+    """
+    g, t = ctx.graph, ctx.table
+    pairs: list[int] = []
+    for s in path.states:
+        if not pairs or pairs[-1] != s.pair:
+            pairs.append(s.pair)
+    seq = choose_angles(t.joint[pairs], start.state.bin, goal.state.bin, strategy)
+    rot_bins = seq.rotation_bins
+    if len(pairs) == 1:  # same pair: rotate, then slide inside the area
+        pairs = pairs * 2
+        rot_bins = np.array([rot_bins[0], 0], dtype=np.int64)
+    contacts = g.node_contacts_in_object[t.principal[pairs]].copy()
+    seconds = t.hit_in_object[pairs].copy()
+    contacts[0], contacts[-1] = start.grasp.contact_in_object, goal.grasp.contact_in_object
+    seconds[0], seconds[-1] = (
+        start.grasp.secondary_contact_in_object,
+        goal.grasp.secondary_contact_in_object,
+    )
+    res = g.params.angle_res_rad
+    raw = build_primitives(
+        contacts, rot_bins, start.angle_rad, goal.angle_rad, res, start.state.bin, goal.state.bin
+    )
+    wps = [mapped_waypoint(ctx, start)]
+    angle, station = start.angle_rad, 0
+    for prim in raw:
+        if isinstance(prim, Rotation):
+            if abs(prim.angle_rad) <= 1e-12:
+                continue
+            angle += prim.angle_rad
+        elif isinstance(prim, Translation):
+            station += 1
+            if float(np.linalg.norm(prim.vector_in_object)) <= 1e-12:
+                continue
+        p = pairs[station]
+        wps.append(
+            waypoint(
+                ctx,
+                contacts[station],
+                seconds[station],
+                angle,
+                int(t.principal[p]),
+                int(t.secondary[p]),
+            )
+        )
+    wps[-1] = mapped_waypoint(ctx, goal)
+    return InHandSequence(tuple(wps), tuple(simplify(raw)))
+
+
+def plan_in_hand(
+    ctx: PlannerContext,
+    start: MappedGrasp,
+    goal: MappedGrasp,
+    strategy: str = "fewest-rotations",
+    cost: CostModel | None = None,
+) -> tuple[InHandSequence | None, str]:
+    """Search and convert: an in-hand sequence from ``start`` to ``goal``, or None and why."""
+    result = ctx.search.search(start.state, goal.state, cost)
+    if result.path is None:
+        return None, result.reason
+    return sequence_from_path(ctx, result.path, start, goal, strategy), "ok"
