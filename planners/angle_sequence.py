@@ -83,7 +83,11 @@ def closest_free_bin(mask: npt.NDArray[np.bool_], target_bin: int) -> int | None
 
 
 def choose_angles(
-    masks: npt.NDArray[np.bool_], start_bin: int, goal_bin: int, strategy: str = "fewest-rotations"
+    masks: npt.NDArray[np.bool_],
+    start_bin: int,
+    goal_bin: int,
+    strategy: str = "fewest-rotations",
+    translation_penalty_m: npt.NDArray[np.float64] | None = None,
 ) -> AngleSequence:
     """Choose the angle held during each translation of a path of stations.
 
@@ -99,6 +103,10 @@ def choose_angles(
             total rotation. ``"closest-to-goal"``: keep every translation angle as close as
             possible (circular distance) to the goal angle, then fewest and smallest
             rotations.
+        translation_penalty_m: Optional (M, K) extra cost (metres, >= 0) of holding bin ``b``
+            during translation ``k`` (the search's pull penalty and cost hook). It ranks
+            first (at micrometre resolution), so the strategy never re-introduces a motion
+            the search's cost model avoided; the strategy breaks its ties.
 
     Returns:
         The chosen :class:`AngleSequence` (deterministic: ties go to the lowest bin).
@@ -129,6 +137,10 @@ def choose_angles(
     if strategy == "closest-to-goal":
         goal_term = circular_bin_distance(np.arange(k), goal_bin, k).astype(np.float64) * big2
     allowed = [np.where(masks[i] & masks[i + 1], 0.0, np.inf) for i in range(m)]
+    if translation_penalty_m is not None:
+        big3 = big2 * k * (m + 2)  # one micrometre of penalty outweighs the strategy
+        pen = np.rint(np.asarray(translation_penalty_m, dtype=np.float64) * 1e6) * big3
+        allowed = [allowed[i] + pen[i] for i in range(m)]
     cost = rot_cost(deltas[0][start_bin]) + goal_term + allowed[0]
     back: list[npt.NDArray[np.int64]] = []
     for i in range(1, m):

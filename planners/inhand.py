@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import heapq
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -239,6 +240,31 @@ class InHandSearch:
         return InHandResult(
             None, "no in-hand path: every route is blocked for one of the fingers", len(closed)
         )
+
+    def translation_penalties(self, pairs: list[int], cost: CostModel) -> np.ndarray | None:
+        """(M, K) extra cost of each bin on each translation between consecutive ``pairs``.
+
+        The part of the edge cost that depends on the angle: ``(pull_penalty - 1) * length``
+        for pulls plus the hook. None when the cost model has neither.
+        """
+        if cost.pull_penalty == 1.0 and cost.extra_cost is None:
+            return None
+        g, t, k = self.graph, self.table, self.k
+        phi = np.arange(k) * self.res
+        out = np.zeros((len(pairs) - 1, k))
+        for i, (p, q) in enumerate(itertools.pairwise(pairs)):
+            n1, m1 = int(t.principal[p]), int(t.principal[q])
+            vec = g.node_contacts_in_object[m1] - g.node_contacts_in_object[n1]
+            n = g.node_normals_in_object[n1]
+            f = g.component_frames[g.node_component[n1]]
+            nt = float(n @ vec)
+            a = float(f[1] @ vec - (f[1] @ n) * nt)
+            b = float(f[2] @ vec - (f[2] @ n) * nt)
+            pull = (np.cos(phi) * a + np.sin(phi) * b) > 0
+            out[i] = pull * (cost.pull_penalty - 1.0) * float(np.linalg.norm(vec))
+            if cost.extra_cost is not None:
+                out[i] += [max(0.0, float(cost.extra_cost(n1, m1, bb))) for bb in range(k)]
+        return out
 
     def _path(self, prev: dict[int, int], end: int, total: float) -> InHandPath:
         keys = [end]

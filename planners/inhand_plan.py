@@ -62,12 +62,14 @@ def sequence_from_path(
     start: MappedGrasp,
     goal: MappedGrasp,
     strategy: str = "fewest-rotations",
+    cost: CostModel | None = None,
 ) -> InHandSequence:
     """Turn a search path into waypoints and simplified primitives.
 
     The node path (stations = runs of equal (principal, secondary) pairs) is kept; the
     angles along it are re-chosen by ``strategy`` (:func:`choose_angles`) within each
-    station's joint free mask. The first translation starts at the true start contact and
+    station's joint free mask, never adding pull or hook costs the search avoided. The
+    first translation starts at the true start contact and
     the last ends at the true goal contact, so the translations sum to goal - start.
     """
     g, t = ctx.graph, ctx.table
@@ -75,7 +77,8 @@ def sequence_from_path(
     for s in path.states:
         if not pairs or pairs[-1] != s.pair:
             pairs.append(s.pair)
-    seq = choose_angles(t.joint[pairs], start.state.bin, goal.state.bin, strategy)
+    penalty = ctx.search.translation_penalties(pairs, cost or CostModel())
+    seq = choose_angles(t.joint[pairs], start.state.bin, goal.state.bin, strategy, penalty)
     rot_bins = seq.rotation_bins
     if len(pairs) == 1:  # same pair: rotate, then slide inside the area
         pairs = pairs * 2
@@ -128,4 +131,4 @@ def plan_in_hand(
     result = ctx.search.search(start.state, goal.state, cost)
     if result.path is None:
         return None, result.reason
-    return sequence_from_path(ctx, result.path, start, goal, strategy), "ok"
+    return sequence_from_path(ctx, result.path, start, goal, strategy, cost), "ok"
