@@ -35,8 +35,8 @@
     <geom name="table_leg_2" type="box" size="0.025 0.025 0.355" pos="0.7 -0.55 -0.395" material="table_leg" contype="0" conaffinity="0"/>
     <geom name="table_leg_3" type="box" size="0.025 0.025 0.355" pos="-0.2 0.55 -0.395" material="table_leg" contype="0" conaffinity="0"/>
     <geom name="table_leg_4" type="box" size="0.025 0.025 0.355" pos="-0.2 -0.55 -0.395" material="table_leg" contype="0" conaffinity="0"/>
-    <camera name="overview" pos="1.35 -0.75 0.75" xyaxes="0.5633 0.8262 -0.0000 -0.3155 0.2151 0.9242" fovy="45"/>
-    <camera name="grasp" pos="0.85 0 0.42" xyaxes="0.0000 1.0000 -0.0000 -0.5145 0.0000 0.8575" fovy="45"/>
+    <camera name="overview" pos="1.3 -0.8 0.8" xyaxes="0.5952 0.8036 0 -0.3366 0.2493 0.9080" fovy="45"/>
+    <camera name="grasp" pos="0.88 0 0.4" xyaxes="0.0000 1.0000 0 -0.5171 0.0000 0.8559" fovy="45"/>
   </worldbody>
 
   <keyframe>

@@ -65,12 +65,15 @@
 
   <worldbody>
     <body name="yumi_base" childclass="yumi">
-      <geom name="yumi_base_collision" class="collision" contype="8" conaffinity="1" type="box" size="0.2 0.25 0.035" pos="-0.03 0 0.035" mass="12"/>
-      <geom name="yumi_body_collision" class="collision" contype="8" conaffinity="1" type="box" size="0.13 0.17 0.16" pos="-0.07 0 0.23" mass="12"/>
-      <geom name="yumi_head_collision" class="collision" contype="8" conaffinity="1" type="box" size="0.09 0.08 0.1" pos="-0.07 0 0.47" mass="3.77"/>
-      <geom class="visual" type="box" material="yumi_grey" size="0.2 0.25 0.035" pos="-0.03 0 0.035"/>
-      <geom class="visual" type="box" material="yumi_white" size="0.13 0.17 0.16" pos="-0.07 0 0.23"/>
-      <geom class="visual" type="box" material="yumi_white" size="0.09 0.08 0.1" pos="-0.07 0 0.47"/>
+      <!-- Torso (27.77 kg): base plate, body, chest, head (top at 0.57 m), shoulder mounts. -->
+      <geom name="yumi_base_collision" class="collision" contype="8" conaffinity="1" type="box" size="0.2 0.25 0.03" pos="-0.03 0 0.03" mass="10"/>
+      <geom name="yumi_body_collision" class="collision" contype="8" conaffinity="1" type="box" size="0.15 0.2 0.09" pos="-0.08 0 0.15" mass="10"/>
+      <geom name="yumi_chest_collision" class="collision" contype="8" conaffinity="1" type="box" size="0.12 0.14 0.07" pos="-0.075 0 0.31" mass="5"/>
+      <geom name="yumi_head_collision" class="collision" contype="8" conaffinity="1" type="box" size="0.075 0.05 0.095" pos="-0.06 0 0.475" mass="2.77"/>
+      <geom class="visual" type="box" material="yumi_grey" size="0.2 0.25 0.03" pos="-0.03 0 0.03"/>
+      <geom class="visual" type="box" material="yumi_white" size="0.15 0.2 0.09" pos="-0.08 0 0.15"/>
+      <geom class="visual" type="box" material="yumi_white" size="0.12 0.14 0.07" pos="-0.075 0 0.31"/>
+      <geom class="visual" type="box" material="yumi_white" size="0.075 0.05 0.095" pos="-0.06 0 0.475"/>
       <geom class="visual" type="cylinder" material="yumi_grey" size="0.05" fromto="-0.01156 0.04514 0.37734 0.05029 0.07113 0.41304"/>
       <geom class="visual" type="cylinder" material="yumi_grey" size="0.05" fromto="-0.01155 -0.04513 0.37733 0.05029 -0.07113 0.41304"/>
       <body name="left/link_1" pos="0.05355 0.0725 0.41492" quat="0.217632359819 0.408480280107 0.313436734369 0.829178768585" gravcomp="1">
