@@ -194,19 +194,24 @@ def _warnings(data: mujoco.MjData) -> dict[str, int]:
     return {name: n for name, n in out.items() if n}
 
 
-def test_random_targets_simulate_without_warnings(model: mujoco.MjModel) -> None:
+@pytest.mark.parametrize("seed", [1, 2])
+def test_random_targets_simulate_without_warnings(model: mujoco.MjModel, seed: int) -> None:
+    """2 s of random targets (new ones every 0.1 s), with arm-arm and arm-table contacts."""
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key(HOME_KEYFRAME).id)
-    rng = np.random.default_rng(7)
+    rng = np.random.default_rng(seed)
     lo, hi = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
     steps = round(2.0 / model.opt.timestep)
-    hold = round(0.25 / model.opt.timestep)
+    hold = round(0.1 / model.opt.timestep)
+    max_contacts = 0
     for k in range(steps):
         if k % hold == 0:
             data.ctrl[:] = rng.uniform(lo, hi)
         mujoco.mj_step(model, data)
+        max_contacts = max(max_contacts, int(data.ncon))
     assert _warnings(data) == {}
     assert np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))
+    assert max_contacts > 0  # the run did exercise collisions
 
 
 def _settle(model: mujoco.MjModel, data: mujoco.MjData, seconds: float) -> None:
@@ -299,3 +304,21 @@ def test_home_keyframe_ctrl_matches_qpos(model: mujoco.MjModel) -> None:
             assert key.ctrl[model.actuator(aname).id] == pytest.approx(q)
         opening = sum(key.qpos[model.joint(j).qposadr[0]] for j in names.finger_joints)
         assert key.ctrl[model.actuator(names.gripper_actuator).id] == pytest.approx(opening)
+
+
+@pytest.mark.parametrize("camera", CAMERAS)
+def test_cameras_frame_the_work_area(model: mujoco.MjModel, camera: str) -> None:
+    """Both TCPs and a point on the table between them project inside a 640 x 480 image."""
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key(HOME_KEYFRAME).id)
+    mujoco.mj_forward(model, data)
+    cam = model.camera(camera).id
+    width, height = 640, 480
+    focal = (height / 2) / np.tan(np.radians(model.cam_fovy[cam]) / 2)
+    points = [data.site_xpos[model.site(arm_names(s).tcp_site).id] for s in kin.SIDES]
+    points.append(np.array([0.40, 0.0, 0.015]))
+    for p in points:
+        p_cam = data.cam_xmat[cam].reshape(3, 3).T @ (p - data.cam_xpos[cam])
+        assert p_cam[2] < 0.0  # in front of the camera (it looks along its -z)
+        u, v = focal * p_cam[0] / -p_cam[2], focal * p_cam[1] / -p_cam[2]
+        assert abs(u) < 0.45 * width and abs(v) < 0.45 * height
