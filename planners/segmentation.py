@@ -1,0 +1,200 @@
+"""Supervoxel-style segmentation of surface samples into contact areas (VCCS-like)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from scipy.spatial import cKDTree
+
+from planners.sampling import SurfaceSamples
+
+#: Samples whose normals differ by more than 120 deg (dot < -0.5) never make two areas
+#: adjacent: they are the two sides of a thin wall (or a knife edge no finger can slide over).
+ADJACENCY_MIN_NORMAL_DOT = -0.5
+
+#: Neighbour radius of the area adjacency, in units of the sample spacing ``h``.
+ADJACENCY_RADIUS_H = 1.5
+
+
+@dataclass(frozen=True, eq=False)
+class Segmentation:
+    """Contact areas (supervoxels) of a sampled surface.
+
+    Attributes:
+        labels: (N,) int64, area of each sample, 0..A-1.
+        order: (N,) int64, samples grouped by area (area ``a`` owns
+            ``order[ptr[a]:ptr[a+1]]``), nearest-to-centroid first.
+        ptr: (A + 1,) int64, group offsets into ``order``.
+        centroids: (A, 3) float64, area-weighted centroid of each area's samples, metres.
+        contacts: (A, 3) float64, the area's sample nearest its centroid (on the surface).
+        normals: (A, 3) float64, unit mean outward normal of each area.
+        diameters: (A,) float64, ``2*sqrt(2)`` x RMS distance of the samples to the centroid,
+            metres (the diameter of a uniform disc with the same second moment).
+        edges: (E, 2) int64, adjacent area pairs ``i < j``, sorted, unique.
+    """
+
+    labels: npt.NDArray[np.int64]
+    order: npt.NDArray[np.int64]
+    ptr: npt.NDArray[np.int64]
+    centroids: npt.NDArray[np.float64]
+    contacts: npt.NDArray[np.float64]
+    normals: npt.NDArray[np.float64]
+    diameters: npt.NDArray[np.float64]
+    edges: npt.NDArray[np.int64]
+
+    @property
+    def n_areas(self) -> int:
+        """Number of areas ``A``."""
+        return int(self.centroids.shape[0])
+
+
+def group_sums(
+    label: npt.NDArray[np.int64], values: npt.NDArray[np.float64], n_groups: int
+) -> npt.NDArray[np.float64]:
+    """(G, 3) float64 per-group sums of (N, 3) ``values`` (bincount per column)."""
+    out = np.empty((n_groups, values.shape[1]), dtype=np.float64)
+    for i in range(values.shape[1]):
+        out[:, i] = np.bincount(label, weights=values[:, i], minlength=n_groups)
+    return out
+
+
+def normal_class(normals: npt.NDArray[np.float64]) -> npt.NDArray[np.int64]:
+    """(N,) int64 in 0..5: the signed axis a normal points along most (+x, -x, +y, ...)."""
+    axis = np.abs(normals).argmax(axis=1)
+    negative = normals[np.arange(len(normals)), axis] < 0
+    return axis * 2 + negative
+
+
+def segment_surface(
+    samples: SurfaceSamples,
+    area_res_m: float,
+    iterations: int = 5,
+    spatial_importance: float = 1.0,
+    normal_importance: float = 1.0,
+    neighbours: int = 8,
+) -> Segmentation:
+    """Cluster surface samples into areas of about ``area_res_m`` (supervoxel style).
+
+    Seeds: a voxel grid of size ``r = area_res_m``; in every occupied cell, one seed per
+    normal class (:func:`normal_class`), the sample nearest the cell centre, so the two sides
+    of a thin wall never share a seed. Then ``iterations`` rounds of: assign every sample to
+    the one of its ``neighbours`` nearest seeds minimising
+    ``D^2 = w_s (d/r)^2 + w_n |n - n_seed|^2`` (plus a large penalty when the normals are
+    more than 90 deg apart), move each seed to its samples' centroid and mean normal, drop
+    empty seeds and seeds with under a tenth of the expected ``(r/h)^2`` samples.
+
+    Args:
+        samples: The surface samples.
+        area_res_m: ``r_area``, metres.
+        iterations: Refinement rounds.
+        spatial_importance: ``w_s``.
+        normal_importance: ``w_n``.
+        neighbours: Candidate seeds per sample.
+
+    Returns:
+        The areas, numbered in seed order (deterministic).
+    """
+    pts, nrm, w = samples.points, samples.normals, samples.weights
+    r = float(area_res_m)
+    origin = pts.min(axis=0) - 1e-6 * r
+    cell = np.floor((pts - origin) / r).astype(np.int64)
+    dims = cell.max(axis=0) + 1
+    key = ((cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]) * 6 + normal_class(nrm)
+    d2 = ((pts - (origin + (cell + 0.5) * r)) ** 2).sum(axis=1)
+    srt = np.lexsort((d2, key))
+    ks = key[srt]
+    seeds = srt[np.flatnonzero(np.concatenate([[True], ks[1:] != ks[:-1]]))]
+    g = pts[seeds].copy()
+    m = nrm[seeds].copy()
+    expected = (r / samples.spacing_m) ** 2
+    min_count = max(1, int(0.1 * expected))
+    label = np.zeros(len(pts), dtype=np.int64)
+    for it in range(iterations + 1):
+        label = _assign(pts, nrm, g, m, r, spatial_importance, normal_importance, neighbours)
+        g, m, label = _update(pts, nrm, w, label, len(g), 1 if it == iterations else min_count)
+    return _finish(samples, label, g, m)
+
+
+def _assign(
+    pts: npt.NDArray[np.float64],
+    nrm: npt.NDArray[np.float64],
+    g: npt.NDArray[np.float64],
+    m: npt.NDArray[np.float64],
+    r: float,
+    ws: float,
+    wn: float,
+    k: int,
+) -> npt.NDArray[np.int64]:
+    k = min(k, len(g))
+    dist, idx = cKDTree(g).query(pts, k=k, workers=-1)
+    if k == 1:
+        return np.asarray(idx, dtype=np.int64)
+    dot = np.einsum("nj,nkj->nk", nrm, m[idx])
+    cost = ws * (dist / r) ** 2 + wn * (2.0 - 2.0 * dot) + np.where(dot <= 0.0, 100.0, 0.0)
+    best = cost.argmin(axis=1)
+    return np.asarray(idx[np.arange(len(pts)), best], dtype=np.int64)
+
+
+def _update(
+    pts: npt.NDArray[np.float64],
+    nrm: npt.NDArray[np.float64],
+    w: npt.NDArray[np.float64],
+    label: npt.NDArray[np.int64],
+    n_seeds: int,
+    min_count: int,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.int64]]:
+    """Centroids and mean normals of the clusters; drops clusters under ``min_count``."""
+    counts = np.bincount(label, minlength=n_seeds)
+    keep = counts >= min_count
+    if not keep.any():
+        keep = counts == counts.max()
+    wsum = np.bincount(label, weights=w, minlength=n_seeds)
+    g = group_sums(label, pts * w[:, None], n_seeds)[keep] / wsum[keep, None]
+    m = group_sums(label, nrm * w[:, None], n_seeds)[keep]
+    mn = np.linalg.norm(m, axis=1)
+    m = m / np.where(mn > 0, mn, 1.0)[:, None]
+    new_id = np.cumsum(keep) - 1
+    return g, m, np.where(keep[label], new_id[label], -1)
+
+
+def _finish(
+    samples: SurfaceSamples,
+    label: npt.NDArray[np.int64],
+    g: npt.NDArray[np.float64],
+    m: npt.NDArray[np.float64],
+) -> Segmentation:
+    pts, nrm, w = samples.points, samples.normals, samples.weights
+    n_areas = len(g)
+    d2 = ((pts - g[label]) ** 2).sum(axis=1)
+    order = np.lexsort((d2, label))
+    counts = np.bincount(label, minlength=n_areas)
+    ptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    contacts = pts[order[ptr[:-1]]]
+    wsum = np.bincount(label, weights=w, minlength=n_areas)
+    rms2 = np.bincount(label, weights=w * d2, minlength=n_areas) / wsum
+    diameters = 2.0 * math.sqrt(2.0) * np.sqrt(rms2)
+    # adjacency: neighbouring samples of different areas with compatible normals
+    pairs = cKDTree(pts).query_pairs(ADJACENCY_RADIUS_H * samples.spacing_m, output_type="ndarray")
+    if len(pairs):
+        la, lb = label[pairs[:, 0]], label[pairs[:, 1]]
+        ok = (la != lb) & (
+            (nrm[pairs[:, 0]] * nrm[pairs[:, 1]]).sum(axis=1) > ADJACENCY_MIN_NORMAL_DOT
+        )
+        lo, hi = np.minimum(la[ok], lb[ok]), np.maximum(la[ok], lb[ok])
+        ekey = np.unique(lo * n_areas + hi)
+        edges = np.stack([ekey // n_areas, ekey % n_areas], axis=1).astype(np.int64)
+    else:
+        edges = np.zeros((0, 2), dtype=np.int64)
+    return Segmentation(
+        labels=label.astype(np.int64),
+        order=order.astype(np.int64),
+        ptr=ptr,
+        centroids=g,
+        contacts=contacts,
+        normals=m,
+        diameters=diameters,
+        edges=edges,
+    )
