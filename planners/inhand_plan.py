@@ -13,6 +13,7 @@ from planners.grasp_map import MappedGrasp
 from planners.inhand import CostModel, InHandPath
 from planners.plan_types import InHandSequence, Waypoint
 from planners.primitives import Rotation, Translation, build_primitives, simplify
+from planners.shortcut import straighten
 
 
 def _direction(ctx: PlannerContext, node: int, angle_rad: float) -> npt.NDArray[np.float64]:
@@ -63,12 +64,16 @@ def sequence_from_path(
     goal: MappedGrasp,
     strategy: str = "fewest-rotations",
     cost: CostModel | None = None,
+    straight: bool = True,
 ) -> InHandSequence:
     """Turn a search path into waypoints and simplified primitives.
 
     The node path (stations = runs of equal (principal, secondary) pairs) is kept; the
     angles along it are re-chosen by ``strategy`` (:func:`choose_angles`) within each
-    station's joint free mask, never adding pull or hook costs the search avoided. The
+    station's joint free mask, never adding pull or hook costs the search avoided. With
+    ``straight``, chains of translations at one angle become one straight translation where
+    the straight slide is valid for both fingers (:func:`planners.shortcut.straighten`); the
+    path keeps the DMG route. The
     first translation starts at the true start contact and
     the last ends at the true goal contact, so the translations sum to goal - start.
     """
@@ -80,9 +85,11 @@ def sequence_from_path(
     penalty = ctx.search.translation_penalties(pairs, cost or CostModel())
     seq = choose_angles(t.joint[pairs], start.state.bin, goal.state.bin, strategy, penalty)
     rot_bins = seq.rotation_bins
+    bins = [int(b) for b in seq.translation_bins]
     if len(pairs) == 1:  # same pair: rotate, then slide inside the area
         pairs = pairs * 2
         rot_bins = np.array([rot_bins[0], 0], dtype=np.int64)
+        bins = [(start.state.bin + int(rot_bins[0])) % g.params.n_angles]
     contacts = g.node_contacts_in_object[t.principal[pairs]].copy()
     seconds = t.hit_in_object[pairs].copy()
     contacts[0], contacts[-1] = start.grasp.contact_in_object, goal.grasp.contact_in_object
@@ -117,7 +124,18 @@ def sequence_from_path(
             )
         )
     wps[-1] = mapped_waypoint(ctx, goal)
-    return InHandSequence(tuple(wps), tuple(simplify(raw)))
+    prims = raw
+    if straight:
+        comp = g.node_component
+        prims = straighten(
+            ctx,
+            raw,
+            contacts,
+            bins,
+            int(comp[start.state.node]),
+            int(comp[start.state.secondary_node]),
+        )
+    return InHandSequence(tuple(wps), tuple(simplify(prims)))
 
 
 def plan_in_hand(

@@ -15,6 +15,7 @@ SUBCOMMAND_MODULES: tuple[str, ...] = (
     "dmg_gym.cli.build",
     "dmg_gym.cli.show",
     "dmg_gym.cli.demo",
+    "dmg_gym.cli.plan",
 )
 
 
