@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 from collections.abc import Sequence
@@ -16,17 +17,22 @@ from planners.mesh_simplify import simplify_to_face_count
 
 #: Meshes are drawn with at most this many triangles (matplotlib's 3D is slow).
 MAX_DRAWN_FACES = 6_000
-#: Default views, (elevation, azimuth) in degrees: two opposite sides, seen from above.
-DEFAULT_VIEWS: tuple[tuple[float, float], ...] = ((28.0, -60.0), (28.0, 120.0))
+#: Default views, (elevation, azimuth) in degrees: from above on one side, and from below
+#: on the opposite side, so that every face of a box is seen once from outside.
+DEFAULT_VIEWS: tuple[tuple[float, float], ...] = ((28.0, -60.0), (-28.0, 120.0))
+#: Components are listed in a legend up to this count.
+MAX_LEGEND = 16
+
+
+_PALETTES = ("tab10", "Dark2", "Set1")
+_PALETTE_SIZE = 10 + 8 + 9
 
 
 def component_colors(n_components: int) -> npt.NDArray[np.float64]:
-    """(C, 4) RGBA colours, distinct for neighbouring component ids (tab10, tab20b, ...)."""
+    """(C, 4) RGBA colours from qualitative colormaps (tab10, Dark2, Set1), then repeating."""
     from matplotlib import colormaps
 
-    palette = np.vstack(
-        [colormaps[name](np.arange(colormaps[name].N)) for name in ("tab10", "Dark2", "Set1")]
-    )
+    palette = np.vstack([colormaps[name](np.arange(colormaps[name].N)) for name in _PALETTES])
     return palette[np.arange(n_components) % len(palette)]
 
 
@@ -136,7 +142,8 @@ def plot_graph(
         ax.set_ylabel("y (mm)")
         ax.set_zlabel("z (mm)")
         ax.tick_params(labelsize=7)
-        ax.set_title(f"elevation {elev:g}°, azimuth {azim:g}°", fontsize=9)
+        side = "above" if elev >= 0 else "below"
+        ax.set_title(f"seen from {side} (elevation {elev:g}°, azimuth {azim:g}°)", fontsize=9)
     if title is None and graph is not None:
         p = graph.params
         title = (
@@ -145,15 +152,28 @@ def plot_graph(
             f"r_angle {p.angle_res_deg:g}°, δn {p.normal_threshold:g})"
         )
     if title:
-        fig.suptitle(title, fontsize=11)
-    if graph is not None and 0 < graph.n_components <= 12:
+        fig.suptitle(title, fontsize=11, y=0.995)
+    if graph is not None and 0 < graph.n_components <= MAX_LEGEND:
         sizes = np.bincount(graph.node_component, minlength=graph.n_components)
         handles = [
             Line2D([], [], marker="o", ls="", color=c, label=f"component {i} ({sizes[i]} nodes)")
             for i, c in enumerate(component_colors(graph.n_components))
         ]
-        fig.legend(handles=handles, loc="lower center", ncol=min(6, len(handles)), fontsize=8)
-    fig.subplots_adjust(left=0.0, right=1.0, top=0.92, bottom=0.08, wspace=0.02)
+        fig.legend(handles=handles, loc="lower center", ncol=min(4, len(handles)), fontsize=8)
+    elif graph is not None and graph.n_components:
+        fig.text(
+            0.5,
+            0.02,
+            f"{graph.n_components} components; node colours repeat every "
+            f"{_PALETTE_SIZE} components",
+            ha="center",
+            fontsize=8,
+        )
+    legend_rows = (
+        math.ceil(graph.n_components / 4) if graph and graph.n_components <= MAX_LEGEND else 0
+    )
+    bottom = 0.05 + 0.03 * legend_rows
+    fig.subplots_adjust(left=0.0, right=1.0, top=0.90, bottom=bottom, wspace=0.0)
     return _save_atomic(fig, Path(path))
 
 
@@ -162,7 +182,7 @@ def _save_atomic(fig: object, path: Path) -> Path:
     handle, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".png", dir=path.parent)
     os.close(handle)
     try:
-        fig.savefig(tmp, format="png")  # type: ignore[attr-defined]
+        fig.savefig(tmp, format="png", bbox_inches="tight", pad_inches=0.15)  # type: ignore[attr-defined]
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

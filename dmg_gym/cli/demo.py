@@ -47,7 +47,6 @@ def run(args: argparse.Namespace) -> int:
     graph = build_graph(mesh, DmgParams(), name)
 
     from planners.graph_io import save_graph
-
     from planners.plot import plot_graph
 
     graph_path = out_dir / f"{name}.npz"
