@@ -4,7 +4,7 @@
        table. -->
   <include file="yumi.xml"/>
 
-  <option timestep="0.002" cone="elliptic" impratio="10" integrator="implicitfast"/>
+  <option timestep="0.002" cone="elliptic" impratio="30" integrator="implicitfast"/>
 
   <statistic center="0.3 0 0.2" extent="0.9" meansize="0.05"/>
 

@@ -47,8 +47,8 @@
            fingertips equals the opening q_r + q_l. condim 4: torsional friction. -->
       <default class="fingertip">
         <geom type="sphere" group="3" size="0.004" pos="-0.004 0.0065 0.0235" mass="0.002"
-          condim="4" friction="0.8 0.004 0.0001" solref="0.004 1" solimp="0.95 0.99 0.001"
-          rgba="0.9 0.45 0.1 0.5"/>
+          condim="4" friction="1 0.005 0.0001" solref="0.004 1" solimp="0.99 0.999 0.001"
+          priority="1" rgba="0.9 0.45 0.1 0.5"/>
       </default>
       <default class="tcp">
         <site type="sphere" size="0.004" rgba="0.9 0.1 0.1 1"/>
