@@ -76,6 +76,14 @@ def run(args: argparse.Namespace) -> int:
                 f"warning: {graph.object_name!r} is not a built-in object; drawing the nodes "
                 "without the mesh (pass --mesh PATH to draw it)\n"
             )
+        if mesh is not None:
+            from planners.dmg import mesh_digest
+
+            if mesh_digest(mesh) != graph.object_digest:
+                sys.stderr.write(
+                    "warning: the mesh drawn is not the mesh the graph was built from "
+                    "(digests differ); pass the right --mesh and --units\n"
+                )
     else:
         params = params_from_args(args)
         mesh, name, _ = load_object_reporting(args.target, args.units)

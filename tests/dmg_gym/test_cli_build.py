@@ -173,7 +173,8 @@ def test_show_object_and_mesh_file(tmp_path: Path, capsys: pytest.CaptureFixture
     mug = load_builtin("mug")
     mug.apply_scale(1000.0)
     mug.export(str(mesh_file))
-    code, out, err = _run(["build", str(mesh_file), "--units", "mm", "--json"], capsys)
+    argv = ["build", str(mesh_file), "--units", "mm", "--json", "--area-res-mm", "20"]
+    code, out, err = _run(argv, capsys)
     assert code == 0, err
     report = json.loads(out)
     assert report["object"] == "mug_mm" and report["nodes"] > 50

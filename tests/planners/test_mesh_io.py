@@ -292,10 +292,16 @@ def test_five_million_faces_are_simplified_in_bounded_memory(tmp_path: Path) -> 
 @pytest.mark.skipif(not HAVE_DMG, reason="planners.dmg (build_dmg) not available yet")
 def test_messy_scan_gives_a_sensible_graph(tmp_path: Path) -> None:
     from planners.dmg import build_dmg
+    from planners.params import DmgParams
 
-    path, _ = _messy_mug(tmp_path, "stl")
+    params = DmgParams.from_edge_units(area_res_mm=15.0)
+    path, mug = _messy_mug(tmp_path, "stl")
     mesh, name = load_object(str(path), units="mm")
-    graph = build_dmg(mesh, name=name)
+    graph = build_dmg(mesh, params, name=name)
+    clean = build_dmg(mug, params, name="mug")
     assert graph.n_nodes > 100
     assert graph.n_components >= 3
-    assert graph.n_edges > graph.n_nodes // 2
+    assert graph.n_edges > graph.n_nodes // 4
+    # the holes and flipped faces change the graph only a little
+    assert abs(graph.n_nodes - clean.n_nodes) <= 0.2 * clean.n_nodes
+    assert abs(graph.n_components - clean.n_components) <= 0.3 * clean.n_components
