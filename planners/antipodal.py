@@ -108,12 +108,14 @@ def ranked_bins(
     pair: int,
     side: npt.ArrayLike,
     target_bin: int | None = None,
+    require_side: bool = False,
 ) -> list[int]:
     """Free bins of a pair, best first, for a gripper on ``side``.
 
     Bins whose finger direction points toward the side (``d . side > 0``) come first; among
     them, those circularly closest to ``target_bin`` (if given), else those pointing most
-    toward the side. Ties go to the lower bin.
+    toward the side. Ties go to the lower bin. With ``require_side``, bins pointing away
+    from the side (``d . side < 0``) are left out.
     """
     from planners.grasp import finger_directions
 
@@ -131,4 +133,6 @@ def ranked_bins(
         else -toward
     )
     order = np.lexsort((bins, second, toward <= 0))
+    if require_side:
+        order = order[toward[order] >= -1e-6]
     return [int(b) for b in bins[order]]

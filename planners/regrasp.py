@@ -17,7 +17,7 @@ from planners.inhand_plan import mapped_waypoint, plan_in_hand
 from planners.plan_types import InHandSequence
 
 #: Second-gripper candidates examined at most (best d_n first).
-MAX_SECOND_CANDIDATES = 300
+MAX_SECOND_CANDIDATES = 80
 
 
 @dataclass(frozen=True)
@@ -142,7 +142,7 @@ class RegraspPlanner:
             if score[i] <= 0:
                 break
             p = int(pairs[i])
-            for b in ranked_bins(self.ctx, p, self.params.second_side)[:6]:
+            for b in ranked_bins(self.ctx, p, self.params.second_side, require_side=True)[:4]:
                 cand = _state(self.ctx, p, b)
                 if not any(self.collide(cand, a) for a in avoid):
                     return cand

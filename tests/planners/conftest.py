@@ -123,3 +123,21 @@ def handmade_box() -> tuple[DexterousManipulationGraph, trimesh.Trimesh]:
 def make_box_graph() -> Callable[..., tuple[DexterousManipulationGraph, trimesh.Trimesh]]:
     """The :func:`box_graph` factory."""
     return box_graph
+
+
+@pytest.fixture(scope="session")
+def builtin_context() -> Callable[[str], object]:
+    """Factory of (cached) PlannerContexts of built-in objects, DMGs at default parameters."""
+    from planners.context import PlannerContext
+    from planners.dmg import build_dmg
+    from planners.objects import load_builtin
+
+    cache: dict[str, PlannerContext] = {}
+
+    def get(name: str) -> PlannerContext:
+        if name not in cache:
+            mesh = load_builtin(name)
+            cache[name] = PlannerContext(build_dmg(mesh, DmgParams(), name), mesh).warm_up()
+        return cache[name]
+
+    return get

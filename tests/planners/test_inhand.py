@@ -207,3 +207,44 @@ def test_intersector_built_once_for_many_queries(make_box_graph, monkeypatch) ->
         g = map_grasp(ctx, top(b[0], b[1]), angle_rad=float(rng.uniform(0, 6.28)))
         plan_in_hand(ctx, s, g)
     assert len(calls) == 1
+
+
+@pytest.mark.parametrize("name", ["stairs", "two-posts", "mug", "box", "cylinder"])
+def test_random_queries_on_builtin_objects(builtin_context, name) -> None:
+    from planners.plan import NodeAngle, plan
+
+    ctx = builtin_context(name)
+    g, t = ctx.graph, ctx.table
+    rng = np.random.default_rng(2024)
+    res = g.params.angle_res_rad
+    in_hand = 0
+    for _ in range(15):
+        a = int(rng.integers(g.n_nodes))
+        pa = t.pairs_of(a)
+        if len(pa) == 0:
+            continue
+        same = g.component_nodes(g.node_component[a])
+        b = int(rng.choice(same))
+        pb = t.pairs_of(b)
+        if len(pb) == 0:
+            continue
+        ba = int(rng.choice(np.flatnonzero(t.joint[pa].any(0))))
+        bb = int(rng.choice(np.flatnonzero(t.joint[pb].any(0))))
+        for strategy in ("fewest-rotations", "closest-to-goal"):
+            p = plan(
+                g, ctx.mesh, NodeAngle(a, ba * res), NodeAngle(b, bb * res), strategy, context=ctx
+            )
+            p2 = plan(
+                g, ctx.mesh, NodeAngle(a, ba * res), NodeAngle(b, bb * res), strategy, context=ctx
+            )
+            assert p.to_dict() | {"planning_time_s": 0} == p2.to_dict() | {"planning_time_s": 0}
+            if p.kind != "in-hand":
+                continue
+            in_hand += 1
+            from planners.grasp_map import node_state
+
+            s, gl = node_state(ctx, a, ba * res), node_state(ctx, b, bb * res)
+            check_sequence(ctx, p.in_hand, s, gl)
+            comp = {g.node_component[w.node] for w in p.path}
+            assert comp == {g.node_component[a]}
+    assert in_hand > 0
