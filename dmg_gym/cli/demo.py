@@ -60,5 +60,45 @@ def run(args: argparse.Namespace) -> int:
         f"  picture: {picture_path}",
         f"Next: dmg-gym build {name} --json --include-nodes   (every node, as JSON)",
     ]
+    lines += _planning_step(graph, mesh, name, out_dir)
     sys.stdout.write("\n".join(lines) + "\n")
     return 0
+
+
+# --------------------------------------------------------------------------- planning step
+#: Demo queries per object: (start X Y Z ANGLE_DEG, goal X Y Z ANGLE_DEG), mm and degrees.
+#: two-posts: start on the outside of the slab (its bottom), goal deep in the gap between
+#: the posts (a different DMG component: a dual-arm regrasp).
+_DEMO_QUERIES: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {
+    "two-posts": ((85.0, 10.0, 0.0, 90.0), (35.0, 40.0, 20.0, 300.0)),
+    "box": ((10.0, 5.0, 30.0, 90.0), (50.0, 5.0, 30.0, 90.0)),
+}
+
+
+def _planning_step(graph: Any, mesh: Any, name: str, out_dir: Path) -> list[str]:
+    """Plan the object's demo query (if it has one) and draw the plan; report lines."""
+    if name not in _DEMO_QUERIES:
+        return [f"(no demo planning query for {name!r}; try: dmg-gym plan {name} --help)"]
+    import math
+
+    from planners.plan import PointAngle, plan
+    from planners.plan_plot import plot_plan
+
+    def query(q: tuple[float, ...]) -> PointAngle:
+        return PointAngle((q[0] * 1e-3, q[1] * 1e-3, q[2] * 1e-3), math.radians(q[3]))
+
+    from planners.context import PlannerContext
+
+    start, goal = _DEMO_QUERIES[name]
+    ctx = PlannerContext(graph, mesh)
+    result = plan(graph, mesh, query(start), query(goal), context=ctx)
+    plan_path = out_dir / f"{name}-plan.png"
+    plot_plan(ctx, result, plan_path)
+    fmt = " ".join(f"{v:g}" for v in start), " ".join(f"{v:g}" for v in goal)
+    return [
+        f"Planned {fmt[0]} -> {fmt[1]} (mm, deg): {result.kind} "
+        f"in {result.planning_time_s * 1e3:.1f} ms"
+        + (f" ({result.reason})" if result.reason else ""),
+        f"  plan picture: {plan_path}",
+        f"Next: dmg-gym plan {name} --units mm --start {fmt[0]} --goal {fmt[1]} --json",
+    ]
