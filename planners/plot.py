@@ -183,6 +183,9 @@ def _save_atomic(fig: object, path: Path) -> Path:
     os.close(handle)
     try:
         fig.savefig(tmp, format="png", bbox_inches="tight", pad_inches=0.15)  # type: ignore[attr-defined]
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600 files; give the usual mode
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import math
+import os
 import shutil
 import subprocess
 import sys
@@ -157,10 +158,15 @@ def test_build_human_summary_and_graph_file(
     assert out.startswith("stairs: ") and "nodes" in out and str(graph_path) in out
     assert graph_path.stat().st_size > 0
     picture = tmp_path / "pic" / "stairs.png"
-    code, out, err = _run(["show", str(graph_path), "-o", str(picture)], capsys)
+    old_umask = os.umask(0o022)
+    try:
+        code, out, err = _run(["show", str(graph_path), "-o", str(picture)], capsys)
+    finally:
+        os.umask(old_umask)
     assert code == 0, err
     assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert not [p for p in picture.parent.iterdir() if p.name != "stairs.png"]  # no temp left
+    assert picture.stat().st_mode & 0o777 == 0o644  # the usual mode, not mkstemp's 0600
 
 
 @needs_dmg
