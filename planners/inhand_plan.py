@@ -134,6 +134,7 @@ def sequence_from_path(
             bins,
             int(comp[start.state.node]),
             int(comp[start.state.secondary_node]),
+            [int(n) for n in t.principal[pairs]],
         )
     return InHandSequence(tuple(wps), tuple(simplify(prims)))
 

@@ -59,6 +59,7 @@ def straighten(
     bins: list[int],
     comp1: int,
     comp2: int,
+    nodes: list[int],
 ) -> list[Primitive]:
     """Replace chains of translations (no rotation between) by straight ones where valid.
 
@@ -69,6 +70,7 @@ def straighten(
         bins: (M,) angle bin held during each translation.
         comp1: Principal component.
         comp2: Secondary component.
+        nodes: (M + 1,) principal node of each station.
 
     Returns:
         The sequence with merged translations; the total displacement is unchanged.
@@ -82,7 +84,11 @@ def straighten(
         end = i + 1
         while end < m and zero_rot[end] and bins[end] == bins[i]:
             end += 1
+        normals = ctx.graph.node_normals_in_object
         for cand in range(end, i + 1, -1):
+            # cheap necessary condition: a straight slide stays on one plane
+            if not np.all(normals[nodes[i + 1 : cand]] @ normals[nodes[i]] > 1.0 - 1e-6):
+                continue
             if straight_slide_ok(ctx, contacts[i], contacts[cand], bins[i], comp1, comp2):
                 j = cand
                 break
