@@ -25,7 +25,6 @@ import numpy.typing as npt
 
 from planners.params import DmgParams
 from planners.sampling import SurfaceSamples
-from planners.segmentation import group_sums
 
 #: Target spacing of the collision samples as a fraction of the finger radius.
 COLLISION_SPACING_PER_RADIUS = 1.0 / 3.0
@@ -69,12 +68,6 @@ def finger_directions(
     return np.cos(phi)[:, None] * u + np.sin(phi)[:, None] * v
 
 
-def collision_subdivision(samples: SurfaceSamples, params: DmgParams) -> int:
-    """Refinement factor ``m`` of the collision samples (see the module docstring)."""
-    target = params.finger_radius_m * COLLISION_SPACING_PER_RADIUS
-    return max(1, math.ceil(samples.covering_radius_m / target - 1e-9))
-
-
 def free_angle_masks(
     contacts: npt.NDArray[np.float64],
     normals: npt.NDArray[np.float64],
@@ -102,7 +95,8 @@ def free_angle_masks(
         samples: The surface samples (the object).
         groups: ``(order, ptr)``: group ``b`` owns samples ``order[ptr[b]:ptr[b+1]]``.
         params: Finger length/radius, tolerance, angle resolution.
-        subdiv: Collision refinement ``m``; default :func:`collision_subdivision`.
+        subdiv: Collision refinement ``m`` of every sample; by default each sample is
+            refined ``ceil(cover / (r * COLLISION_SPACING_PER_RADIUS))`` times.
 
     Returns:
         (A, K) bool, True where the finger is free.
@@ -113,89 +107,152 @@ def free_angle_masks(
     tol = params.collision_tolerance_m
     big_r = r - tol
     length = params.finger_length_m
-    m = collision_subdivision(samples, params) if subdiv is None else subdiv
-    rho_c = samples.covering_radius_m if m > 1 else 0.0
+    target = r * COLLISION_SPACING_PER_RADIUS
     u, v = tangent_basis(normals, frames)
     tips = contacts + r * normals
+    free = np.ones((n_areas, k_bins), dtype=bool)
     order, ptr = groups
     gsize = np.diff(ptr)
+    nonempty = np.flatnonzero(gsize > 0)
+    if len(nonempty) == 0 or n_areas == 0:
+        return free
+    starts = ptr[:-1][nonempty]
+    gsize = gsize[nonempty]
     gpts = samples.points[order]
-    n_groups = len(gsize)
-    gid = np.repeat(np.arange(n_groups), gsize)
-    # ---- group bounds: centre, mean normal, radius, thickness (from the parents)
-    cnt = np.maximum(gsize, 1)
-    centre = group_sums(gid, gpts, n_groups) / cnt[:, None]
-    gnorm = group_sums(gid, samples.normals[order], n_groups)
+    gcov = samples.cover[order]
+    gsn = samples.normals[order]
+    # ---- group bounds valid for the children too: a child is within ``cover`` of its
+    # parent, in the plane of the parent's sub-triangle (normal ``n_s``), so it deviates
+    # from the parent by at most ``cover * sqrt(1 - (e . n_s)^2)`` along any unit ``e``.
+    infl = gcov[:, None] * np.sqrt(np.maximum(1.0 - gsn**2, 0.0))  # per world axis
+    lo_box = np.minimum.reduceat(gpts - infl, starts, axis=0)
+    hi_box = np.maximum.reduceat(gpts + infl, starts, axis=0)
+    centre = np.add.reduceat(gpts, starts, axis=0) / gsize[:, None]
+    gnorm = np.add.reduceat(gsn, starts, axis=0)
     gnorm /= np.maximum(np.linalg.norm(gnorm, axis=1, keepdims=True), 1e-300)
+    gid = np.repeat(np.arange(len(gsize)), gsize)
     rel = gpts - centre[gid]
-    radius = np.zeros(n_groups)
-    thick = np.zeros(n_groups)
-    if len(gid):
-        np.maximum.at(radius, gid, np.linalg.norm(rel, axis=1))
-        np.maximum.at(thick, gid, np.abs((rel * gnorm[gid]).sum(1)))
-    # ---- broad phase, dense (contacts x groups)
-    h_c = normals @ centre.T - (normals * contacts).sum(1)[:, None]  # heights of centres
+    radius = np.maximum.reduceat(np.sqrt((rel**2).sum(1)) + gcov, starts)
+    sin_g = np.sqrt(np.maximum(1.0 - (gsn * gnorm[gid]).sum(1) ** 2, 0.0))
+    thick = np.maximum.reduceat(np.abs((rel * gnorm[gid]).sum(1)) + gcov * sin_g, starts)
+    # ---- broad phase, dense (contacts x groups): height band and reach
+    off = (normals * contacts).sum(1)[:, None]
+    h_c = normals @ centre.T - off
     cosang = np.clip(normals @ gnorm.T, -1.0, 1.0)
-    spread = radius[None, :] * np.sqrt(1.0 - cosang**2) + thick[None, :] * np.abs(cosang)
-    spread += rho_c
+    spread = radius * np.sqrt(1.0 - cosang**2) + thick * np.abs(cosang)
+    box_c, box_h = 0.5 * (lo_box + hi_box), 0.5 * (hi_box - lo_box)
+    h_box = normals @ box_c.T - off
+    s_box = np.abs(normals) @ box_h.T
+    h_lo = np.maximum(h_c - spread, h_box - s_box)
+    h_hi = np.minimum(h_c + spread, h_box + s_box)
     d2 = (tips**2).sum(1)[:, None] + (centre**2).sum(1)[None, :] - 2.0 * tips @ centre.T
-    reach = length + big_r + radius[None, :] + rho_c
-    cand = (
-        (h_c - spread < 2.0 * r - tol)
-        & (h_c + spread > tol)
-        & (d2 < reach**2)
-        & (gsize[None, :] > 0)
-    )
+    reach = length + big_r + radius
+    cand = (h_lo < 2.0 * r - tol) & (h_hi > tol) & (d2 < reach**2)
     ca, cb = np.nonzero(cand)
-    free = np.ones((n_areas, k_bins), dtype=bool)
     if len(ca) == 0:
         return free
-    # ---- expand to parent samples, filter with the parent-level band
+    # ---- expand to parent samples (which lie on the surface too)
     sizes = gsize[cb]
     pa = np.repeat(ca, sizes)
-    first = np.repeat(ptr[cb] - np.cumsum(sizes) + sizes, sizes)
-    ps = order[first + np.arange(len(pa))]
-    rel = samples.points[ps] - tips[pa]
-    hgt = (rel * normals[pa]).sum(1) + r
-    keep = (hgt > tol - rho_c) & (hgt < 2.0 * r - tol + rho_c)
-    keep &= (rel**2).sum(1) < (length + big_r + rho_c) ** 2
-    pa, ps = pa[keep], ps[keep]
-    if m > 1:
-        pts = samples.refine(m, ps)
-        pa = np.repeat(pa, m * m)
-    else:
-        pts = samples.points[ps]
-    # ---- narrow phase
-    rel = pts - tips[pa]
+    first = np.repeat(starts[cb] - np.cumsum(sizes) + sizes, sizes)
+    pos = first + np.arange(len(pa))
+    rel = gpts[pos] - tips[pa]
+    rho = gcov[pos]
     wn = (rel * normals[pa]).sum(1)  # height above the axis plane
-    rp2 = big_r**2 - wn**2
-    ok = rp2 > 0.0
-    rel, pa, rp2 = rel[ok], pa[ok], rp2[ok]
-    a = (rel * u[pa]).sum(1)
-    b = (rel * v[pa]).sum(1)
+    rho_h = rho * np.sqrt(np.maximum(1.0 - (gsn[pos] * normals[pa]).sum(1) ** 2, 0.0))
+    keep = (np.abs(wn) < big_r + rho_h) & ((rel**2).sum(1) < (length + big_r + rho) ** 2)
+    pa, pos, rel, rho, wn, rho_h = pa[keep], pos[keep], rel[keep], rho[keep], wn[keep], rho_h[keep]
+    res = 2.0 * math.pi / k_bins
+    ua, va = (rel * u[pa]).sum(1), (rel * v[pa]).sum(1)
+    # pass 1: the parents themselves, exactly
+    _mark(free, *_intervals(pa, ua, va, big_r**2 - wn**2, length, res, k_bins))
+    # pass 2: a child blocking phi has height |wn_c| >= |wn| - rho_h and in-plane distance
+    # to the axis >= the parent's minus rho; so it blocks only inside the parent's interval
+    # for the in-plane radius sqrt(R^2 - (|wn| - rho_h)_+^2) + rho. Refine only parents
+    # whose such interval still has a free bin.
+    low = np.maximum(np.abs(wn) - rho_h, 0.0)
+    r_in = np.sqrt(np.maximum(big_r**2 - low**2, 0.0)) + rho
+    ia, lo_m, span = _intervals(pa, ua, va, r_in**2, length, res, k_bins)
+    sel = np.flatnonzero(span > 0)
+    sel = sel[_has_free(free, ia[sel], lo_m[sel], span[sel])]
+    if len(sel) == 0:
+        return free
+    pa, ps, rho = pa[sel], order[pos[sel]], rho[sel]
+    # pass 3: children of those parents, m = ceil(cover / target) times refined
+    msub = np.maximum(np.ceil(rho / target - 1e-9), 1).astype(np.int64)
+    if subdiv is not None:
+        msub[:] = subdiv
+    for mval in np.unique(msub):
+        pick = msub == mval
+        pts = samples.refine(int(mval), ps[pick])
+        ca_ = np.repeat(pa[pick], int(mval) ** 2)
+        rel = pts - tips[ca_]
+        wn = (rel * normals[ca_]).sum(1)
+        ok = np.abs(wn) < big_r
+        ca_, rel, wn = ca_[ok], rel[ok], wn[ok]
+        ua, va = (rel * u[ca_]).sum(1), (rel * v[ca_]).sum(1)
+        _mark(free, *_intervals(ca_, ua, va, big_r**2 - wn**2, length, res, k_bins))
+    return free
+
+
+def _intervals(
+    pa: npt.NDArray[np.int64],
+    a: npt.NDArray[np.float64],
+    b: npt.NDArray[np.float64],
+    rp2: npt.NDArray[np.float64],
+    length: float,
+    res: float,
+    k_bins: int,
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    """Blocked bin intervals of in-plane points ``(a, b)`` (``rp2 = R'^2``) of contacts ``pa``.
+
+    Returns:
+        ``(pa, first, span)`` of the points that block something: bins
+        ``first, ..., first + span - 1`` (mod K) are blocked; ``span == K`` blocks all.
+    """
+    hit = rp2 > 0.0
+    pa, a, b, rp2 = pa[hit], a[hit], b[hit], rp2[hit]
     half = _blocked_half_width(a * a + b * b, rp2, length)
     hit = half >= 0.0
-    if not hit.any():
-        return free
+    pa, half = pa[hit], half[hit]
     alpha = np.arctan2(b[hit], a[hit])
-    half, pa = half[hit], pa[hit]
-    res = 2.0 * math.pi / k_bins
     lo = np.floor((alpha - half) / res).astype(np.int64) + 1
     hi = np.ceil((alpha + half) / res).astype(np.int64) - 1
-    span = hi - lo + 1
-    all_blocked = span >= k_bins
-    free[pa[all_blocked]] = False
-    some = (span > 0) & ~all_blocked
-    lo_m = np.mod(lo[some], k_bins)
-    hi_m = lo_m + span[some]  # exclusive end, < 2K
+    span = np.minimum(hi - lo + 1, k_bins)
+    some = span > 0
+    return pa[some], np.mod(lo[some], k_bins), span[some]
+
+
+def _mark(
+    free: npt.NDArray[np.bool_],
+    pa: npt.NDArray[np.int64],
+    first: npt.NDArray[np.int64],
+    span: npt.NDArray[np.int64],
+) -> None:
+    """Clear (in place) the bins ``first .. first+span-1`` (mod K) of rows ``pa``."""
+    if len(pa) == 0:
+        return
+    n_rows, k_bins = free.shape
     width = 2 * k_bins + 1
-    base = pa[some] * width
-    diff = np.bincount(base + lo_m, minlength=n_areas * width) - np.bincount(
-        base + hi_m, minlength=n_areas * width
+    base = pa * width
+    diff = np.bincount(base + first, minlength=n_rows * width) - np.bincount(
+        base + first + span, minlength=n_rows * width
     )
-    cover = np.cumsum(diff.reshape(n_areas, width), axis=1)
-    blocked = (cover[:, :k_bins] + cover[:, k_bins : 2 * k_bins]) > 0
-    return free & ~blocked
+    cover = np.cumsum(diff.reshape(n_rows, width), axis=1)
+    free &= (cover[:, :k_bins] + cover[:, k_bins : 2 * k_bins]) == 0
+
+
+def _has_free(
+    free: npt.NDArray[np.bool_],
+    pa: npt.NDArray[np.int64],
+    first: npt.NDArray[np.int64],
+    span: npt.NDArray[np.int64],
+) -> npt.NDArray[np.bool_]:
+    """Whether rows ``pa`` have a free bin in ``first .. first+span-1`` (mod K)."""
+    k_bins = free.shape[1]
+    csum = np.zeros((free.shape[0], 2 * k_bins + 1), dtype=np.int64)
+    np.cumsum(np.concatenate([free, free], axis=1), axis=1, out=csum[:, 1:])
+    return np.asarray(csum[pa, first + span] - csum[pa, first] > 0)
 
 
 def _blocked_half_width(

@@ -43,6 +43,8 @@ class SurfaceSamples:
             (negative for the point-reflected "down" sub-triangles).
         tri_edge1: (T, 3) float64, first edge of each bisected triangle, metres.
         tri_edge2: (T, 3) float64, second edge of each bisected triangle, metres.
+        cover: (N,) float64, every point of the sample's sub-triangle is within this
+            distance of the sample (its largest centroid-to-vertex distance), metres.
         spacing_m: Nominal spacing ``h`` (``sqrt`` of the mean area per sample), metres.
         covering_radius_m: Every point of a sampled triangle is within this distance of a
             sample (the largest centroid-to-vertex distance of any sub-triangle), metres.
@@ -56,6 +58,7 @@ class SurfaceSamples:
     sub_scale: npt.NDArray[np.float64]
     tri_edge1: npt.NDArray[np.float64]
     tri_edge2: npt.NDArray[np.float64]
+    cover: npt.NDArray[np.float64]
     spacing_m: float
     covering_radius_m: float
 
@@ -63,7 +66,7 @@ class SurfaceSamples:
         n = self.points.shape[0]
         if self.normals.shape != (n, 3):
             raise ValueError(f"normals must have shape ({n}, 3)")
-        for name in ("weights", "triangle", "sub_triangle", "sub_scale"):
+        for name in ("weights", "triangle", "sub_triangle", "sub_scale", "cover"):
             if getattr(self, name).shape != (n,):
                 raise ValueError(f"{name} must have shape ({n},)")
 
@@ -211,7 +214,8 @@ def sample_surface(mesh: trimesh.Trimesh, spacing_m: float) -> SurfaceSamples:
         raise MeshError(_too_many(total_area, spacing_m, total))
     centroid = tri.mean(axis=1)
     vdist = np.sqrt(((tri - centroid[:, None, :]) ** 2).sum(axis=2)).max(axis=1)
-    covering = float((vdist[n > 0] / n[n > 0]).max())
+    tri_cover = vdist / np.maximum(n, 1)
+    covering = float(tri_cover[n > 0].max())
 
     # group triangles by subdivision count: one broadcast per group
     order = np.argsort(n, kind="stable")
@@ -242,6 +246,7 @@ def sample_surface(mesh: trimesh.Trimesh, spacing_m: float) -> SurfaceSamples:
         sub_scale=np.concatenate(scl),
         tri_edge1=e1,
         tri_edge2=e2,
+        cover=tri_cover[t],
         spacing_m=float(math.sqrt(total_area / total)),
         covering_radius_m=covering,
     )

@@ -129,7 +129,7 @@ def _assign(
     k: int,
 ) -> npt.NDArray[np.int64]:
     k = min(k, len(g))
-    dist, idx = cKDTree(g).query(pts, k=k, workers=-1)
+    dist, idx = cKDTree(g).query(pts, k=k)
     if k == 1:
         return np.asarray(idx, dtype=np.int64)
     dot = np.einsum("nj,nkj->nk", nrm, m[idx])
