@@ -1,0 +1,322 @@
+"""Scripted dual-arm motions: move, grasp, release, push (translation / arc rotation), retreat."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from dmg_gym.robot.arm_control import ArmTracker, TrackingParams
+from dmg_gym.robot.ects import ects_split
+from dmg_gym.robot.ik import orientation_error
+from dmg_gym.robot.kinematics import Side
+from planners.errors import InvalidParameterError
+
+FloatArray = npt.NDArray[np.float64]
+
+#: Distance from the TCP to the outer face of a closed finger, along the gripper x, m
+#: (fingertip apex at 0, finger box from 4 to 10 mm).
+FINGER_FACE_OFFSET = 0.010
+
+
+@dataclass(frozen=True)
+class MotionParams:
+    """Speeds and forces of the scripted motions.
+
+    Attributes:
+        speed: Free-space TCP speed, m/s.
+        push_speed: Maximum push speed, m/s.
+        push_gain: P gain of the push speed on the remaining distance (or angle), 1/s.
+        hold_force: Grip force while holding, N.
+        push_force: Grip force while pushed ("enlarged" grasp), N.
+        settle_time: Pause after a grip-force change, s.
+    """
+
+    speed: float = 0.1
+    push_speed: float = 0.02
+    push_gain: float = 2.0
+    hold_force: float = 15.0
+    push_force: float = 3.0
+    settle_time: float = 0.2
+
+    def __post_init__(self) -> None:
+        if min(self.speed, self.push_speed, self.push_gain, self.hold_force) <= 0.0:
+            raise InvalidParameterError("MotionParams: speeds, gain and forces must be > 0")
+        if not 0.0 < self.push_force <= self.hold_force <= 20.0:
+            raise InvalidParameterError("MotionParams: need 0 < push_force <= hold_force <= 20 N")
+
+
+@dataclass(frozen=True)
+class MotionResult:
+    """Outcome of one scripted motion.
+
+    Attributes:
+        success: The motion reached its goal within its time budget.
+        duration: Simulated time spent, s.
+        contact_displacement: Motion of the holding gripper's TCP in the object frame
+            (how far the grasp contact slid on the object), m; 0 if not measured.
+        rotation: Rotation of the object about the holding gripper's x (grasp) axis, rad.
+        max_tracking_error: Largest desired-vs-measured TCP distance of a moving arm, m.
+    """
+
+    success: bool
+    duration: float
+    contact_displacement: float = 0.0
+    rotation: float = 0.0
+    max_tracking_error: float = 0.0
+
+
+class DualArmController:
+    """Scripted motions of both YuMi arms, stepping the simulation until each is done.
+
+    Deterministic: no randomness, fixed step counts from the model's timestep.
+
+    Attributes:
+        tracker: The Cartesian :class:`ArmTracker` (grippers in ``tracker.grippers``).
+        object_id: Body id of the manipulated object.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        object_body: str = "object",
+        params: MotionParams | None = None,
+        tracking: TrackingParams | None = None,
+    ) -> None:
+        """Bind to a scene with an object body."""
+        self.model = model
+        self.data = data
+        self.params = params or MotionParams()
+        self.tracker = ArmTracker(model, data, tracking or TrackingParams())
+        self.object_id = int(model.body(object_body).id)
+        self.dt = float(model.opt.timestep)
+
+    # --- measurements ------------------------------------------------------------------
+    def object_pose(self) -> tuple[FloatArray, FloatArray]:
+        """Object frame position (3,) and rotation (3, 3), world."""
+        d = self.data
+        return np.array(d.xpos[self.object_id]), np.array(d.xmat[self.object_id]).reshape(3, 3)
+
+    def tcp_in_object(self, side: Side) -> FloatArray:
+        """(3,) TCP of ``side`` in the object frame, m (the grasp centre ``*_in_object``)."""
+        pos, mat = self.object_pose()
+        return mat.T @ (self.tracker.tcp_pose(side)[0] - pos)
+
+    def object_in_gripper(self, side: Side) -> tuple[FloatArray, FloatArray]:
+        """Object frame position (3,) and rotation (3, 3) in the TCP frame of ``side``."""
+        pos, mat = self.object_pose()
+        tp, tm = self.tracker.tcp_pose(side)
+        return tm.T @ (pos - tp), tm.T @ mat
+
+    # --- primitives --------------------------------------------------------------------
+    def wait(self, duration: float) -> MotionResult:
+        """Hold every desired pose for ``duration`` seconds."""
+        n = round(duration / self.dt)
+        for _ in range(n):
+            self.tracker.step()
+        return MotionResult(True, n * self.dt)
+
+    def move_to(
+        self,
+        side: Side,
+        pos: npt.ArrayLike,
+        mat: npt.ArrayLike | None = None,
+        speed: float | None = None,
+        alpha: float = 1.0,
+        other: Side | None = None,
+    ) -> MotionResult:
+        """Move the TCP of ``side`` in a straight line to ``pos`` (and to ``mat``).
+
+        Args:
+            side: Arm to move.
+            pos: (3,) target TCP position, world, m.
+            mat: (3, 3) target TCP rotation; ``None`` keeps the current one.
+            speed: Linear speed, m/s (default ``params.speed``); rotation is timed to match.
+            alpha: ECTS share if ``other`` is given: the motion is the relative motion of
+                ``side`` with respect to ``other``, split by :func:`ects_split` (``side``
+                is arm 2); 1 moves only ``side``.
+            other: The other arm for a coordinated motion, or ``None``.
+
+        Returns:
+            Result with the largest tracking error of the moving arm(s).
+        """
+        v = self.params.speed if speed is None else speed
+        tr = self.tracker
+        start = tr.pos_des[side].copy()
+        delta = np.asarray(pos, dtype=np.float64) - start
+        rot = np.zeros(3) if mat is None else orientation_error(tr.mat_des[side], mat)
+        dist = float(np.linalg.norm(delta))
+        duration = max(dist / v, float(np.linalg.norm(rot)) / 1.0, self.dt)
+        n = max(1, round(duration / self.dt))
+        ramp = min(0.1, duration / 4)
+        twist_rel = np.concatenate([delta, rot]) / (n * self.dt)
+        err = 0.0
+        steps = n + round(ramp / self.dt) + round(0.05 / self.dt)
+        for i in range(steps):
+            t = i * self.dt
+            # trapezoid in time: accelerate over `ramp`, cruise, decelerate (same area)
+            scale = _trapezoid(t, n * self.dt, ramp)
+            tw = twist_rel * scale
+            if other is None:
+                tr.step({side: tw})
+            else:
+                x1, x2 = ects_split(np.zeros(6), tw, alpha)
+                tr.step({other: x1, side: x2})
+                err = max(err, tr.tracking_error(other))
+            err = max(err, tr.tracking_error(side))
+        return MotionResult(True, steps * self.dt, max_tracking_error=err)
+
+    def grasp(self, side: Side, force: float | None = None) -> MotionResult:
+        """Close the gripper of ``side`` with ``force`` N (default ``hold_force``)."""
+        self.tracker.grippers[side].close(self.data, force or self.params.hold_force)
+        res = self.wait(0.3)
+        return MotionResult(self._touching(side), res.duration)
+
+    def release(self, side: Side, width: float = 0.05) -> MotionResult:
+        """Open the gripper of ``side`` to ``width`` metres."""
+        self.tracker.grippers[side].open(self.data, width)
+        res = self.wait(0.3)
+        return MotionResult(not self._touching(side), res.duration)
+
+    def push_translation(
+        self,
+        holder: Side,
+        direction: npt.ArrayLike,
+        distance: float,
+        *,
+        alpha: float = 1.0,
+        feedback: bool = True,
+        timeout: float = 5.0,
+    ) -> MotionResult:
+        """Push the object so the holder's contact slides ``distance`` on it (eq. 12).
+
+        The pusher (other arm) must already touch the object at the push point. The relative
+        twist is ``(m t_hat, 0)`` with ``t_hat`` = ``direction`` and the speed
+        ``m = min(push_speed, push_gain * remaining)``; ``remaining`` is measured from the
+        contact displacement (``feedback``) or from the commanded travel (open loop). The
+        grasp is enlarged (``push_force``) during the push and tightened after.
+
+        Args:
+            holder: Arm holding the object (arm 1 of the ECTS).
+            direction: (3,) push direction (the object's motion), world frame.
+            distance: Desired contact displacement, m (> 0).
+            alpha: ECTS share; 1 moves only the pusher.
+            feedback: Close the loop on the measured contact displacement.
+            timeout: Time budget, s.
+        """
+        u = _unit(direction)
+        if distance <= 0.0:
+            raise InvalidParameterError(f"push distance must be positive, got {distance}")
+        pusher: Side = "left" if holder == "right" else "right"
+        p = self.params
+        c0 = self.tcp_in_object(holder)
+        r0 = self.object_in_gripper(holder)[1]
+        self.tracker.grippers[holder].set_force(p.push_force)
+        travelled, t, err = 0.0, 0.0, 0.0
+        while t < timeout:
+            moved = float(np.linalg.norm(self.tcp_in_object(holder) - c0))
+            remaining = distance - (moved if feedback else travelled)
+            if remaining < 2e-4:
+                break
+            m = min(p.push_speed, p.push_gain * remaining + 1e-3)
+            x1, x2 = ects_split(np.zeros(6), np.concatenate([m * u, np.zeros(3)]), alpha)
+            self.tracker.step({holder: x1, pusher: x2})
+            travelled += m * self.dt
+            t += self.dt
+            err = max(err, self.tracker.tracking_error(pusher))
+        done = t < timeout
+        self.tracker.grippers[holder].set_force(p.hold_force)
+        self.wait(p.settle_time)
+        moved = float(np.linalg.norm(self.tcp_in_object(holder) - c0))
+        return MotionResult(done, t + p.settle_time, moved, self._rotation_about_x(holder, r0), err)
+
+    def push_rotation(
+        self,
+        holder: Side,
+        angle: float,
+        *,
+        alpha: float = 1.0,
+        feedback: bool = True,
+        timeout: float = 6.0,
+        omega_max: float = 0.5,
+    ) -> MotionResult:
+        """Turn the object by ``angle`` about the holder's grasp axis by an arc push (eq. 13).
+
+        The pusher must already touch the object. The relative motion is a rigid rotation of
+        the pusher about the holder's x axis through the holder's TCP (the grasp contact):
+        linear velocity ``w x (p_pusher - p_contact)`` and angular velocity ``w`` (so the
+        pusher's contact on the object does not change), ``|w|`` P-controlled on the remaining
+        angle (measured, or commanded if not ``feedback``).
+
+        Args:
+            holder: Arm holding the object.
+            angle: Desired object rotation about the holder's +x axis, rad (signed).
+            alpha: ECTS share; 1 moves only the pusher.
+            feedback: Close the loop on the measured rotation.
+            timeout: Time budget, s.
+            omega_max: Largest angular speed, rad/s.
+        """
+        pusher: Side = "left" if holder == "right" else "right"
+        p = self.params
+        r0 = self.object_in_gripper(holder)[1]
+        c0 = self.tcp_in_object(holder)
+        centre, hold_mat = self.tracker.tcp_pose(holder)
+        axis = hold_mat[:, 0] * np.sign(angle)
+        self.tracker.grippers[holder].set_force(p.push_force)
+        turned, t, err = 0.0, 0.0, 0.0
+        while t < timeout:
+            done_angle = abs(self._rotation_about_x(holder, r0)) if feedback else turned
+            remaining = abs(angle) - done_angle
+            if remaining < 2e-3:
+                break
+            w = min(omega_max, p.push_gain * remaining + 0.01)
+            lever = self.tracker.pos_des[pusher] - centre
+            rel = np.concatenate([np.cross(w * axis, lever), w * axis])
+            x1, x2 = ects_split(np.zeros(6), rel, alpha)
+            self.tracker.step({holder: x1, pusher: x2})
+            turned += w * self.dt
+            t += self.dt
+            err = max(err, self.tracker.tracking_error(pusher))
+        done = t < timeout
+        self.tracker.grippers[holder].set_force(p.hold_force)
+        self.wait(p.settle_time)
+        moved = float(np.linalg.norm(self.tcp_in_object(holder) - c0))
+        return MotionResult(done, t + p.settle_time, moved, self._rotation_about_x(holder, r0), err)
+
+    def retreat(self, side: Side, direction: npt.ArrayLike, distance: float) -> MotionResult:
+        """Move the TCP of ``side`` by ``distance`` metres along ``direction`` (world)."""
+        target = self.tracker.pos_des[side] + distance * _unit(direction)
+        return self.move_to(side, target)
+
+    # --- helpers -----------------------------------------------------------------------
+    def _rotation_about_x(self, side: Side, r0: FloatArray) -> float:
+        """Object rotation about the TCP x axis of ``side`` since relative rotation ``r0``."""
+        r1 = self.object_in_gripper(side)[1]
+        rel = r1 @ r0.T
+        return float(np.arctan2(rel[2, 1] - rel[1, 2], rel[1, 1] + rel[2, 2]))
+
+    def _touching(self, side: Side) -> bool:
+        forces = self.tracker.grippers[side].contact_forces(self.data, self.object_id)
+        return min(forces) > 0.1
+
+
+def _unit(v: npt.ArrayLike) -> FloatArray:
+    a = np.asarray(v, dtype=np.float64)
+    n = float(np.linalg.norm(a))
+    if a.shape != (3,) or n < 1e-12:
+        raise InvalidParameterError(f"direction must be a non-zero 3-vector, got {v!r}")
+    return a / n
+
+
+def _trapezoid(t: float, duration: float, ramp: float) -> float:
+    """Speed profile scale so that its integral over [0, duration + ramp] equals duration."""
+    if t < ramp:
+        return t / ramp
+    if t < duration:
+        return 1.0
+    if t < duration + ramp:
+        return 1.0 - (t - duration) / ramp
+    return 0.0

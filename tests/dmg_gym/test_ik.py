@@ -1,0 +1,75 @@
+"""Differential IK of the YuMi arms: reaches poses, respects joint and speed limits."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from dmg_gym.robot.ik import ArmIK, IKParams, dls, joint_velocity
+from dmg_gym.robot.kinematics import arm_fk, arm_joints
+from dmg_gym.robot.model import arm_names, load_yumi_model
+
+
+def _arm(model: mujoco.MjModel, side: str) -> ArmIK:
+    names = arm_names(side)  # type: ignore[arg-type]
+    speeds = [j.max_speed for j in arm_joints(side)]  # type: ignore[arg-type]
+    return ArmIK(model, names.tcp_site, names.joints, speeds)
+
+
+@pytest.mark.parametrize("side", ["right", "left"])
+def test_reaches_poses_of_random_reachable_configurations(side: str) -> None:
+    model = load_yumi_model()
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    ik = _arm(model, side)
+    rng = np.random.default_rng(1)
+    home = ik.q(data)
+    for _ in range(5):
+        q_goal = np.clip(home + rng.uniform(-0.4, 0.4, 7), ik.lower, ik.upper)
+        tcp = arm_fk(side, q_goal).tcp  # independent numpy FK gives the target pose
+        res = ik.solve(data, tcp[:3, 3], tcp[:3, :3])
+        assert res.converged, res
+        reached = arm_fk(side, res.q).tcp
+        assert np.linalg.norm(reached[:3, 3] - tcp[:3, 3]) < 1e-4
+        assert np.all(res.q >= ik.lower) and np.all(res.q <= ik.upper)
+
+
+def test_joint_velocity_respects_speed_and_position_limits() -> None:
+    rng = np.random.default_rng(2)
+    jac = rng.normal(size=(6, 7))
+    q = np.zeros(7)
+    lower, upper = -np.ones(7), np.ones(7)
+    speed = np.full(7, 0.5)
+    qdot = joint_velocity(
+        jac,
+        100 * rng.normal(size=6),
+        q,
+        q_home=q,
+        lower=lower,
+        upper=upper,
+        max_speed=speed,
+        dt=0.002,
+    )
+    assert np.max(np.abs(qdot)) <= 0.5 + 1e-12
+    # a joint at its upper limit may not move further up
+    q_at = np.full(7, 1.0)
+    qdot = joint_velocity(
+        jac,
+        jac @ np.ones(7),
+        q_at,
+        q_home=q_at,
+        lower=lower,
+        upper=upper,
+        max_speed=np.full(7, 10.0),
+        dt=0.002,
+        params=IKParams(limit_margin=0.0),
+    )
+    assert np.all(qdot <= 1e-12)
+
+
+def test_dls_is_least_squares_when_undamped() -> None:
+    rng = np.random.default_rng(3)
+    jac = rng.normal(size=(6, 7))
+    rhs = rng.normal(size=6)
+    np.testing.assert_allclose(jac @ dls(jac, rhs, 0.0), rhs, atol=1e-9)
