@@ -1,0 +1,87 @@
+"""DMG build time vs. Table I of the paper, cell by cell; prints one JSON report.
+
+Run: ``python bench/bench_dmg_build.py [--repeats N]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+from pathlib import Path
+from typing import Any
+
+from planners.dmg import build_dmg
+from planners.objects import load_builtin
+from planners.params import DmgParams
+
+TABLE = Path(__file__).resolve().parents[1].parent / "shared/reference/paper_table1.json"
+OBJECTS = {"stairs": "stairs", "two-posts": "two-posts", "mug": "ycb-mug"}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--repeats", type=int, default=7)
+    args = ap.parse_args()
+    if not TABLE.is_file():
+        print(f"error: paper table {TABLE} not found (expected shared/reference/)", file=sys.stderr)
+        return 2
+    table = json.loads(TABLE.read_text())
+    rows = {(r["object"], int(r["area_res"])): r for r in table["rows"]}
+    cells: list[dict[str, Any]] = []
+    for ours, theirs in OBJECTS.items():
+        mesh = load_builtin(ours)
+        for res_mm in (10, 15, 20):
+            for angle_deg in (5, 20):
+                params = DmgParams.from_edge_units(area_res_mm=res_mm, angle_res_deg=angle_deg)
+                build_dmg(mesh, params, ours)  # warm-up
+                runs = [build_dmg(mesh, params, ours) for _ in range(args.repeats)]
+                med = {
+                    k: statistics.median(g.timings_s[k] for g in runs) for k in runs[0].timings_s
+                }
+                g = runs[0]
+                row = rows[(theirs, res_mm)]
+                paper_ref = float(row["refinement"][str(angle_deg)])
+                paper_total = float(row["segmentation"]) + paper_ref
+                cells.append(
+                    {
+                        "object": ours,
+                        "paper_object": theirs,
+                        "area_res_mm": res_mm,
+                        "angle_res_deg": angle_deg,
+                        "ours_s": {k: round(v, 6) for k, v in med.items()},
+                        "paper_s": {
+                            "segmentation": row["segmentation"],
+                            "refinement": paper_ref,
+                            "total": round(paper_total, 6),
+                        },
+                        "speedup_total": round(paper_total / med["total"], 1),
+                        "speedup_segmentation": round(
+                            float(row["segmentation"]) / (med["sampling"] + med["segmentation"]), 1
+                        ),
+                        "speedup_refinement": round(paper_ref / med["refinement"], 1),
+                        "mean_area_diameter_over_r_area": round(
+                            float(g.area_diameters_m.mean()) / params.area_res_m, 3
+                        ),
+                        "areas": g.n_areas,
+                        "nodes": g.n_nodes,
+                        "edges": g.n_edges,
+                        "components": g.n_components,
+                    }
+                )
+    report = {
+        "benchmark": "dmg_build",
+        "repeats": args.repeats,
+        "note": "ours: median wall time (sampling + segmentation + refinement) from the "
+        "trimesh mesh; our 'segmentation' speedup counts sampling + segmentation",
+        "cells": cells,
+        "min_speedup_total": min(c["speedup_total"] for c in cells),
+        "all_cells_at_least_100x": all(c["speedup_total"] >= 100 for c in cells),
+    }
+    print(json.dumps(report, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
