@@ -1,0 +1,1 @@
+"""Gymnasium environments of the dual-arm YuMi: in-hand pushing and DMG primitives."""

@@ -1,0 +1,146 @@
+"""Shared MujocoEnv subclass: the YuMi scene with one object, built with MjSpec in memory."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+from gymnasium.envs.mujoco import MujocoEnv
+from gymnasium.spaces import Space
+
+from dmg_gym.envs.object_cache import EnvObject
+from dmg_gym.robot.model import HOME_KEYFRAME, arm_names, yumi_scene_path
+from dmg_gym.sim.object_body import OBJECT_BODY, ObjectPhysics
+from dmg_gym.sim.scene import scene_spec
+
+FloatArray = npt.NDArray[np.float64]
+
+RENDER_MODES = ["human", "rgb_array", "depth_array"]
+#: MuJoCo warnings that mean the integration diverged.
+_DIVERGENCE_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+)
+
+
+class YumiSceneEnv(MujocoEnv):
+    """The YuMi on its table holding one free object; subclasses define spaces and tasks.
+
+    The model is compiled from ``assets/yumi/scene.xml`` plus the object through
+    ``mujoco.MjSpec`` (:func:`dmg_gym.sim.scene.scene_spec`) in ``_initialize_simulation``,
+    so no XML is written. ``render_fps`` is ``round(1 / dt)`` of this instance.
+
+    Args:
+        obj: The env object (mesh, DMG).
+        physics: Object mass and friction.
+        frame_skip: Physics steps per env step.
+        observation_space: The subclass's observation space.
+        render_mode: One of :data:`RENDER_MODES` or ``None``.
+        width: Render width, pixels.
+        height: Render height, pixels.
+        camera_name: Scene camera used for rendering (``grasp`` or ``overview``).
+    """
+
+    metadata: dict[str, Any] = {"render_modes": RENDER_MODES, "render_fps": 25}  # noqa: RUF012
+
+    def __init__(
+        self,
+        obj: EnvObject,
+        physics: ObjectPhysics,
+        frame_skip: int,
+        observation_space: Space[Any],
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 480,
+        camera_name: str = "grasp",
+    ) -> None:
+        self.env_object = obj
+        self._physics = physics
+        self._frame_skip_init = int(frame_skip)
+        super().__init__(
+            str(yumi_scene_path()),
+            frame_skip,
+            observation_space,
+            render_mode=render_mode,
+            width=width,
+            height=height,
+            camera_name=camera_name,
+        )
+        m = self.model
+        self.object_body = int(m.body(OBJECT_BODY).id)
+        jnt = int(m.body_jntadr[self.object_body])
+        self.object_qpos_adr = int(m.jnt_qposadr[jnt])
+        self.object_dof_adr = int(m.jnt_dofadr[jnt])
+        self.object_geoms = np.flatnonzero(
+            (m.geom_bodyid == self.object_body) & (m.geom_contype != 0)
+        ).astype(np.int64)
+        key = m.key(HOME_KEYFRAME)
+        self.home_qpos = np.array(key.qpos[:18])
+        self.home_ctrl = np.array(key.ctrl)
+        self.arm_qpos_adr = {
+            s: np.array([m.joint(j).qposadr[0] for j in arm_names(s).joints])
+            for s in ("left", "right")
+        }
+        self.finger_qpos_adr = {
+            s: np.array([m.joint(j).qposadr[0] for j in arm_names(s).finger_joints])
+            for s in ("left", "right")
+        }
+        self.gripper_act = {
+            s: int(m.actuator(arm_names(s).gripper_actuator).id) for s in ("left", "right")
+        }
+        self.tcp_site = {s: int(m.site(arm_names(s).tcp_site).id) for s in ("left", "right")}
+        self.opening_tendon = {
+            s: int(m.tendon(arm_names(s).opening_tendon).id) for s in ("left", "right")
+        }
+        self.fingertip_geoms = {
+            s: tuple(int(m.geom(g).id) for g in arm_names(s).fingertip_geoms)
+            for s in ("left", "right")
+        }
+        self.fingertip_radius = float(m.geom_size[self.fingertip_geoms["right"][0], 0])
+
+    def _initialize_simulation(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        spec = scene_spec(self.env_object.sim_source, self._physics)
+        model = spec.compile()
+        model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
+        model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
+        dt = model.opt.timestep * self._frame_skip_init
+        self.metadata = {**type(self).metadata, "render_fps": int(np.round(1.0 / dt))}
+        return model, mujoco.MjData(model)
+
+    def _set_action_space(self) -> Space[Any]:  # the subclass sets its own action space
+        return self.action_space if hasattr(self, "action_space") else None  # type: ignore[return-value]
+
+    def set_home(self) -> None:
+        """Arms and fingers at the ``home`` keyframe, zero velocities, home servo targets."""
+        self.data.qpos[:18] = self.home_qpos
+        self.data.qvel[:] = 0.0
+        self.data.ctrl[:] = self.home_ctrl
+
+    def set_object_pose(self, pos: FloatArray, mat: FloatArray) -> None:
+        """Place the object frame at ``pos`` (3,) m with rotation ``mat`` (3, 3), at rest."""
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, np.ascontiguousarray(mat).reshape(-1))
+        a = self.object_qpos_adr
+        self.data.qpos[a : a + 3] = pos
+        self.data.qpos[a + 3 : a + 7] = quat
+        self.data.qvel[self.object_dof_adr : self.object_dof_adr + 6] = 0.0
+
+    def diverged(self, max_qvel: float = 1e3) -> bool:
+        """Whether the simulation blew up since the last reset.
+
+        True on a MuJoCo divergence warning (bad qacc/qvel/qpos: MuJoCo then auto-resets
+        the data), non-finite state, or a joint speed over ``max_qvel`` (rad/s or m/s).
+        """
+        d = self.data
+        if any(d.warning[w].number > 0 for w in _DIVERGENCE_WARNINGS):
+            return True
+        return not bool(np.isfinite(d.qpos).all() and np.abs(d.qvel).max() < max_qvel)
+
+    def pose_in(
+        self, frame_pos: FloatArray, frame_mat: FloatArray, pos: FloatArray, mat: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """Pose ``(pos, mat)`` (world) expressed in the frame ``(frame_pos, frame_mat)``."""
+        return frame_mat.T @ (pos - frame_pos), frame_mat.T @ mat

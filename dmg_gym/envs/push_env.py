@@ -1,0 +1,416 @@
+"""YumiPush-v0: push an object held by one YuMi gripper with the other to a desired in-hand pose."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+from gymnasium import spaces
+
+from dmg_gym.envs.base import YumiSceneEnv
+from dmg_gym.envs.contacts import HOLD_TIP_PRINCIPAL, HOLD_TIP_SECONDARY, PUSHER, ContactSensor
+from dmg_gym.envs.object_cache import env_object
+from dmg_gym.envs.poses import arm_ik, holding_tcp_pose, other_side, pusher_tcp_pose, solve_tcp
+from dmg_gym.envs.push_geometry import grasp_candidates
+from dmg_gym.envs.push_task import TASKS, PushTask, PushTaskParams, sample_task
+from dmg_gym.envs.randomization import DomainRandomization, ModelRandomizer, noisy_pose
+from dmg_gym.envs.rewards import GOAL_DIM, GoalMetric
+from dmg_gym.envs.twist_control import ArmTwistController
+from dmg_gym.robot.ects import ects_split
+from dmg_gym.robot.kinematics import Side
+from dmg_gym.sim.object_body import ObjectPhysics
+from planners.errors import InvalidParameterError
+from planners.params import DmgParams
+
+FloatArray = npt.NDArray[np.float64]
+
+#: Length of the ``observation`` vector (layout in :class:`YumiPushEnv`).
+OBS_DIM = 30
+_MAX_TRIES = 64
+
+
+class YumiPushEnv(YumiSceneEnv):
+    """Goal-conditioned in-hand pushing with the dual-arm YuMi (MuJoCo, Gymnasium v5 style).
+
+    The holding gripper (``holding_side``) grips the object at a grasp drawn from its DMG;
+    the other gripper, closed, starts ``start_gap_m`` from the push point of the sampled goal
+    (paper Fig. 10). The goal is an in-hand displacement of the principal fingertip contact:
+    a translation in the grasp plane (``task="translation"``) or a rotation about the grasp
+    axis (``"rotation"``), or either (``"mixed"``).
+
+    Action ``Box(-1, 1, (7,), float32)``: ``a[0:3] * max_linear_speed`` (m/s) and
+    ``a[3:6] * max_angular_speed`` (rad/s) are the relative twist ``x_r`` of the pushing TCP
+    with respect to the holding one, in the holding TCP frame ``H``; ECTS with ``alpha``
+    splits it between the arms (1: only the pusher moves); ``a[6]`` maps linearly to the
+    holding grip force in ``grip_force_range`` (N). NaN/inf raises ``ValueError``; the rest
+    is clipped.
+
+    Observation ``Dict``: ``observation`` (30,) float64 in ``H``: object position (0:3, m)
+    and rotation matrix columns x, y (3:9) as seen by the (optionally noisy) camera, pusher
+    TCP position (9:12, m) and rotation columns x, y (12:18), holding opening (18, m), grip
+    force limit / 20 N (19), normal forces on the object of the principal and secondary
+    holding fingertips and of the pusher (20:23, N), previous action (23:30).
+    ``achieved_goal`` / ``desired_goal`` (4,) float64, see :mod:`dmg_gym.envs.rewards`.
+    """
+
+    def __init__(
+        self,
+        object: str = "box",
+        task: str = "translation",
+        holding_side: Side = "right",
+        alpha: float = 1.0,
+        reward_type: str = "dense",
+        frame_skip: int = 20,
+        max_linear_speed: float = 0.05,
+        max_angular_speed: float = 0.5,
+        grip_force_range: tuple[float, float] = (2.0, 20.0),
+        task_params: PushTaskParams | None = None,
+        success_pos_tol_m: float = 0.003,
+        success_rot_tol_deg: float = 3.0,
+        start_gap_m: float = 0.002,
+        settle_steps: int = 100,
+        friction_scale_range: tuple[float, float] | None = None,
+        mass_range_kg: tuple[float, float] | None = None,
+        camera_pos_noise_m: float = 0.0,
+        camera_rot_noise_rad: float = 0.0,
+        object_mass_kg: float = 0.1,
+        dmg_params: DmgParams | None = None,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 480,
+        camera_name: str = "grasp",
+    ) -> None:
+        if task not in TASKS:
+            raise InvalidParameterError(f"task must be one of {TASKS}, got {task!r}")
+        if reward_type not in ("dense", "sparse"):
+            raise InvalidParameterError(
+                f"reward_type must be 'dense' or 'sparse', got {reward_type!r}"
+            )
+        if holding_side not in ("left", "right"):
+            raise InvalidParameterError(
+                f"holding_side must be 'left' or 'right', got {holding_side!r}"
+            )
+        lo, hi = (float(f) for f in grip_force_range)
+        if not 0.0 < lo < hi <= 20.0:
+            raise InvalidParameterError("grip_force_range must be 0 < low < high <= 20 N")
+        if not (max_linear_speed > 0 and max_angular_speed > 0):
+            raise InvalidParameterError("max_linear_speed and max_angular_speed must be positive")
+        self.task = task
+        self.alpha = float(alpha)
+        ects_split(np.zeros(6), np.zeros(6), self.alpha)  # validates alpha
+        self.holding_side: Side = holding_side
+        self.pushing_side: Side = other_side(holding_side)
+        self.task_params = task_params or PushTaskParams()
+        self.metric = GoalMetric(
+            success_pos_tol_m,
+            float(np.radians(success_rot_tol_deg)),
+            sparse=reward_type == "sparse",
+        )
+        self.randomization = DomainRandomization(
+            friction_scale_range, mass_range_kg, camera_pos_noise_m, camera_rot_noise_rad
+        )
+        self.speed_scale = np.array([max_linear_speed] * 3 + [max_angular_speed] * 3)
+        self.force_lo, self.force_span = lo, hi - lo
+        self.start_gap_m = float(start_gap_m)
+        self.settle_steps = int(settle_steps)
+        obj = env_object(object, dmg_params)
+        self.candidates = grasp_candidates(obj, rear_clearance_m=self.task_params.rear_clearance_m)
+        if len(self.candidates.openings_m) == 0:
+            raise InvalidParameterError(
+                f"object {object!r} has no grasp the YuMi gripper can hold for pushing (antipodal, "
+                "opening 10-45 mm, clear of the gripper base); use a smaller object"
+            )
+        self.action_space = spaces.Box(-1.0, 1.0, (7,), dtype=np.float32)
+        box = spaces.Box(-np.inf, np.inf, (OBS_DIM,), dtype=np.float64)
+        goal = spaces.Box(-np.inf, np.inf, (GOAL_DIM,), dtype=np.float64)
+        obs_space = spaces.Dict({"observation": box, "achieved_goal": goal, "desired_goal": goal})
+        super().__init__(
+            obj,
+            ObjectPhysics(mass=object_mass_kg),
+            frame_skip,
+            obs_space,
+            render_mode,
+            width,
+            height,
+            camera_name,
+        )
+        self._setup()
+
+    # ------------------------------------------------------------------ setup
+    def _setup(self) -> None:
+        m, d = self.model, self.data
+        h, p = self.holding_side, self.pushing_side
+        self.hold_ctl = ArmTwistController(m, h)
+        self.push_ctl = ArmTwistController(m, p)
+        self.push_ik = arm_ik(m, p)
+        self.sensor = ContactSensor(m, self.object_geoms, h)
+        tips = np.array([*self.fingertip_geoms["left"], *self.fingertip_geoms["right"]])
+        self.randomizer = ModelRandomizer(
+            m,
+            self.object_body,
+            np.concatenate([self.object_geoms, tips]),
+            np.array([self.gripper_act[h], self.gripper_act[p]]),
+        )
+        mujoco.mj_resetData(m, d)
+        self.set_home()
+        pos, mat = holding_tcp_pose(h)
+        q, ok = solve_tcp(arm_ik(m, h), d, pos, mat)
+        if not ok:
+            raise InvalidParameterError("the holding TCP pose is out of reach of the holding arm")
+        self.q_hold = q
+        d.qpos[self.arm_qpos_adr[h]] = q
+        mujoco.mj_kinematics(m, d)
+        self.hold_pos0 = np.array(d.site_xpos[self.tcp_site[h]])
+        self.hold_mat0 = np.array(d.site_xmat[self.tcp_site[h]]).reshape(3, 3)
+        self.task_sample: PushTask | None = None
+        self._desired = np.zeros(GOAL_DIM)
+        self._last_action = np.zeros(7)
+        self._last_obs: dict[str, FloatArray] | None = None
+        self._c0_in_object = np.zeros(3)
+        self._r_ho0 = np.eye(3)
+        self._achieved_prev = np.zeros(GOAL_DIM)
+        self._dr_sample: dict[str, float] = {}
+        self._unstable = False
+        self._no_grip_steps = 0
+
+    # ------------------------------------------------------------------ reset
+    def reset_model(self) -> dict[str, FloatArray]:  # type: ignore[override]
+        """Sample a grasp and goal from ``np_random``, place arms and object, let the grip settle.
+
+        Everything that carries state is rewritten: model parameters (grip force, sampled
+        friction and mass), qpos/qvel/ctrl (``mj_resetData`` ran before: act, mocap,
+        warm-start and warnings are cleared), the twist controllers' joint targets, the goal
+        reference and the previous action.
+        """
+        m, d, rng = self.model, self.data, self.np_random
+        self._dr_sample = self.randomizer.reset(self.randomization, rng)
+        h, p = self.holding_side, self.pushing_side
+        for _ in range(_MAX_TRIES):
+            task = sample_task(rng, self.env_object, self.candidates, self.task, self.task_params)
+            if task is None:
+                continue
+            if self._place(task):
+                break
+        else:
+            raise RuntimeError("could not sample a feasible push task; widen the task ranges")
+        self.task_sample = task
+        self._desired = task.desired_goal.copy()
+        mujoco.mj_step(m, d, nstep=self.settle_steps)
+        mujoco.mj_forward(m, d)
+        self.hold_ctl.reset(d)
+        self.push_ctl.reset(d)
+        self._set_grip(self._default_grip())
+        hold_mat = d.site_xmat[self.tcp_site[h]].reshape(3, 3)
+        obj_mat = d.xmat[self.object_body].reshape(3, 3)
+        self._c0_in_object = obj_mat.T @ (self._principal_contact() - d.xpos[self.object_body])
+        self._r_ho0 = hold_mat.T @ obj_mat
+        self._last_action[:] = 0.0
+        self._unstable = False
+        self._no_grip_steps = 0
+        del p
+        obs = self._get_obs()
+        self._achieved_prev = obs["achieved_goal"].copy()
+        self._last_obs = {k: v.copy() for k, v in obs.items()}
+        return obs
+
+    def _default_grip(self) -> float:
+        return self.force_lo + 0.5 * self.force_span
+
+    def _place(self, task: PushTask) -> bool:
+        """Put the arms, fingers and object in the start state of ``task``; False if unreachable."""
+        m, d = self.model, self.data
+        h, p = self.holding_side, self.pushing_side
+        self.set_home()
+        d.qpos[self.arm_qpos_adr[h]] = self.q_hold
+        t_og = self.candidates.poses_in_object[task.grasp]
+        r_wo = self.hold_mat0 @ t_og[:3, :3].T
+        p_wo = self.hold_pos0 - r_wo @ t_og[:3, 3]
+        self.set_object_pose(p_wo, r_wo)
+        half = 0.5 * float(self.candidates.openings_m[task.grasp])
+        d.qpos[self.finger_qpos_adr[h]] = half
+        point = p_wo + r_wo @ task.push_point_in_object
+        normal = r_wo @ task.push_normal_in_object
+        pos, mat = pusher_tcp_pose(point, normal, self.hold_mat0[:, 0], self.start_gap_m)
+        q, ok = solve_tcp(self.push_ik, d, pos, mat)
+        if not ok:
+            return False
+        d.qpos[self.arm_qpos_adr[p]] = q
+        d.qpos[self.finger_qpos_adr[p]] = 0.0
+        d.ctrl[self.push_ctl.act_ids] = q
+        d.ctrl[self.hold_ctl.act_ids] = self.q_hold
+        d.ctrl[self.gripper_act[h]] = 0.0
+        d.ctrl[self.gripper_act[p]] = 0.0
+        self._set_grip(self._default_grip())
+        mujoco.mj_forward(m, d)
+        return True
+
+    def _set_grip(self, force: float) -> None:
+        self.model.actuator_forcerange[self.gripper_act[self.holding_side]] = (-force, force)
+
+    # ------------------------------------------------------------------ step
+    def step(  # type: ignore[override]
+        self, action: npt.ArrayLike
+    ) -> tuple[dict[str, FloatArray], float, bool, bool, dict[str, Any]]:
+        """Validate and clip the action, map it through ECTS and IK, step ``frame_skip`` times.
+
+        Raises:
+            ValueError: The action has the wrong shape or contains NaN/inf (the simulation is
+                not touched).
+        """
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (7,):
+            raise ValueError(f"YumiPush-v0 actions have shape (7,), got {np.shape(action)}")
+        if not np.isfinite(a).all():
+            raise ValueError(
+                f"action contains NaN or infinite values: {a.tolist()}; "
+                "pass finite numbers in [-1, 1]"
+            )
+        np.clip(a, -1.0, 1.0, out=a)
+        d = self.data
+        rot = d.site_xmat[self.tcp_site[self.holding_side]].reshape(3, 3)
+        tw = a[:6] * self.speed_scale
+        x_rel = np.concatenate([rot @ tw[:3], rot @ tw[3:]])
+        dt = self.dt
+        if self.alpha == 1.0:
+            self.hold_ctl.hold(d)
+            self.push_ctl.apply(d, x_rel, dt)
+        else:
+            x1, x2 = ects_split(np.zeros(6), x_rel, self.alpha)
+            self.hold_ctl.apply(d, x1, dt)
+            self.push_ctl.apply(d, x2, dt)
+        self._set_grip(self.force_lo + 0.5 * (a[6] + 1.0) * self.force_span)
+        self._last_action[:] = a
+        mujoco.mj_step(self.model, d, nstep=self.frame_skip)
+        return self._finish_step()
+
+    def _finish_step(self) -> tuple[dict[str, FloatArray], float, bool, bool, dict[str, Any]]:
+        unstable = self._unstable or self.diverged()
+        if unstable:
+            self._unstable = True
+            assert self._last_obs is not None
+            obs = {k: v.copy() for k, v in self._last_obs.items()}
+            info = self._info(obs, unstable=True, dropped=False)
+            reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
+            return obs, reward, False, True, info
+        obs = self._get_obs()
+        forces = obs["observation"][20:23]
+        held = forces[0] > 0.0 or forces[1] > 0.0
+        self._no_grip_steps = 0 if held else self._no_grip_steps + 1
+        far = float(np.linalg.norm(obs["observation"][0:3])) > 0.15
+        dropped = self._no_grip_steps >= 3 or far
+        info = self._info(obs, unstable=False, dropped=dropped)
+        reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
+        self._last_obs = obs
+        if self.render_mode == "human":
+            self.render()
+        return {k: v.copy() for k, v in obs.items()}, reward, dropped, False, info
+
+    # ------------------------------------------------------------------ observations
+    def _principal_contact(self) -> FloatArray:
+        """World point where the principal holding fingertip touches the object, m."""
+        d = self.data
+        h = self.holding_side
+        x_axis = d.site_xmat[self.tcp_site[h]].reshape(3, 3)[:, 0]
+        return d.geom_xpos[self.fingertip_geoms[h][0]] + self.fingertip_radius * x_axis
+
+    def _achieved(
+        self, hold_mat: FloatArray, obj_pos: FloatArray, obj_mat: FloatArray
+    ) -> FloatArray:
+        c_o = obj_mat.T @ (self._principal_contact() - obj_pos)
+        out = np.empty(GOAL_DIM)
+        out[:3] = self._r_ho0 @ (c_o - self._c0_in_object)
+        rel = (hold_mat.T @ obj_mat) @ self._r_ho0.T  # object rotation in H since reset
+        out[3] = -np.arctan2(rel[2, 1] - rel[1, 2], rel[1, 1] + rel[2, 2])
+        return out
+
+    def _get_obs(self) -> dict[str, FloatArray]:
+        d = self.data
+        h, p = self.holding_side, self.pushing_side
+        hold_pos = d.site_xpos[self.tcp_site[h]]
+        hold_mat = d.site_xmat[self.tcp_site[h]].reshape(3, 3)
+        obj_pos = d.xpos[self.object_body]
+        obj_mat = d.xmat[self.object_body].reshape(3, 3)
+        push_pos = d.site_xpos[self.tcp_site[p]]
+        push_mat = d.site_xmat[self.tcp_site[p]].reshape(3, 3)
+        o = np.empty(OBS_DIM)
+        seen_pos, seen_mat = obj_pos, obj_mat
+        if self.randomization.camera_noise:
+            seen_pos, seen_mat = noisy_pose(obj_pos, obj_mat, self.randomization, self.np_random)
+        o[0:3] = hold_mat.T @ (seen_pos - hold_pos)
+        o[3:9] = (hold_mat.T @ seen_mat[:, :2]).T.reshape(-1)
+        o[9:12] = hold_mat.T @ (push_pos - hold_pos)
+        o[12:18] = (hold_mat.T @ push_mat[:, :2]).T.reshape(-1)
+        o[18] = d.ten_length[self.opening_tendon[h]]
+        o[19] = self.model.actuator_forcerange[self.gripper_act[h], 1] / 20.0
+        f = self.sensor.forces(d)
+        o[20], o[21], o[22] = f[HOLD_TIP_PRINCIPAL], f[HOLD_TIP_SECONDARY], f[PUSHER]
+        o[23:30] = self._last_action
+        return {
+            "observation": o,
+            "achieved_goal": self._achieved(hold_mat, obj_pos, obj_mat),
+            "desired_goal": self._desired.copy(),
+        }
+
+    def _info(self, obs: dict[str, FloatArray], *, unstable: bool, dropped: bool) -> dict[str, Any]:
+        ach, des = obs["achieved_goal"], obs["desired_goal"]
+        pos_err, rot_err = self.metric.errors(ach, des)
+        slip = float(np.linalg.norm(ach[:3] - self._achieved_prev[:3]))
+        self._achieved_prev = ach.copy()
+        d = self.data
+        h = self.holding_side
+        obj_pos = d.xpos[self.object_body]
+        obj_mat = d.xmat[self.object_body].reshape(3, 3)
+        hold_mat = d.site_xmat[self.tcp_site[h]].reshape(3, 3)
+        tips = [d.geom_xpos[g] for g in self.fingertip_geoms[h]]
+        r = self.fingertip_radius
+        c1 = obj_mat.T @ (tips[0] + r * hold_mat[:, 0] - obj_pos)
+        c2 = obj_mat.T @ (tips[1] - r * hold_mat[:, 0] - obj_pos)
+        success = bool(pos_err < self.metric.pos_tol_m and rot_err < self.metric.rot_tol_rad)
+        return {
+            "is_success": success and not unstable,
+            "reward_distance": -float(pos_err + self.metric.rot_scale_m * rot_err),
+            "reward_success": float(success) - 1.0,
+            "pos_error_m": float(pos_err),
+            "rot_error_rad": float(rot_err),
+            "contact_slip_m": slip,
+            "grasp_contact_in_object": c1,
+            "grasp_secondary_contact_in_object": c2,
+            "grasp_finger_direction_in_object": -(obj_mat.T @ hold_mat[:, 2]),
+            "grip_force_n": float(obs["observation"][19] * 20.0),
+            "task_kind": -1 if self.task_sample is None else self.task_sample.kind,
+            "dropped": dropped,
+            "sim_unstable": unstable,
+            **self._dr_sample,
+        }
+
+    def compute_reward(
+        self, achieved_goal: npt.ArrayLike, desired_goal: npt.ArrayLike, info: Any
+    ) -> Any:
+        """Reward of goal batches (HER relabelling): shape ``(B,)`` for ``(B, 4)`` inputs.
+
+        Dense ``-(pos_error_m + 0.05 m/rad * rot_error_rad)`` or, with
+        ``reward_type="sparse"``, ``0`` on success and ``-1`` otherwise. ``info`` is unused.
+        """
+        return self.metric.reward(achieved_goal, desired_goal)
+
+    def compute_terminated(
+        self, achieved_goal: npt.ArrayLike, desired_goal: npt.ArrayLike, info: Any
+    ) -> Any:
+        """Termination of goal batches: only a drop terminates (from ``info["dropped"]``)."""
+        return (
+            np.asarray(info["dropped"])
+            if isinstance(info, dict)
+            else np.array([i["dropped"] for i in info])
+        )
+
+    def compute_truncated(
+        self, achieved_goal: npt.ArrayLike, desired_goal: npt.ArrayLike, info: Any
+    ) -> Any:
+        """Truncation of goal batches: left to ``TimeLimit`` except for sim divergence."""
+        return (
+            np.asarray(info["sim_unstable"])
+            if isinstance(info, dict)
+            else np.array([i["sim_unstable"] for i in info])
+        )

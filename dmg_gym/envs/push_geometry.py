@@ -1,0 +1,187 @@
+"""Geometry of in-hand pushes: grasp candidates, push points (paper Fig. 10), goal checks.
+
+Frames: ``G`` is the holding gripper's TCP frame of a grasp (planners convention: ``x`` the
+closing axis from the principal to the secondary fingertip, ``z`` the approach direction from
+the gripper base to the fingertips, origin between the fingertips); ``O`` the object frame.
+The grasp plane is the ``yz`` plane of ``G``. Lengths in metres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from dmg_gym.envs.object_cache import EnvObject
+from planners.grasp_map import state_mapped
+from planners.inhand import GraspState
+
+FloatArray = npt.NDArray[np.float64]
+
+#: Distance from the TCP back to the gripper base face (the object must stay in front), m.
+BASE_FACE_BEHIND_TCP_M = 0.0235
+
+
+@dataclass(frozen=True, eq=False)
+class GraspCandidates:
+    """Grasps a holding gripper can take: antipodal DMG pairs at free angle bins.
+
+    Attributes:
+        poses_in_object: (C, 4, 4) gripper poses ``T_O_G``.
+        openings_m: (C,) distance between the two contacts.
+        states: (C, 4) int64 DMG states (pair, node, secondary node, bin).
+    """
+
+    poses_in_object: FloatArray
+    openings_m: FloatArray
+    states: npt.NDArray[np.int64]
+
+
+def grasp_candidates(
+    obj: EnvObject,
+    *,
+    max_opening_m: float = 0.045,
+    min_opening_m: float = 0.01,
+    rear_clearance_m: float = 0.018,
+    bin_stride: int = 1,
+) -> GraspCandidates:
+    """Antipodal grasps whose object stays clear of the gripper base.
+
+    A grasp is kept if its pair is antipodal (:func:`planners.antipodal.antipodal_pairs`),
+    its angle bin is free for both fingers, the opening is in range, and no hull vertex lies
+    more than ``rear_clearance_m`` behind the TCP (``z_G >= -rear_clearance_m``).
+
+    Args:
+        obj: The env object.
+        max_opening_m: Widest opening (the gripper opens 0.05 m).
+        min_opening_m: Narrowest opening.
+        rear_clearance_m: Allowed object depth behind the TCP, below
+            :data:`BASE_FACE_BEHIND_TCP_M`.
+        bin_stride: Keep every ``bin_stride``-th angle bin (fewer, more distinct grasps).
+
+    Returns:
+        The candidates, in DMG order (deterministic).
+    """
+    t = obj.ctx.table
+    poses, openings, states = [], [], []
+    for pair in np.flatnonzero(obj.antipodal).tolist():
+        opening = float(t.opening_m[pair])
+        if not min_opening_m <= opening <= max_opening_m:
+            continue
+        for b in np.flatnonzero(t.joint[pair]).tolist():
+            if b % bin_stride:
+                continue
+            st = GraspState(int(pair), int(t.principal[pair]), int(t.secondary[pair]), int(b))
+            pose = state_mapped(obj.ctx, st).grasp.pose_in_object()
+            v_g = (obj.hull_vertices - pose[:3, 3]) @ pose[:3, :3]
+            if v_g[:, 2].min() < -rear_clearance_m:
+                continue
+            poses.append(pose)
+            openings.append(opening)
+            states.append((st.pair, st.node, st.secondary_node, st.bin))
+    return GraspCandidates(
+        np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4),
+        np.asarray(openings, dtype=np.float64),
+        np.asarray(states, dtype=np.int64).reshape(-1, 4),
+    )
+
+
+def last_exit(
+    obj: EnvObject, origin_in_object: FloatArray, direction_in_object: FloatArray
+) -> tuple[FloatArray, FloatArray] | None:
+    """Farthest point where a ray leaves the object, and the outward normal there.
+
+    Args:
+        obj: The env object.
+        origin_in_object: (3,) ray origin, object frame, m.
+        direction_in_object: (3,) unit direction, object frame.
+
+    Returns:
+        ``(point (3,), normal (3,))`` in the object frame, or ``None`` if the ray never exits.
+    """
+    hits = obj.ctx.rays.cast(origin_in_object[None], direction_in_object[None])
+    idx = np.flatnonzero(hits.exits)
+    if idx.size == 0:
+        return None
+    i = int(idx[-1])
+    return np.array(hits.point[i]), np.array(hits.face_normal[i])
+
+
+def translation_push_point(
+    obj: EnvObject, pose_in_object: FloatArray, t_in_grasp: FloatArray
+) -> tuple[FloatArray, FloatArray] | None:
+    """Push point of a translation (Fig. 10a): the line from the grasp centre along ``t``.
+
+    The pusher pushes the object along ``-t`` so that the fingertips slide by ``+t`` on it.
+
+    Returns:
+        ``(point, outward normal)`` in the object frame, or ``None``.
+    """
+    d = pose_in_object[:3, :3] @ (t_in_grasp / np.linalg.norm(t_in_grasp))
+    return last_exit(obj, pose_in_object[:3, 3], d)
+
+
+def rotation_push_point(
+    obj: EnvObject, pose_in_object: FloatArray, gamma_rad: float, offset_m: float
+) -> tuple[FloatArray, FloatArray] | None:
+    """Push point of a rotation: on the face toward the pusher (``+z_G``), off the grasp line.
+
+    The line parallel to the approach axis ``z_G``, moved by ``sign(gamma) offset_m`` along
+    ``y_G`` (the variant of Fig. 10b used here: the pusher stays on its own side of the
+    object), meets the surface at the push point; pushing there along ``-z_G`` turns the
+    object by ``-gamma`` about ``x_G`` (the finger turns by ``+gamma`` on the object).
+
+    Returns:
+        ``(point, outward normal)`` in the object frame, or ``None``.
+    """
+    r = pose_in_object[:3, :3]
+    origin = pose_in_object[:3, 3] + r[:, 1] * (np.sign(gamma_rad) * offset_m)
+    return last_exit(obj, origin, r[:, 2])
+
+
+def rear_clear_after(
+    obj: EnvObject,
+    pose_in_object: FloatArray,
+    t_in_grasp: FloatArray,
+    gamma_rad: float,
+    clearance_m: float,
+) -> bool:
+    """Whether the object stays ``clearance_m`` in front of the base after the in-hand motion.
+
+    The object moves by ``-t`` in ``G`` and turns by ``-gamma`` about the principal contact's
+    ``x_G`` axis (approximated by the TCP axis).
+    """
+    v = (obj.hull_vertices - pose_in_object[:3, 3]) @ pose_in_object[:3, :3]
+    c, s = np.cos(-gamma_rad), np.sin(-gamma_rad)
+    z = s * v[:, 1] + c * v[:, 2]
+    return bool((z - t_in_grasp[2]).min() >= -clearance_m)
+
+
+def contact_stays_on_face(
+    obj: EnvObject,
+    pose_in_object: FloatArray,
+    t_in_grasp: FloatArray,
+    opening_m: float,
+    margin_m: float = 0.004,
+) -> bool:
+    """Whether the grasp translated by ``t`` still closes on the same faces, ``margin_m`` inside.
+
+    Closing rays along ``x_G`` through the moved TCP and four points ``margin_m`` around it
+    in the grasp plane must meet the object with the original opening ``opening_m`` (within
+    1 mm).
+    """
+    r, o = pose_in_object[:3, :3], pose_in_object[:3, 3]
+    offsets = np.array([[0, 0], [margin_m, 0], [-margin_m, 0], [0, margin_m], [0, -margin_m]])
+    centres = o + r @ np.array([0.0, t_in_grasp[1], t_in_grasp[2]])
+    pts = centres + offsets[:, :1] * r[:, 1] + offsets[:, 1:] * r[:, 2]
+    reach = 0.2
+    hits = obj.ctx.rays.cast(pts - reach * r[:, 0], np.repeat(r[:, :1].T, len(pts), axis=0))
+    for i in range(len(pts)):
+        sel = np.flatnonzero(hits.ray == i)
+        if sel.size < 2:
+            return False
+        width = float(hits.distance[sel[-1]] - hits.distance[sel[0]])
+        if abs(width - opening_m) > 0.001:
+            return False
+    return True

@@ -1,0 +1,99 @@
+"""Per-env-step differential IK of one arm: a TCP twist to joint-servo targets, no allocations."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from dmg_gym.robot.kinematics import Side, arm_joints
+from dmg_gym.robot.model import arm_names
+
+FloatArray = npt.NDArray[np.float64]
+
+
+class ArmTwistController:
+    """Joint targets of one arm's position servos that realise a commanded TCP twist.
+
+    One call of :meth:`apply` per env step: the TCP Jacobian is computed once (``mj_jacSite``
+    into preallocated buffers), the joint velocity comes from one damped-least-squares solve
+    with a nullspace pull toward the reset configuration, it is scaled to the joint speed
+    limits, and the servo targets integrate it over the env step. The targets never lead the
+    measured joints by more than ``max_lead`` (anti-windup while pushing against contacts).
+
+    State: the joint targets :attr:`q_cmd` (rad) and the nullspace target; both are set by
+    :meth:`reset` from the current joints, so a reset restores everything.
+
+    Args:
+        model: Compiled scene.
+        side: ``"left"`` or ``"right"``.
+        damping: DLS damping (m, rad).
+        rot_weight: Weight of the angular rows against the linear ones, m/rad.
+        nullspace_gain: Gain of the pull toward the reset configuration, 1/s.
+        max_lead: Largest target-minus-measured joint gap, rad.
+        limit_margin: Targets are kept this far inside the joint ranges, rad.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        side: Side,
+        *,
+        damping: float = 0.02,
+        rot_weight: float = 0.2,
+        nullspace_gain: float = 0.5,
+        max_lead: float = 0.05,
+        limit_margin: float = 0.02,
+    ) -> None:
+        names = arm_names(side)
+        self.model = model
+        self.side = side
+        self.site_id = int(model.site(names.tcp_site).id)
+        jids = [int(model.joint(j).id) for j in names.joints]
+        self.qpos_adr = np.array([model.jnt_qposadr[j] for j in jids], dtype=np.int64)
+        self.dof_adr = np.array([model.jnt_dofadr[j] for j in jids], dtype=np.int64)
+        self.act_ids = np.array([model.actuator(a).id for a in names.actuators], dtype=np.int64)
+        rng = model.jnt_range[jids]
+        self.lower = rng[:, 0] + limit_margin
+        self.upper = rng[:, 1] - limit_margin
+        self.inv_speed = 1.0 / np.array([j.max_speed for j in arm_joints(side)])
+        self.weights = np.array([1.0, 1.0, 1.0, rot_weight, rot_weight, rot_weight])
+        self.damp_eye = (damping**2) * np.eye(6)
+        self.nullspace_gain = nullspace_gain
+        self.max_lead = max_lead
+        self._jac = np.zeros((6, model.nv))
+        self.q_cmd = np.zeros(7)
+        self.q_home = np.zeros(7)
+
+    def reset(self, data: mujoco.MjData) -> None:
+        """Take the current joints as servo targets and nullspace target; writes ``ctrl``."""
+        self.q_cmd[:] = data.qpos[self.qpos_adr]
+        self.q_home[:] = self.q_cmd
+        data.ctrl[self.act_ids] = self.q_cmd
+
+    def apply(self, data: mujoco.MjData, twist: FloatArray, dt: float) -> None:
+        """Integrate the joint targets for a TCP twist held during ``dt`` and write ``ctrl``.
+
+        Args:
+            data: State whose kinematics are current (after ``mj_step``/``mj_forward``).
+            twist: (6,) TCP twist (v m/s, w rad/s), world frame.
+            dt: Env step duration, s.
+        """
+        mujoco.mj_jacSite(self.model, data, self._jac[:3], self._jac[3:], self.site_id)
+        jac = self._jac[:, self.dof_adr] * self.weights[:, None]
+        q = data.qpos[self.qpos_adr]
+        z = self.nullspace_gain * (self.q_home - q)
+        # qdot = J^+ x + (I - J^+ J) z  =  z + J^T (J J^T + l^2 I)^-1 (x - J z)
+        rhs = twist * self.weights - jac @ z
+        qdot = z + jac.T @ np.linalg.solve(jac @ jac.T + self.damp_eye, rhs)
+        ratio = float(np.max(np.abs(qdot) * self.inv_speed))
+        if ratio > 1.0:
+            qdot /= ratio
+        q_new = self.q_cmd + qdot * dt
+        np.clip(q_new, q - self.max_lead, q + self.max_lead, out=q_new)
+        np.clip(q_new, self.lower, self.upper, out=self.q_cmd)
+        data.ctrl[self.act_ids] = self.q_cmd
+
+    def hold(self, data: mujoco.MjData) -> None:
+        """Keep the current targets (zero twist, no IK needed); writes ``ctrl``."""
+        data.ctrl[self.act_ids] = self.q_cmd
