@@ -7,13 +7,15 @@ in-plane direction ``d(phi) = cos(phi) u + sin(phi) v``, where ``(u, v)`` is the
 of :func:`tangent_basis` (the component frame's y and z axes projected onto the area's
 tangent plane). Angle bin ``k`` is ``phi = k * angle_res_rad``.
 
-Collision: some surface sample at distance ``< R = r - tol`` from the axis segment
-(``tol = collision_tolerance_m``). Since the samples lie on the surface, nothing farther than
-``R`` from the axis is ever a collision. With samples of covering radius ``rho`` (every point
-of the surface within ``rho`` of a sample; here the collision samples are the segmentation
-samples refined ``m`` times, ``rho = covering_radius_m / m <= collision_spacing``), any
-surface that comes closer than ``R - rho`` to the axis, i.e. intrudes deeper than
-``tol + rho`` into the finger, is always detected.
+Collision: some surface point at distance ``< R = r - tol`` from the axis segment
+(``tol = collision_tolerance_m``), tested on sub-triangle centroids of the sampling. Since
+the tested points lie on the surface, nothing farther than ``R`` from the axis is ever a
+collision. Every sub-triangle that could reach a still-free angle is refined (4 children,
+half the cover) until its cover (centroid-to-vertex distance) is at most
+``rho = r * COLLISION_SPACING_PER_RADIUS`` (1 mm for r = 3 mm); so any sampled surface that
+comes closer than ``R - rho`` to the axis, i.e. intrudes deeper than ``tol + rho`` (1.5 mm)
+into the finger, is always detected. (Triangles too small to get a sample at all, see
+:func:`planners.sampling.sample_surface`, are not tested.)
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from planners.params import DmgParams
-from planners.sampling import SurfaceSamples
+from planners.sampling import SurfaceSamples, centroid_pattern
 
 #: Target spacing of the collision samples as a fraction of the finger radius.
 COLLISION_SPACING_PER_RADIUS = 1.0 / 3.0
@@ -75,7 +77,6 @@ def free_angle_masks(
     samples: SurfaceSamples,
     groups: tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]],
     params: DmgParams,
-    subdiv: int | None = None,
 ) -> npt.NDArray[np.bool_]:
     """Free finger angles at every contact (Algorithm 4, exact for the samples).
 
@@ -84,9 +85,11 @@ def free_angle_masks(
     ``(tol, 2r - tol)`` or it is beyond ``l + R`` of the tip centre. A point can only be within
     ``R = r - tol`` of an axis lying at height ``r`` if its height ``t`` satisfies
     ``|t - r| < R``, i.e. ``tol < t < 2r - tol``, and within ``l + R`` of ``c``; so skipped
-    points never collide. Narrow phase: each remaining sample (refined ``subdiv`` times)
-    blocks the bins within an analytic half-width of its azimuth (see
-    :func:`_blocked_half_width`), marked with the 0/360 wrap-around.
+    points never collide. Narrow phase: each remaining sample (a point on the surface) blocks
+    the bins within an analytic half-width of its azimuth (:func:`_blocked_half_width`),
+    marked with the 0/360 wrap-around; a sample whose sub-triangle could still block a free
+    bin is replaced by its 4 half-size children (adaptive refinement) until its cover is at
+    most ``r * COLLISION_SPACING_PER_RADIUS``.
 
     Args:
         contacts: (A, 3) contact points ``p``, metres.
@@ -95,8 +98,6 @@ def free_angle_masks(
         samples: The surface samples (the object).
         groups: ``(order, ptr)``: group ``b`` owns samples ``order[ptr[b]:ptr[b+1]]``.
         params: Finger length/radius, tolerance, angle resolution.
-        subdiv: Collision refinement ``m`` of every sample; by default each sample is
-            refined ``ceil(cover / (r * COLLISION_SPACING_PER_RADIUS))`` times.
 
     Returns:
         (A, K) bool, True where the finger is free.
@@ -156,43 +157,66 @@ def free_angle_masks(
     pa = np.repeat(ca, sizes)
     first = np.repeat(starts[cb] - np.cumsum(sizes) + sizes, sizes)
     pos = first + np.arange(len(pa))
-    rel = gpts[pos] - tips[pa]
-    rho = gcov[pos]
-    wn = (rel * normals[pa]).sum(1)  # height above the axis plane
-    rho_h = rho * np.sqrt(np.maximum(1.0 - (gsn[pos] * normals[pa]).sum(1) ** 2, 0.0))
-    keep = (np.abs(wn) < big_r + rho_h) & ((rel**2).sum(1) < (length + big_r + rho) ** 2)
-    pa, pos, rel, rho, wn, rho_h = pa[keep], pos[keep], rel[keep], rho[keep], wn[keep], rho_h[keep]
+    rel = np.take(gpts, pos, axis=0) - np.take(tips, pa, axis=0)
+    na = np.take(normals, pa, axis=0)
+    rho = np.take(gcov, pos)
+    wn = _rowdot(rel, na)  # height above the axis plane
+    sin_t = np.sqrt(np.maximum(1.0 - _rowdot(np.take(gsn, pos, axis=0), na) ** 2, 0.0))
+    keep = (np.abs(wn) < big_r + rho * sin_t) & (_rowdot(rel, rel) < (length + big_r + rho) ** 2)
+    idx = np.flatnonzero(keep)
+    pa, rel, rho, wn, sin_t = pa[idx], rel[idx], rho[idx], wn[idx], sin_t[idx]
+    ps = np.take(order, pos[idx])
     res = 2.0 * math.pi / k_bins
-    ua, va = (rel * u[pa]).sum(1), (rel * v[pa]).sum(1)
-    # pass 1: the parents themselves, exactly
-    _mark(free, *_intervals(pa, ua, va, big_r**2 - wn**2, length, res, k_bins))
-    # pass 2: a child blocking phi has height |wn_c| >= |wn| - rho_h and in-plane distance
-    # to the axis >= the parent's minus rho; so it blocks only inside the parent's interval
-    # for the in-plane radius sqrt(R^2 - (|wn| - rho_h)_+^2) + rho. Refine only parents
-    # whose such interval still has a free bin.
-    low = np.maximum(np.abs(wn) - rho_h, 0.0)
-    r_in = np.sqrt(np.maximum(big_r**2 - low**2, 0.0)) + rho
-    ia, lo_m, span = _intervals(pa, ua, va, r_in**2, length, res, k_bins)
-    sel = np.flatnonzero(span > 0)
-    sel = sel[_has_free(free, ia[sel], lo_m[sel], span[sel])]
-    if len(sel) == 0:
-        return free
-    pa, ps, rho = pa[sel], order[pos[sel]], rho[sel]
-    # pass 3: children of those parents, m = ceil(cover / target) times refined
-    msub = np.maximum(np.ceil(rho / target - 1e-9), 1).astype(np.int64)
-    if subdiv is not None:
-        msub[:] = subdiv
-    for mval in np.unique(msub):
-        pick = msub == mval
-        pts = samples.refine(int(mval), ps[pick])
-        ca_ = np.repeat(pa[pick], int(mval) ** 2)
-        rel = pts - tips[ca_]
-        wn = (rel * normals[ca_]).sum(1)
-        ok = np.abs(wn) < big_r
-        ca_, rel, wn = ca_[ok], rel[ok], wn[ok]
-        ua, va = (rel * u[ca_]).sum(1), (rel * v[ca_]).sum(1)
-        _mark(free, *_intervals(ca_, ua, va, big_r**2 - wn**2, length, res, k_bins))
+    # everything below in each contact's local frame (u, v, n) about its tip centre
+    ua, va, na = np.take(u, pa, axis=0), np.take(v, pa, axis=0), np.take(normals, pa, axis=0)
+    tri = samples.sub_triangle[ps]
+    scale = samples.sub_scale[ps][:, None]
+    e1 = np.take(samples.tri_edge1, tri, axis=0) * scale
+    e2 = np.take(samples.tri_edge2, tri, axis=0) * scale
+    loc = np.stack([_rowdot(rel, ua), _rowdot(rel, va), wn], axis=1)  # (M, 3)
+    e1 = np.stack([_rowdot(e1, ua), _rowdot(e1, va), _rowdot(e1, na)], axis=1)
+    e2 = np.stack([_rowdot(e2, ua), _rowdot(e2, va), _rowdot(e2, na)], axis=1)
+    uv, up = centroid_pattern(2)
+    sign = np.where(up, 0.5, -0.5)[None, :, None]
+    big_r2 = big_r**2
+    while True:
+        wn = loc[:, 2]
+        # these points lie on the surface: exact collisions
+        _mark(free, *_intervals(pa, loc[:, 0], loc[:, 1], big_r2 - wn**2, length, res, k_bins))
+        # A point of this one's sub-triangle (within rho, in a plane at angle t to the
+        # tangent plane) has height >= |wn| - rho sin t and in-plane distance to the axis
+        # >= this one's minus rho: it can only block inside the interval for the in-plane
+        # radius sqrt(R^2 - (|wn| - rho sin t)_+^2) + rho. Refine (4 children, half the
+        # cover) while that interval still has a free bin and rho > target.
+        low = np.maximum(np.abs(wn) - rho * sin_t, 0.0)
+        cnd = np.flatnonzero((rho > target) & (low < big_r))
+        if len(cnd) == 0:
+            break
+        r_in = np.sqrt(big_r2 - low[cnd] ** 2) + rho[cnd]
+        ia, lo_m, span = _intervals(cnd, loc[cnd, 0], loc[cnd, 1], r_in**2, length, res, k_bins)
+        sel = ia[_has_free(free, pa[ia], lo_m, span)]
+        if len(sel) == 0:
+            break
+        e1s, e2s = e1[sel], e2[sel]
+        origin = loc[sel] - (e1s + e2s) / 3.0
+        loc = (
+            origin[:, None, :]
+            + uv[None, :, 0, None] * e1s[:, None, :]
+            + uv[None, :, 1, None] * e2s[:, None, :]
+        ).reshape(-1, 3)
+        e1 = (e1s[:, None, :] * sign).reshape(-1, 3)
+        e2 = (e2s[:, None, :] * sign).reshape(-1, 3)
+        pa, rho, sin_t = np.repeat(pa[sel], 4), np.repeat(rho[sel] / 2, 4), np.repeat(sin_t[sel], 4)
+        near = np.abs(loc[:, 2]) < big_r + rho * sin_t
+        if not near.all():
+            k = np.flatnonzero(near)
+            pa, rho, sin_t, loc, e1, e2 = pa[k], rho[k], sin_t[k], loc[k], e1[k], e2[k]
     return free
+
+
+def _rowdot(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """Row-wise dot products of (M, 3) arrays."""
+    return np.einsum("ij,ij->i", a, b)
 
 
 def _intervals(

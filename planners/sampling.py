@@ -17,7 +17,7 @@ MAX_SAMPLES = 3_000_000
 
 #: Default sample spacing is ``area_res_m / SAMPLES_PER_AREA_RES`` (about that many squared
 #: samples per surface area), so the work per area is the same at every resolution.
-SAMPLES_PER_AREA_RES = 6.0
+SAMPLES_PER_AREA_RES = 5
 
 #: Triangles with less area than this (m^2) are degenerate and not sampled.
 _MIN_TRIANGLE_AREA_M2 = 1e-14
@@ -95,7 +95,7 @@ class SurfaceSamples:
         idx = np.arange(self.n_samples) if which is None else np.asarray(which)
         if subdiv == 1:
             return self.points[idx]
-        uv, _ = _centroid_pattern(subdiv)  # (m^2, 2) in units of the parent sub-triangle
+        uv, _ = centroid_pattern(subdiv)  # (m^2, 2) in units of the parent sub-triangle
         t = self.sub_triangle[idx]
         s = self.sub_scale[idx, None]
         e1 = self.tri_edge1[t] * s
@@ -227,7 +227,7 @@ def sample_surface(mesh: trimesh.Trimesh, spacing_m: float) -> SurfaceSamples:
         if n[g[0]] == 0:
             continue
         m = int(n[g[0]])
-        uv, up = _centroid_pattern(m)  # (m^2, 2), (m^2,)
+        uv, up = centroid_pattern(m)  # (m^2, 2), (m^2,)
         p = (
             tri[g, 0][:, None, :]
             + uv[None, :, 0, None] * e1[g][:, None, :]
@@ -329,7 +329,7 @@ def _roll(tri: npt.NDArray[np.float64], first: npt.NDArray[np.int64]) -> npt.NDA
     return tri[rows, (first[:, None] + np.arange(3)[None, :]) % 3]
 
 
-def _centroid_pattern(m: int) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
+def centroid_pattern(m: int) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
     """Sub-triangle centroids of the unit triangle cut ``m`` times per edge.
 
     Returns:

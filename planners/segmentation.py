@@ -74,7 +74,7 @@ def segment_surface(
     iterations: int = 5,
     spatial_importance: float = 1.0,
     normal_importance: float = 1.0,
-    neighbours: int = 8,
+    neighbours: int = 6,
 ) -> Segmentation:
     """Cluster surface samples into areas of about ``area_res_m`` (supervoxel style).
 
@@ -98,66 +98,90 @@ def segment_surface(
         The areas, numbered in seed order (deterministic).
     """
     pts, nrm, w = samples.points, samples.normals, samples.weights
+    n = len(pts)
     r = float(area_res_m)
     origin = pts.min(axis=0) - 1e-6 * r
-    cell = np.floor((pts - origin) / r).astype(np.int64)
-    dims = cell.max(axis=0) + 1
-    key = ((cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]) * 6 + normal_class(nrm)
-    d2 = ((pts - (origin + (cell + 0.5) * r)) ** 2).sum(axis=1)
-    srt = np.lexsort((d2, key))
-    ks = key[srt]
+    frac = (pts - origin) / r
+    cell = np.floor(frac).astype(np.int64)
+    dims = cell.max(axis=0) + 3  # room for the -1 .. max+1 cells of the candidate blocks
+
+    def lin(c: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
+        return np.asarray(((c[..., 0] + 1) * dims[1] + (c[..., 1] + 1)) * dims[2] + c[..., 2] + 1)
+
+    ckey = lin(cell)
+    cls = normal_class(nrm)
+    d2 = ((frac - (cell + 0.5)) ** 2).sum(axis=1)
+    srt = np.lexsort((d2, ckey * 6 + cls))
+    ks = (ckey * 6 + cls)[srt]
     seeds = srt[np.flatnonzero(np.concatenate([[True], ks[1:] != ks[:-1]]))]
-    g = pts[seeds].copy()
-    m = nrm[seeds].copy()
+    n_seeds = len(seeds)
+    seed_ckey = ckey[seeds]  # sorted
+    # candidates of a sample: the seeds of the 2 x 2 x 2 cells whose centres surround it
+    block = np.floor(frac - 0.5).astype(np.int64)
+    bkey = lin(block)
+    ub, first, inv = np.unique(bkey, return_index=True, return_inverse=True)
+    corners = block[first][:, None, :] + _OCTANT[None, :, :]  # (B, 8, 3)
+    keys = lin(corners)
+    lo = np.searchsorted(seed_ckey, keys, side="left").ravel()
+    cnt = np.searchsorted(seed_ckey, keys, side="right").ravel() - lo
+    per_block = cnt.reshape(-1, 8).sum(axis=1)
+    width = max(int(per_block.max()), 1)
+    total = int(cnt.sum())
+    rep = np.repeat(np.arange(len(cnt)), cnt)
+    within = np.arange(total) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    bid = rep // 8
+    slot = np.arange(total) - np.repeat(np.cumsum(per_block) - per_block, per_block)
+    cand_b = np.full((len(ub), width), n_seeds, dtype=np.int64)  # n_seeds: padding
+    cand_b[bid, slot] = lo[rep] + within
+    cand = cand_b[inv.ravel()]  # (N, width)
+    # keep each sample's `neighbours` best seeds by the initial cost; seeds facing away
+    # (normals over 90 deg apart: the other side of a thin wall) only as a last resort
+    safe = np.minimum(cand, n_seeds - 1)
+    dd = pts[:, None, :] - np.take(pts[seeds], safe, axis=0)
+    dot0 = np.einsum("nj,ncj->nc", nrm, np.take(nrm[seeds], safe, axis=0))
+    static = np.where(dot0 <= 0.0, 100.0, 0.0)
+    static[cand == n_seeds] = 1e30
+    if width > neighbours:
+        cost0 = np.einsum("ncj,ncj->nc", dd, dd) / r**2 - 2.0 * dot0 + static
+        best = np.argpartition(cost0, neighbours - 1, axis=1)[:, :neighbours]
+        cand = np.take_along_axis(cand, best, axis=1)
+        static = np.take_along_axis(static, best, axis=1)
+    # seed state (rows: seeds, then the padding seed): centroid and unit mean normal
+    seed_v = np.zeros((n_seeds + 1, 6))
+    seed_v[:n_seeds, :3], seed_v[:n_seeds, 3:] = pts[seeds], nrm[seeds]
+    penalty = np.zeros(n_seeds + 1)
     expected = (r / samples.spacing_m) ** 2
     min_count = max(1, int(0.1 * expected))
-    label = np.zeros(len(pts), dtype=np.int64)
+    ws = spatial_importance / r**2
+    # cost - w_s |p|^2/r^2 - 2 w_n = q . (g, m) + w_s |g|^2 / r^2 (expanded squares)
+    q = np.concatenate([-2.0 * ws * pts, -2.0 * normal_importance * nrm], axis=1)
+    wv = np.concatenate([pts, nrm, np.ones((n, 1))], axis=1) * w[:, None]
+    label = seeds[:0]
     for it in range(iterations + 1):
-        label = _assign(pts, nrm, g, m, r, spatial_importance, normal_importance, neighbours)
-        g, m, label = _update(pts, nrm, w, label, len(g), 1 if it == iterations else min_count)
-    return _finish(samples, label, g, m)
+        g = seed_v[:, :3]
+        c0 = ws * np.einsum("ij,ij->i", g, g) + penalty
+        cost = np.einsum("nj,ncj->nc", q, np.take(seed_v, cand, axis=0))
+        cost += np.take(c0, cand)
+        cost += static
+        label = np.take_along_axis(cand, cost.argmin(axis=1)[:, None], axis=1)[:, 0]
+        sums = group_sums(label, wv, n_seeds + 1)
+        live = sums[:, 6] > 0
+        seed_v[live, :3] = sums[live, :3] / sums[live, 6:7]
+        mm = sums[live, 3:6]
+        seed_v[live, 3:] = mm / np.maximum(np.sqrt(np.einsum("ij,ij->i", mm, mm)), 1e-300)[:, None]
+        # seeds with too few samples stop attracting (they revive only as a last resort)
+        if it < iterations:
+            counts = np.bincount(label, minlength=n_seeds + 1)
+            penalty[:n_seeds] = np.where(counts[:n_seeds] < min_count, 1e6, 0.0)
+    g, m = seed_v[:, :3], seed_v[:, 3:]
+    counts = np.bincount(label, minlength=n_seeds + 1)[:n_seeds]
+    keep = np.flatnonzero(counts > 0)
+    new_id = np.full(n_seeds + 1, -1, dtype=np.int64)
+    new_id[keep] = np.arange(len(keep))
+    return _finish(samples, new_id[label], g[keep], m[keep])
 
 
-def _assign(
-    pts: npt.NDArray[np.float64],
-    nrm: npt.NDArray[np.float64],
-    g: npt.NDArray[np.float64],
-    m: npt.NDArray[np.float64],
-    r: float,
-    ws: float,
-    wn: float,
-    k: int,
-) -> npt.NDArray[np.int64]:
-    k = min(k, len(g))
-    dist, idx = cKDTree(g).query(pts, k=k)
-    if k == 1:
-        return np.asarray(idx, dtype=np.int64)
-    dot = np.einsum("nj,nkj->nk", nrm, m[idx])
-    cost = ws * (dist / r) ** 2 + wn * (2.0 - 2.0 * dot) + np.where(dot <= 0.0, 100.0, 0.0)
-    best = cost.argmin(axis=1)
-    return np.asarray(idx[np.arange(len(pts)), best], dtype=np.int64)
-
-
-def _update(
-    pts: npt.NDArray[np.float64],
-    nrm: npt.NDArray[np.float64],
-    w: npt.NDArray[np.float64],
-    label: npt.NDArray[np.int64],
-    n_seeds: int,
-    min_count: int,
-) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.int64]]:
-    """Centroids and mean normals of the clusters; drops clusters under ``min_count``."""
-    counts = np.bincount(label, minlength=n_seeds)
-    keep = counts >= min_count
-    if not keep.any():
-        keep = counts == counts.max()
-    wsum = np.bincount(label, weights=w, minlength=n_seeds)
-    g = group_sums(label, pts * w[:, None], n_seeds)[keep] / wsum[keep, None]
-    m = group_sums(label, nrm * w[:, None], n_seeds)[keep]
-    mn = np.linalg.norm(m, axis=1)
-    m = m / np.where(mn > 0, mn, 1.0)[:, None]
-    new_id = np.cumsum(keep) - 1
-    return g, m, np.where(keep[label], new_id[label], -1)
+_OCTANT = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], dtype=np.int64)
 
 
 def _finish(
