@@ -1,0 +1,259 @@
+"""YumiInHand-v0: one DMG primitive per step (translation, rotation, regrasp) toward a grasp."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+from gymnasium import spaces
+
+from dmg_gym.envs.base import YumiSceneEnv
+from dmg_gym.envs.contacts import HOLD_TIP_PRINCIPAL, HOLD_TIP_SECONDARY, ContactSensor
+from dmg_gym.envs.inhand_goals import (
+    FAMILIES,
+    GRASP_GOAL_DIM,
+    candidate_vector,
+    grasp_vector,
+    sample_start_goal,
+)
+from dmg_gym.envs.inhand_primitives import PrimitiveExecutor
+from dmg_gym.envs.object_cache import env_object
+from dmg_gym.envs.poses import arm_ik, holding_tcp_pose, other_side, solve_tcp
+from dmg_gym.envs.push_geometry import grasp_candidates
+from dmg_gym.envs.randomization import DomainRandomization, ModelRandomizer
+from dmg_gym.robot.kinematics import Side
+from dmg_gym.robot.motions import DualArmController
+from dmg_gym.sim.object_body import ObjectPhysics
+from planners.errors import InvalidParameterError
+from planners.grasp_map import InfeasibleGrasp, map_grasp
+from planners.params import DmgParams
+
+FloatArray = npt.NDArray[np.float64]
+OBS_DIM = 17
+TRANSLATE, ROTATE, REGRASP = 0, 1, 2
+
+
+class YumiInHandEnv(YumiSceneEnv):
+    """Primitive-level grasp reconfiguration of an object held by the first gripper.
+
+    Action ``Dict``: ``type`` ``Discrete(3)`` (0 translation, 1 rotation, 2 regrasp);
+    ``translation_m`` ``Box(-1, 1, (3,))`` contact translation in the holding TCP frame, m
+    (its grasp-plane part ``y, z`` is executed, at most 0.05 m long); ``rotation_rad``
+    ``Box(-1, 1, (1,))`` finger rotation about the grasp axis, rad (larger turns take
+    several primitives); ``regrasp`` ``Box(-1, 1, (12,))``: second
+    gripper grasp (principal contact (3) m, finger direction (3)) then the first gripper's
+    regrasp (contact (3), direction (3)), object frame. Only the field of ``type`` is used.
+
+    Observation ``Dict``: ``observation`` (17,) float64: object position (3, m) and rotation
+    columns x, y (6) in the holding TCP frame, holding side one-hot (left, right) (2),
+    openings of the left and right grippers (2, m), normal forces of the holding principal,
+    holding secondary, other principal and other secondary fingertips on the object (4, N);
+    ``achieved_goal`` / ``desired_goal`` (8,): principal contact (3, m), secondary contact
+    (3, m), finger angle ``(sin, cos)`` in the DMG component frame of the contact.
+    Success: principal contact within 5 mm and angle within 10 deg, object held.
+    """
+
+    def __init__(
+        self,
+        object: str = "box",
+        task: str = "any",
+        holding_side: Side = "right",
+        frame_skip: int = 10,
+        settle_steps: int = 100,
+        dmg_params: DmgParams | None = None,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 480,
+        camera_name: str = "grasp",
+    ) -> None:
+        if task not in FAMILIES:
+            raise InvalidParameterError(f"task must be one of {FAMILIES}, got {task!r}")
+        self.task = task
+        self.first: Side = holding_side
+        self.settle_steps = settle_steps
+        obj = env_object(object, dmg_params)
+        self.candidates = grasp_candidates(obj)
+        if len(self.candidates.openings_m) < 2:
+            raise InvalidParameterError(f"object {object!r} has too few graspable DMG grasps")
+        box = spaces.Box(-np.inf, np.inf, (OBS_DIM,), dtype=np.float64)
+        goal = spaces.Box(-np.inf, np.inf, (GRASP_GOAL_DIM,), dtype=np.float64)
+        self._fields: dict[str, Any] = {}
+        self.action_space = spaces.Dict(
+            {
+                "type": spaces.Discrete(3),
+                "translation_m": spaces.Box(-1.0, 1.0, (3,), dtype=np.float64),
+                "rotation_rad": spaces.Box(-1.0, 1.0, (1,), dtype=np.float64),
+                "regrasp": spaces.Box(-1.0, 1.0, (12,), dtype=np.float64),
+            }
+        )
+        obs_space = spaces.Dict({"observation": box, "achieved_goal": goal, "desired_goal": goal})
+        super().__init__(
+            obj, ObjectPhysics(), frame_skip, obs_space, render_mode, width, height, camera_name
+        )
+        m, d = self.model, self.data
+        self.sensors = {s: ContactSensor(m, self.object_geoms, s) for s in ("left", "right")}
+        self.randomizer = ModelRandomizer(
+            m, self.object_body, self.object_geoms, np.array(list(self.gripper_act.values()))
+        )
+        mujoco.mj_resetData(m, d)
+        self.set_home()
+        self.hold_pose = holding_tcp_pose(holding_side)
+        q, ok = solve_tcp(arm_ik(m, holding_side), d, *self.hold_pose)
+        if not ok:
+            raise InvalidParameterError("the holding TCP pose is out of reach")
+        self.q_hold = q
+        d.qpos[self.arm_qpos_adr[holding_side]] = q
+        mujoco.mj_kinematics(m, d)
+        self.hold_pos0 = np.array(d.site_xpos[self.tcp_site[holding_side]])
+        self.hold_mat0 = np.array(d.site_xmat[self.tcp_site[holding_side]]).reshape(3, 3)
+        self.ctl = DualArmController(m, d)
+        self.executor = PrimitiveExecutor(self.ctl, obj)
+        self._desired = np.zeros(GRASP_GOAL_DIM)
+        self.homes: dict[Side, tuple[FloatArray, FloatArray]] = {}
+
+    def reset_model(self) -> dict[str, FloatArray]:  # type: ignore[override]
+        """Sample start and goal grasps (task family) and hold the object at the start grasp."""
+        m, d, rng = self.model, self.data, self.np_random
+        self.randomizer.reset(DomainRandomization(), rng)
+        s, g = sample_start_goal(rng, self.env_object, self.candidates, self.task)
+        self._desired = candidate_vector(self.env_object, self.candidates, g)
+        self.goal_index = g
+        h = self.first
+        self.set_home()
+        d.qpos[self.arm_qpos_adr[h]] = self.q_hold
+        d.ctrl[self.ctl.tracker.act_ids[h]] = self.q_hold
+        t_og = self.candidates.poses_in_object[s]
+        r_wo = self.hold_mat0 @ t_og[:3, :3].T
+        self.set_object_pose(self.hold_pos0 - r_wo @ t_og[:3, 3], r_wo)
+        d.qpos[self.finger_qpos_adr[h]] = 0.5 * float(self.candidates.openings_m[s])
+        d.ctrl[self.gripper_act[h]] = 0.0
+        m.actuator_forcerange[self.gripper_act[h]] = (-15.0, 15.0)
+        mujoco.mj_forward(m, d)
+        mujoco.mj_step(m, d, nstep=self.settle_steps)
+        self.ctl.tracker.sync()
+        self.homes = {side: self.ctl.tracker.tcp_pose(side) for side in ("left", "right")}
+        return self._get_obs()
+
+    def _grasp_of(self, values: FloatArray) -> Any:
+        c, direction = values[:3], values[3:6]
+        return map_grasp(self.env_object.ctx, c, direction_in_object=direction).grasp
+
+    def step(  # type: ignore[override]
+        self, action: dict[str, Any]
+    ) -> tuple[dict[str, FloatArray], float, bool, bool, dict[str, Any]]:
+        """Execute one primitive (many physics steps) with the scripted controller."""
+        if not isinstance(action, dict) or set(action) != set(self._fields):
+            raise ValueError(
+                f"YumiInHand-v0 actions are dicts with keys {sorted(self._fields)}"
+            )
+        kind = int(np.asarray(action["type"]).reshape(-1)[0])
+        fields = {
+            k: np.asarray(action[k], dtype=np.float64).reshape(-1)
+            for k in ("translation_m", "rotation_rad", "regrasp")
+        }
+        if kind not in (0, 1, 2) or not all(np.isfinite(v).all() for v in fields.values()):
+            raise ValueError("action type must be 0, 1 or 2 and every field finite (no NaN/inf)")
+        for k, v in fields.items():
+            sp = self._fields[k]
+            np.clip(v, sp.low, sp.high, out=v)
+        t = fields["translation_m"]
+        t *= min(1.0, 0.05 / max(float(np.linalg.norm(t)), 1e-12))
+        h = self.first
+        ok = True
+        if kind == TRANSLATE:
+            ok = self.executor.translate(h, fields["translation_m"], self.homes[other_side(h)])
+        elif kind == ROTATE:
+            ok = self.executor.rotate(
+                h, float(fields["rotation_rad"][0]), self.homes[other_side(h)]
+            )
+        else:
+            try:
+                second, first = (
+                    self._grasp_of(fields["regrasp"][:6]),
+                    self._grasp_of(fields["regrasp"][6:]),
+                )
+            except (InfeasibleGrasp, Exception):
+                ok = False
+            else:
+                ok = self.executor.regrasp(h, second, first, self.homes)
+        unstable = self.diverged()
+        obs = self._get_obs()
+        o = obs["observation"]
+        held = o[13] > 0.0 and o[14] > 0.0
+        dropped = not held and not unstable
+        info = self._info(obs, ok, held, unstable)
+        reward = float(info["is_success"]) - 1.0
+        return obs, reward, dropped, unstable, info
+
+    def _tips(self, side: Side) -> tuple[FloatArray, FloatArray, FloatArray]:
+        d = self.data
+        mat = d.site_xmat[self.tcp_site[side]].reshape(3, 3)
+        o_pos, o_mat = d.xpos[self.object_body], d.xmat[self.object_body].reshape(3, 3)
+        r = self.fingertip_radius
+        a, b = (d.geom_xpos[g] for g in self.fingertip_geoms[side])
+        return (
+            o_mat.T @ (a + r * mat[:, 0] - o_pos),
+            o_mat.T @ (b - r * mat[:, 0] - o_pos),
+            -(o_mat.T @ mat[:, 2]),
+        )
+
+    def _get_obs(self) -> dict[str, FloatArray]:
+        d, h = self.data, self.first
+        o = np.zeros(OBS_DIM)
+        if not self.diverged():
+            t_pos, t_mat = (
+                d.site_xpos[self.tcp_site[h]],
+                d.site_xmat[self.tcp_site[h]].reshape(3, 3),
+            )
+            o[0:3] = t_mat.T @ (d.xpos[self.object_body] - t_pos)
+            o[3:9] = (t_mat.T @ d.xmat[self.object_body].reshape(3, 3)[:, :2]).T.reshape(-1)
+            o[9 if h == "left" else 10] = 1.0
+            o[11], o[12] = (d.ten_length[self.opening_tendon[s]] for s in ("left", "right"))
+            fh, fo = self.sensors[h].forces(d).copy(), self.sensors[other_side(h)].forces(d)
+            o[13:17] = (
+                fh[HOLD_TIP_PRINCIPAL],
+                fh[HOLD_TIP_SECONDARY],
+                fo[HOLD_TIP_PRINCIPAL],
+                fo[HOLD_TIP_SECONDARY],
+            )
+            achieved = grasp_vector(self.env_object, *self._tips(h))
+        else:
+            achieved = np.zeros(GRASP_GOAL_DIM)
+        return {"observation": o, "achieved_goal": achieved, "desired_goal": self._desired.copy()}
+
+    def _info(
+        self, obs: dict[str, FloatArray], ok: bool, held: bool, unstable: bool
+    ) -> dict[str, Any]:
+        a, g = obs["achieved_goal"], obs["desired_goal"]
+        pos_err = float(np.linalg.norm(a[:3] - g[:3]))
+        ang_err = float(
+            abs(np.angle(np.exp(1j * (np.arctan2(a[6], a[7]) - np.arctan2(g[6], g[7])))))
+        )
+        success = pos_err < 0.005 and ang_err < np.radians(10.0) and held and not unstable
+        return {
+            "is_success": bool(success),
+            "contact_error_m": pos_err,
+            "angle_error_rad": ang_err,
+            "primitive_ok": bool(ok),
+            "held": bool(held),
+            "sim_unstable": bool(unstable),
+            "sim_time_s": float(self.data.time),
+        }
+
+    def compute_reward(
+        self, achieved_goal: npt.ArrayLike, desired_goal: npt.ArrayLike, info: Any
+    ) -> Any:
+        """Sparse reward of goal batches: 0 within 5 mm and 10 deg, else -1 (``(B,)``)."""
+        a, g = (
+            np.asarray(achieved_goal, dtype=np.float64),
+            np.asarray(desired_goal, dtype=np.float64),
+        )
+        pos = np.linalg.norm(a[..., :3] - g[..., :3], axis=-1)
+        ang = np.abs(
+            np.angle(
+                np.exp(1j * (np.arctan2(a[..., 6], a[..., 7]) - np.arctan2(g[..., 6], g[..., 7])))
+            )
+        )
+        return ((pos < 0.005) & (ang < np.radians(10.0))).astype(np.float64) - 1.0

@@ -1,0 +1,73 @@
+"""Grasp goals of YumiInHand-v0: (principal contact, secondary contact, finger angle sin/cos)."""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from dmg_gym.envs.object_cache import EnvObject
+from dmg_gym.envs.push_geometry import GraspCandidates
+from planners.errors import PlanningError
+from planners.grasp import direction_to_angle
+
+FloatArray = npt.NDArray[np.float64]
+
+#: Length of the grasp goal vector.
+GRASP_GOAL_DIM = 8
+FAMILIES = ("in-hand", "regrasp", "any")
+
+
+def grasp_vector(
+    obj: EnvObject, contact: FloatArray, secondary: FloatArray, direction: FloatArray
+) -> FloatArray:
+    """(8,) goal vector of a grasp given in the object frame (metres, unit direction).
+
+    The finger angle is read in the frame of the DMG component of the node nearest to the
+    principal contact (its area's first node), as ``(sin phi, cos phi)``.
+    """
+    g = obj.graph
+    out = np.zeros(GRASP_GOAL_DIM)
+    out[:3], out[3:6] = contact, secondary
+    q, _, fn = obj.ctx.rays.closest_surface_point(contact[None])
+    area = int(obj.ctx.rays.areas_of_points(q, fn)[0])
+    nodes = g.nodes_of_area(area) if area >= 0 else np.zeros(0, np.int64)
+    node = (
+        int(nodes[0])
+        if len(nodes)
+        else int(np.argmin(np.linalg.norm(g.node_contacts_in_object - contact, axis=1)))
+    )
+    try:
+        phi = direction_to_angle(g, node, direction)
+    except PlanningError:
+        phi = 0.0
+    out[6], out[7] = np.sin(phi), np.cos(phi)
+    return out
+
+
+def candidate_vector(obj: EnvObject, cands: GraspCandidates, i: int) -> FloatArray:
+    """Goal vector of grasp candidate ``i``."""
+    pose = cands.poses_in_object[i]
+    half = 0.5 * cands.openings_m[i] * pose[:3, 0]
+    return grasp_vector(obj, pose[:3, 3] - half, pose[:3, 3] + half, -pose[:3, 2])
+
+
+def sample_start_goal(
+    rng: np.random.Generator, obj: EnvObject, cands: GraspCandidates, family: str
+) -> tuple[int, int]:
+    """Indices of a start and a goal candidate of the task family.
+
+    ``in-hand``: the goal's principal node is in the start's DMG component (another node);
+    ``regrasp``: in another component; ``any``: unconstrained (distinct candidates).
+    """
+    comp = obj.graph.node_component[cands.states[:, 1]]
+    for _ in range(256):
+        s = int(rng.integers(len(comp)))
+        if family == "in-hand":
+            pool = np.flatnonzero((comp == comp[s]) & (cands.states[:, 1] != cands.states[s, 1]))
+        elif family == "regrasp":
+            pool = np.flatnonzero(comp != comp[s])
+        else:
+            pool = np.flatnonzero(np.arange(len(comp)) != s)
+        if len(pool):
+            return s, int(pool[rng.integers(len(pool))])
+    raise RuntimeError(f"no start/goal grasp pair of family {family!r} for this object")
