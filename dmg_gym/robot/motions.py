@@ -12,6 +12,7 @@ from dmg_gym.robot.arm_control import ArmTracker, TrackingParams
 from dmg_gym.robot.ects import ects_split
 from dmg_gym.robot.ik import orientation_error
 from dmg_gym.robot.kinematics import Side
+from dmg_gym.robot.push_points import fingertip_push_pose
 from planners.errors import InvalidParameterError
 
 FloatArray = npt.NDArray[np.float64]
@@ -32,6 +33,10 @@ class MotionParams:
         hold_force: Grip force while holding, N.
         push_force: Grip force while pushed ("enlarged" grasp), N.
         settle_time: Pause after a grip-force change, s.
+        lateral_gain: Feedback gain (1/s) of :meth:`DualArmController.translate_in_grasp`
+            on the contact's error across the translation direction (visual feedback).
+        approach_speed: TCP speed of the last, contact-making centimetres of an approach,
+            m/s.
     """
 
     speed: float = 0.1
@@ -40,8 +45,12 @@ class MotionParams:
     hold_force: float = 15.0
     push_force: float = 3.0
     settle_time: float = 0.2
+    lateral_gain: float = 4.0
+    approach_speed: float = 0.02
 
     def __post_init__(self) -> None:
+        if self.lateral_gain < 0.0 or self.approach_speed <= 0.0:
+            raise InvalidParameterError("MotionParams: lateral_gain >= 0, approach_speed > 0")
         if min(self.speed, self.push_speed, self.push_gain, self.hold_force) <= 0.0:
             raise InvalidParameterError("MotionParams: speeds, gain and forces must be > 0")
         if not 0.0 < self.push_force <= self.hold_force <= 20.0:
@@ -59,6 +68,9 @@ class MotionResult:
             (how far the grasp contact slid on the object), m; 0 if not measured.
         rotation: Rotation of the object about the holding gripper's x (grasp) axis, rad.
         max_tracking_error: Largest desired-vs-measured TCP distance of a moving arm, m.
+        contact_shift_in_tcp: (3,) motion of the grasp contact on the object, expressed in
+            the holding TCP frame at the start (x grasp axis, z approach), m; zeros if not
+            measured.
     """
 
     success: bool
@@ -66,6 +78,7 @@ class MotionResult:
     contact_displacement: float = 0.0
     rotation: float = 0.0
     max_tracking_error: float = 0.0
+    contact_shift_in_tcp: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 class DualArmController:
@@ -285,6 +298,140 @@ class DualArmController:
         self.wait(p.settle_time)
         moved = float(np.linalg.norm(self.tcp_in_object(holder) - c0))
         return MotionResult(done, t + p.settle_time, moved, self._rotation_about_x(holder, r0), err)
+
+    def contact_shift_in_tcp(
+        self, holder: Side, c0_in_object: FloatArray, obj_in_tcp0: FloatArray
+    ) -> FloatArray:
+        """(3,) motion of the holder's grasp centre on the object since ``c0_in_object``.
+
+        Args:
+            holder: Holding arm.
+            c0_in_object: (3,) grasp centre at the start, object frame, m.
+            obj_in_tcp0: (3, 3) object rotation in the holder's TCP frame at the start.
+
+        Returns:
+            The displacement, in the holder's TCP frame at the start, m.
+        """
+        return obj_in_tcp0 @ (self.tcp_in_object(holder) - c0_in_object)
+
+    def translate_in_grasp(
+        self,
+        holder: Side,
+        t_in_tcp: npt.ArrayLike,
+        *,
+        alpha: float = 1.0,
+        feedback: bool = True,
+        timeout: float = 5.0,
+    ) -> MotionResult:
+        """Slide the holder's contacts on the object by ``t_in_tcp`` (eq. 12, with feedback).
+
+        The pusher (other arm) must already touch the push point
+        (:func:`~dmg_gym.robot.push_points.translation_push_point`). The relative twist is
+        ``(m t_hat + k_lat R_g e, 0)``: ``t_hat = -R_g t / |t|`` the push direction (world),
+        ``m = min(push_speed, push_gain * remaining)`` P-controlled on the measured contact
+        progress along ``t`` (the object pose plays the camera), and ``e`` the measured
+        contact error across ``t`` (holder frame), corrected with ``lateral_gain``. The grip
+        is relaxed to ``push_force`` during the push and tightened to ``hold_force`` after.
+
+        Args:
+            holder: Arm holding the object.
+            t_in_tcp: (3,) desired contact translation in the holder's TCP frame, m (its
+                norm is the distance, > 0); in the grasp plane (x component ignored).
+            alpha: ECTS share; 1 moves only the pusher.
+            feedback: Use the measured contact (else open loop on the commanded travel).
+            timeout: Time budget, s.
+
+        Returns:
+            Result with ``contact_shift_in_tcp`` (the achieved translation, holder frame)
+            and ``contact_displacement`` (its component along ``t``).
+        """
+        t = np.asarray(t_in_tcp, dtype=np.float64).copy()
+        t[0] = 0.0
+        distance = float(np.linalg.norm(t))
+        if distance <= 1e-6:
+            raise InvalidParameterError(
+                f"translation must have a component in the grasp plane, got {t_in_tcp!r}"
+            )
+        t_hat = t / distance
+        pusher: Side = "left" if holder == "right" else "right"
+        p = self.params
+        c0 = self.tcp_in_object(holder)
+        r0 = self.object_in_gripper(holder)[1]
+        hold_mat = self.tracker.tcp_pose(holder)[1]
+        u = -hold_mat @ t_hat
+        self.tracker.grippers[holder].set_force(p.push_force)
+        travelled, time, err = 0.0, 0.0, 0.0
+        while time < timeout:
+            shift = self.contact_shift_in_tcp(holder, c0, r0)
+            along = float(shift @ t_hat)
+            remaining = distance - (along if feedback else travelled)
+            if remaining < 2e-4:
+                break
+            m = min(p.push_speed, p.push_gain * remaining + 1e-3)
+            v = m * u
+            if feedback:
+                across = shift - along * t_hat
+                across[0] = 0.0  # the grasp axis is not controllable by a push
+                v = v + p.lateral_gain * (hold_mat @ across)
+            x1, x2 = ects_split(np.zeros(6), np.concatenate([v, np.zeros(3)]), alpha)
+            self.tracker.step({holder: x1, pusher: x2})
+            travelled += m * self.dt
+            time += self.dt
+            err = max(err, self.tracker.tracking_error(pusher))
+        done = time < timeout
+        self.tracker.grippers[holder].set_force(p.hold_force)
+        self.wait(p.settle_time)
+        shift = self.contact_shift_in_tcp(holder, c0, r0)
+        return MotionResult(
+            done,
+            time + p.settle_time,
+            float(shift @ t_hat),
+            self._rotation_about_x(holder, r0),
+            err,
+            (float(shift[0]), float(shift[1]), float(shift[2])),
+        )
+
+    def approach_push(
+        self,
+        pusher: Side,
+        point: npt.ArrayLike,
+        direction: npt.ArrayLike,
+        closing_hint: npt.ArrayLike,
+        *,
+        standoff: float = 0.03,
+        preload: float = 0.0005,
+    ) -> MotionResult:
+        """Bring the closed fingers' end faces of ``pusher`` onto a push point, tip first.
+
+        The gripper closes (width 0), moves to ``standoff`` before the point with its
+        approach axis along ``direction``, then goes in at ``approach_speed`` to touch
+        the point and press ``preload`` metres into it.
+
+        Args:
+            pusher: Pushing arm.
+            point: (3,) push point, world frame, m.
+            direction: (3,) push direction (inward surface normal), world frame.
+            closing_hint: (3,) preferred closing axis of the pusher, world frame.
+            standoff: Distance of the pre-contact pose, m.
+            preload: Travel into the surface, m.
+        """
+        pos, mat = fingertip_push_pose(point, direction, closing_hint, preload)
+        self.tracker.grippers[pusher].close(self.data, self.params.hold_force)
+        a = self.move_to(pusher, pos - mat[:, 2] * standoff, mat)
+        b = self.move_to(pusher, pos, speed=self.params.approach_speed)
+        return MotionResult(
+            True,
+            a.duration + b.duration,
+            max_tracking_error=max(a.max_tracking_error, b.max_tracking_error),
+        )
+
+    def leave_push(self, pusher: Side, distance: float = 0.03) -> MotionResult:
+        """Back ``pusher`` off the object along its own approach axis by ``distance`` m.
+
+        After an arc push the pusher has turned with the object, so backing off along its
+        current axis (not the initial push direction) leaves the contact without dragging.
+        """
+        return self.retreat(pusher, -self.tracker.tcp_pose(pusher)[1][:, 2], distance)
 
     def retreat(self, side: Side, direction: npt.ArrayLike, distance: float) -> MotionResult:
         """Move the TCP of ``side`` by ``distance`` metres along ``direction`` (world)."""

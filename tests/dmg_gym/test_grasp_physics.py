@@ -1,4 +1,4 @@
-"""Grasp physics on the YuMi scene: a held object keeps its pose; pushes slide/turn it."""
+"""Grasp physics on the YuMi scene: a held object keeps its pose; fingertip pushes slide/turn it."""
 
 from __future__ import annotations
 
@@ -6,11 +6,18 @@ import mujoco
 import numpy as np
 import pytest
 
+from dmg_gym.robot.handover import grasp_state
 from dmg_gym.robot.model import arm_names
-from dmg_gym.robot.motions import FINGER_FACE_OFFSET, DualArmController
+from dmg_gym.robot.motions import DualArmController
+from dmg_gym.robot.primitive_execution import execute_rotation, execute_translation
+from dmg_gym.robot.push_points import translation_push_point
 from dmg_gym.sim.grasp_setup import place_in_grasp
+from dmg_gym.sim.held_scene import held_object
 from dmg_gym.sim.object_body import ObjectPhysics
 from dmg_gym.sim.scene import build_scene
+from planners.objects import load_builtin
+
+Grasp = tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]
 
 # (contact a, contact b, approach) in each object's frame (planners.objects), metres
 GRASPS = {
@@ -21,10 +28,11 @@ GRASPS = {
     "mug": ((0.0588, -0.0045, 0.0576), (0.0588, 0.0045, 0.0576), (-1, 0, 0)),  # handle
 }
 DOWN = np.column_stack([(0, 1.0, 0), (1.0, 0, 0), (0, 0, -1.0)])  # grasp axis horizontal
-SIDEWAYS = np.column_stack([(0, 0, -1.0), (-1.0, 0, 0), (0, 1.0, 0)])  # grasp axis vertical
 
 
-def _held(name: str, mass: float, tcp_mat: np.ndarray, grasp=None) -> DualArmController:
+def _held(
+    name: str, mass: float, tcp_mat: np.ndarray, grasp: Grasp | None = None
+) -> DualArmController:
     model = build_scene(name, ObjectPhysics(mass=mass))
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
@@ -63,22 +71,63 @@ def test_held_object_keeps_its_pose_while_the_arm_moves(name: str) -> None:
     assert turn < np.radians(1.0), f"{name}: turned {np.degrees(turn):.2f} deg in the grasp"
 
 
-def test_arc_push_turns_the_object_about_the_grasp_axis() -> None:
-    grasp = ((0.015, 0.02, 0.0), (0.015, 0.02, 0.03), (0, -1, 0))
-    ctl = _held("box", 0.1, SIDEWAYS, grasp)
-    pos, mat = ctl.object_pose()
-    u = np.array([0.0, -1.0, 0.0])  # push the far face toward the holder's palm
-    push_point = pos + mat @ np.array([0.035, 0.0, 0.015])  # 20 mm lever from the contact
-    zp = np.array([0.0, 0.0, -1.0])
-    pusher_mat = np.column_stack([np.cross(u, zp), u, zp])
-    tcp = push_point - u * FINGER_FACE_OFFSET + np.array([0, 0, 0.003])
-    ctl.tracker.grippers["left"].close(ctl.data, 5.0)
-    ctl.move_to("left", tcp - u * 0.02 + np.array([0, 0, 0.06]), pusher_mat)
-    ctl.move_to("left", tcp - u * 0.02)
-    ctl.move_to("left", tcp + u * 0.0005, speed=0.02)
-    res = ctl.push_rotation("right", np.radians(30.0))
+# Translations of the DMG in the grasp plane of the side layout (holder y down, z toward
+# the pusher): (object, grasp or None for the layout default, t in the holder TCP frame, m)
+TRANSLATIONS: list[tuple[str, Grasp | None, tuple[float, float, float]]] = [
+    ("box", None, (0.0, -0.02, 0.0)),  # contact up the object: pushed down from above
+    ("box", ((0.02, 0.0, 0.003), (0.02, 0.04, 0.003), (0, 0, 1)), (0.0, 0.0, 0.02)),  # to palm
+    ("cylinder", None, (0.0, -0.02, 0.0)),
+]
+
+
+@pytest.mark.parametrize(("name", "grasp", "t_in_tcp"), TRANSLATIONS)
+def test_fingertip_push_slides_the_contact_by_the_commanded_translation(
+    name: str, grasp: Grasp | None, t_in_tcp: tuple[float, float, float]
+) -> None:
+    ctl = held_object(name, grasp)
+    res = execute_translation(ctl, "right", load_builtin(name), t_in_tcp)
     assert res.success
-    assert abs(np.degrees(res.rotation) - 30.0) < 3.0
-    ctl.retreat("left", -u, 0.02)
-    ctl.wait(0.3)
-    assert min(ctl.tracker.grippers["right"].contact_forces(ctl.data, ctl.object_id)) > 5.0
+    shift = np.array(res.contact_shift_in_tcp)
+    err = shift - np.array(t_in_tcp)
+    assert np.linalg.norm(err) < 2e-3, f"{name}: contact moved {shift * 1e3} mm, not {t_in_tcp}"
+    # the pusher left, the grip is tight again and nothing else holds the object
+    state = grasp_state(ctl, "right")
+    assert state.held and min(state.tip_forces) > 10.0
+
+
+def test_fingertip_push_touches_with_the_finger_ends_only() -> None:
+    ctl = held_object("box")
+    mesh = load_builtin("box")
+    pos, mat = ctl.object_pose()
+    pp = translation_push_point(mesh, ctl.tcp_in_object("right"), (1.0, 0.0, 0.0))
+    np.testing.assert_allclose(pp.point[0], 0.06, atol=1e-9)  # top face of the box
+    ctl.approach_push("left", pos + mat @ pp.point, (0, 0, -1.0), (1.0, 0, 0))
+    m, d = ctl.model, ctl.data
+    left = {m.geom(n).id for n in ("left/finger_r_collision", "left/finger_l_collision")}
+    touching = set()
+    for c in d.contact[: d.ncon]:
+        g1, g2 = int(c.geom1), int(c.geom2)
+        if ctl.object_id in (m.geom_bodyid[g1], m.geom_bodyid[g2]):
+            touching |= {g1, g2}
+        # no contact between the two grippers
+        names = (m.geom(g1).name, m.geom(g2).name)
+        assert not (names[0].startswith("left/") and names[1].startswith("right/")), names
+        assert not (names[0].startswith("right/") and names[1].startswith("left/")), names
+    assert left <= touching  # both closed fingers' end faces press the top face
+    for g in touching:
+        if m.geom(g).name.startswith("left/"):
+            assert g in left
+
+
+def test_arc_push_turns_the_object_about_a_fixed_contact() -> None:
+    ctl = held_object("box")
+    r0 = ctl.object_in_gripper("right")[1]
+    res = execute_rotation(ctl, "right", load_builtin("box"), np.radians(-30.0), d_p=0.015)
+    assert res.success
+    assert abs(np.degrees(res.rotation) + 30.0) < 3.0
+    # the rotation primitive keeps its contact: small drift during and after the push
+    assert res.contact_displacement < 3e-3
+    assert np.linalg.norm(res.contact_shift_in_tcp) < 3e-3
+    after = ctl._rotation_about_x("right", r0)
+    assert abs(np.degrees(after) + 30.0) < 3.0, "the object turned back when the pusher left"
+    assert min(ctl.tracker.grippers["right"].contact_forces(ctl.data, ctl.object_id)) > 10.0
