@@ -152,6 +152,28 @@ def free_angle_masks(
     ca, cb = np.nonzero(cand)
     if len(ca) == 0:
         return free
+    res = 2.0 * math.pi / k_bins
+    big_r2 = big_r**2
+    # ---- group level: each group's first sample (a surface point) blocks exactly; a
+    # group whose points could only block bins that are blocked already is skipped
+    rep = gpts[starts]
+    rel = np.take(rep, cb, axis=0) - np.take(tips, ca, axis=0)
+    ga = _rowdot(rel, np.take(u, ca, axis=0))
+    gb = _rowdot(rel, np.take(v, ca, axis=0))
+    gw = _rowdot(rel, np.take(normals, ca, axis=0))
+    _mark(free, *_intervals(ca, ga, gb, big_r2 - gw**2, length, res, k_bins))
+    # every point x of group b: |x - rep| <= rep_radius, height above the axis plane
+    # within [h_lo - r, h_hi - r]
+    rep_radius = np.maximum.reduceat(
+        np.sqrt(_rowdot(gpts - rep[gid], gpts - rep[gid])) + gcov, starts
+    )
+    low = np.maximum(np.maximum(h_lo[ca, cb] - r, r - h_hi[ca, cb]), 0.0)
+    r_in = np.sqrt(np.maximum(big_r2 - low**2, 0.0)) + rep_radius[cb]
+    ia, lo_m, span = _intervals(np.arange(len(ca)), ga, gb, r_in**2, length, res, k_bins)
+    live = ia[_has_free(free, ca[ia], lo_m, span)]
+    ca, cb = ca[live], cb[live]
+    if len(ca) == 0:
+        return free
     # ---- expand to parent samples (which lie on the surface too)
     sizes = gsize[cb]
     pa = np.repeat(ca, sizes)
@@ -166,7 +188,6 @@ def free_angle_masks(
     idx = np.flatnonzero(keep)
     pa, rel, rho, wn, sin_t = pa[idx], rel[idx], rho[idx], wn[idx], sin_t[idx]
     ps = np.take(order, pos[idx])
-    res = 2.0 * math.pi / k_bins
     # everything below in each contact's local frame (u, v, n) about its tip centre
     ua, va, na = np.take(u, pa, axis=0), np.take(v, pa, axis=0), np.take(normals, pa, axis=0)
     tri = samples.sub_triangle[ps]
@@ -178,7 +199,6 @@ def free_angle_masks(
     e2 = np.stack([_rowdot(e2, ua), _rowdot(e2, va), _rowdot(e2, na)], axis=1)
     uv, up = centroid_pattern(2)
     sign = np.where(up, 0.5, -0.5)[None, :, None]
-    big_r2 = big_r**2
     while True:
         wn = loc[:, 2]
         # these points lie on the surface: exact collisions
@@ -295,13 +315,13 @@ def _blocked_half_width(
       ``cos(delta) = (rho^2 + l^2 - R'^2) / (2 rho l)``;
     - otherwise nothing.
     """
-    out = np.full(rho2.shape, -1.0)
-    inside = rho2 < rp2
-    out[inside] = 2.0 * math.pi
-    side = ~inside & (rho2 <= length**2 + rp2)
-    out[side] = np.arcsin(np.sqrt(rp2[side] / rho2[side]))
     rho = np.sqrt(rho2)
-    cap = ~inside & ~side & (rho < length + np.sqrt(np.maximum(rp2, 0.0)))
-    c = (rho2[cap] + length**2 - rp2[cap]) / (2.0 * rho[cap] * length)
-    out[cap] = np.arccos(np.clip(c, -1.0, 1.0))
-    return out
+    side = rho2 <= length**2 + rp2
+    # cos(delta) on the side (rho sin(delta) = R') or at the end cap (law of cosines)
+    cosd = np.where(
+        side,
+        np.sqrt(np.maximum(rho2 - rp2, 0.0)) / np.maximum(rho, 1e-300),
+        (rho2 + length**2 - rp2) / (2.0 * length * np.maximum(rho, 1e-300)),
+    )
+    out = np.where(cosd < 1.0, np.arccos(np.clip(cosd, -1.0, 1.0)), -1.0)
+    return np.where(rho2 < rp2, 2.0 * math.pi, out)

@@ -190,7 +190,8 @@ def sample_surface(mesh: trimesh.Trimesh, spacing_m: float) -> SurfaceSamples:
     tri, owner = _split_slivers(tri[good], spacing_m)
     e1 = tri[:, 1] - tri[:, 0]
     e2 = tri[:, 2] - tri[:, 0]
-    dbl_area = np.linalg.norm(np.cross(e1, e2), axis=1)
+    cr = np.cross(e1, e2)
+    dbl_area = np.sqrt(np.einsum("ij,ij->i", cr, cr))
     area = 0.5 * dbl_area
     expected = area / spacing_m**2
     n = np.rint(np.sqrt(expected)).astype(np.int64)
@@ -212,8 +213,9 @@ def sample_surface(mesh: trimesh.Trimesh, spacing_m: float) -> SurfaceSamples:
     total = int(counts.sum())
     if total > MAX_SAMPLES:
         raise MeshError(_too_many(total_area, spacing_m, total))
-    centroid = tri.mean(axis=1)
-    vdist = np.sqrt(((tri - centroid[:, None, :]) ** 2).sum(axis=2)).max(axis=1)
+    centroid = (tri[:, 0] + tri[:, 1] + tri[:, 2]) / 3.0
+    vd2 = [np.einsum("ij,ij->i", tri[:, k] - centroid, tri[:, k] - centroid) for k in range(3)]
+    vdist = np.sqrt(np.maximum(np.maximum(vd2[0], vd2[1]), vd2[2]))
     tri_cover = vdist / np.maximum(n, 1)
     covering = float(tri_cover[n > 0].max())
 
@@ -239,7 +241,7 @@ def sample_surface(mesh: trimesh.Trimesh, spacing_m: float) -> SurfaceSamples:
     t = np.concatenate(tid)
     return SurfaceSamples(
         points=np.concatenate(pts),
-        normals=normals_f[owner][t],
+        normals=np.take(normals_f[owner], t, axis=0),
         weights=tri_w[t],
         triangle=face_ids[owner][t],
         sub_triangle=t,
