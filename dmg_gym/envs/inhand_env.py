@@ -88,6 +88,7 @@ class YumiInHandEnv(YumiSceneEnv):
                 "regrasp": spaces.Box(-1.0, 1.0, (12,), dtype=np.float64),
             }
         )
+        self._fields = dict(self.action_space.spaces)
         obs_space = spaces.Dict({"observation": box, "achieved_goal": goal, "desired_goal": goal})
         super().__init__(
             obj, ObjectPhysics(), frame_skip, obs_space, render_mode, width, height, camera_name
