@@ -45,7 +45,9 @@ class DmgParams:
     def __post_init__(self) -> None:
         def positive(name: str, value: float, hint: str) -> None:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise InvalidParameterError(f"{name} must be a positive finite number, got {value!r}; {hint}")
+                raise InvalidParameterError(
+                    f"{name} must be a positive finite number, got {value!r}; {hint}"
+                )
 
         positive("area_res_m", self.area_res_m, "use e.g. 0.010 (10 mm)")
         if not 0.001 <= self.area_res_m <= 0.2:
@@ -116,6 +118,8 @@ class DmgParams:
             "finger_length_mm": self.finger_length_m * 1e3,
             "finger_radius_mm": self.finger_radius_m * 1e3,
             "normal_threshold": self.normal_threshold,
-            "sample_spacing_mm": None if self.sample_spacing_m is None else self.sample_spacing_m * 1e3,
+            "sample_spacing_mm": None
+            if self.sample_spacing_m is None
+            else self.sample_spacing_m * 1e3,
             "collision_tolerance_mm": self.collision_tolerance_m * 1e3,
         }
