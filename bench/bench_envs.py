@@ -1,0 +1,136 @@
+"""Env speed: YumiPush-v0 steps/s vs the raw mj_step bound, HandManipulateBlock-v1, primitives.
+
+Prints one JSON object. Run:
+``MUJOCO_GL=egl /work/venv/bin/python bench/bench_envs.py [--steps N] [--primitives K]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import dmg_gym  # noqa: F401
+
+
+class _TimedMujoco:
+    """Stand-in for the ``mujoco`` module inside push_env that times ``mj_step`` calls."""
+
+    def __init__(self) -> None:
+        self.seconds = 0.0
+        self.timing = False
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(mujoco, name)
+
+    def mj_step(self, m: mujoco.MjModel, d: mujoco.MjData, nstep: int = 1) -> None:
+        t0 = time.perf_counter()
+        mujoco.mj_step(m, d, nstep=nstep)
+        if self.timing:
+            self.seconds += time.perf_counter() - t0
+
+
+def push_rate(steps: int) -> dict[str, float]:
+    """Env steps/s (step calls only) and the raw mj_step time of the very same steps."""
+    from dmg_gym.envs import push_env
+
+    timed = _TimedMujoco()
+    push_env.mujoco = timed  # type: ignore[assignment]
+    env = gym.make("dmg_gym/YumiPush-v0")
+    env.action_space.seed(0)
+    env.reset(seed=0)
+    u = env.unwrapped
+    actions = [env.action_space.sample() for _ in range(steps)]
+    resets, env_s = 0, 0.0
+    for a in actions:
+        timed.timing = True
+        t0 = time.perf_counter()
+        _, _, term, trunc, _ = env.step(a)
+        env_s += time.perf_counter() - t0
+        timed.timing = False
+        if term or trunc:
+            env.reset()
+            resets += 1
+    push_env.mujoco = mujoco  # type: ignore[assignment]
+    raw = steps * u.frame_skip / timed.seconds
+    bound = raw / u.frame_skip
+    rate = steps / env_s
+    return {
+        "env_steps_per_s": rate,
+        "raw_mj_step_per_s": raw,
+        "bound_env_steps_per_s": bound,
+        "fraction_of_bound": rate / bound,
+        "frame_skip": u.frame_skip,
+        "resets_not_timed": resets,
+    }
+
+
+def hand_block_rate(steps: int) -> dict[str, object]:
+    try:
+        import gymnasium_robotics
+
+        gym.register_envs(gymnasium_robotics)
+        env = gym.make("HandManipulateBlock-v1")
+    except Exception as exc:
+        import traceback
+
+        where = traceback.extract_tb(exc.__traceback__)[-1]
+        reason = f"{type(exc).__name__} {exc} at {Path(where.filename).name}:{where.lineno}: "
+        return {"status": "unavailable", "reason": (reason + str(where.line))[:300]}
+    env.action_space.seed(0)
+    env.reset(seed=0)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        _, _, term, trunc, _ = env.step(env.action_space.sample())
+        if term or trunc:
+            env.reset()
+    return {"status": "ok", "env_steps_per_s": steps / (time.perf_counter() - t0)}
+
+
+def primitive_seconds(k: int) -> dict[str, float]:
+    env = gym.make("dmg_gym/YumiInHand-v0")
+    out: dict[str, float] = {}
+    for name, kind in (("translation", 0), ("rotation", 1)):
+        times = []
+        for i in range(k):
+            env.reset(seed=i)
+            a = {
+                "type": kind,
+                "translation_m": np.array([0.0, 0.0, 0.01]),
+                "rotation_rad": np.array([0.3]),
+                "regrasp": np.zeros(12),
+            }
+            t0 = time.perf_counter()
+            env.step(a)
+            times.append(time.perf_counter() - t0)
+        out[f"{name}_s_per_primitive"] = float(np.median(times))
+    return out
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--steps", type=int, default=5000)
+    p.add_argument("--primitives", type=int, default=3)
+    args = p.parse_args()
+    report = {
+        "machine": platform.processor() or platform.machine(),
+        "mujoco": mujoco.__version__,
+        "gymnasium": gym.__version__,
+        "YumiPush-v0": push_rate(args.steps),
+        "HandManipulateBlock-v1": hand_block_rate(min(args.steps, 2000)),
+        "YumiInHand-v0": primitive_seconds(args.primitives),
+    }
+    print(json.dumps(report, indent=2))
+
+
+if __name__ == "__main__":
+    main()
