@@ -8,7 +8,7 @@ import time
 import numpy as np
 import numpy.typing as npt
 import trimesh
-from scipy.sparse import coo_matrix
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 from planners.finger import free_angle_masks
@@ -188,10 +188,16 @@ def split_nodes(
 def _components(
     n: int, u: npt.NDArray[np.int64], v: npt.NDArray[np.int64]
 ) -> tuple[int, npt.NDArray[np.int64]]:
+    """Connected components of the undirected graph with edges (u, v) (weak components)."""
     if n == 0:
         return 0, np.zeros(0, dtype=np.int64)
-    adj = coo_matrix((np.ones(len(u), dtype=np.int8), (u, v)), shape=(n, n))
-    n_comp, labels = connected_components(adj, directed=False)
+    order = np.argsort(u, kind="stable")
+    indptr = np.zeros(n + 1, dtype=np.int32)
+    np.cumsum(np.bincount(u, minlength=n), out=indptr[1:])
+    adj = csr_matrix(
+        (np.ones(len(u), dtype=np.int8), v[order].astype(np.int32), indptr), shape=(n, n)
+    )
+    n_comp, labels = connected_components(adj, directed=True, connection="weak")
     return int(n_comp), labels.astype(np.int64)
 
 

@@ -20,7 +20,10 @@ into the finger, is always detected. (Triangles too small to get a sample at all
 
 from __future__ import annotations
 
+import itertools
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import numpy.typing as npt
@@ -30,6 +33,10 @@ from planners.sampling import SurfaceSamples, centroid_pattern
 
 #: Target spacing of the collision samples as a fraction of the finger radius.
 COLLISION_SPACING_PER_RADIUS = 1.0 / 3.0
+
+#: Contacts are split over up to this many threads (numpy releases the GIL) from this many.
+_MAX_WORKERS = 2
+_PARALLEL_MIN_CONTACTS = 160
 
 
 def tangent_basis(
@@ -111,12 +118,11 @@ def free_angle_masks(
     target = r * COLLISION_SPACING_PER_RADIUS
     u, v = tangent_basis(normals, frames)
     tips = contacts + r * normals
-    free = np.ones((n_areas, k_bins), dtype=bool)
     order, ptr = groups
     gsize = np.diff(ptr)
     nonempty = np.flatnonzero(gsize > 0)
     if len(nonempty) == 0 or n_areas == 0:
-        return free
+        return np.ones((n_areas, k_bins), dtype=bool)
     starts = ptr[:-1][nonempty]
     gsize = gsize[nonempty]
     gpts = samples.points[order]
@@ -136,102 +142,124 @@ def free_angle_masks(
     radius = np.maximum.reduceat(np.sqrt((rel**2).sum(1)) + gcov, starts)
     sin_g = np.sqrt(np.maximum(1.0 - (gsn * gnorm[gid]).sum(1) ** 2, 0.0))
     thick = np.maximum.reduceat(np.abs((rel * gnorm[gid]).sum(1)) + gcov * sin_g, starts)
-    # ---- broad phase, dense (contacts x groups): height band and reach
-    off = (normals * contacts).sum(1)[:, None]
-    h_c = normals @ centre.T - off
-    cosang = np.clip(normals @ gnorm.T, -1.0, 1.0)
-    spread = radius * np.sqrt(1.0 - cosang**2) + thick * np.abs(cosang)
-    box_c, box_h = 0.5 * (lo_box + hi_box), 0.5 * (hi_box - lo_box)
-    h_box = normals @ box_c.T - off
-    s_box = np.abs(normals) @ box_h.T
-    h_lo = np.maximum(h_c - spread, h_box - s_box)
-    h_hi = np.minimum(h_c + spread, h_box + s_box)
-    d2 = (tips**2).sum(1)[:, None] + (centre**2).sum(1)[None, :] - 2.0 * tips @ centre.T
-    reach = length + big_r + radius
-    cand = (h_lo < 2.0 * r - tol) & (h_hi > tol) & (d2 < reach**2)
-    ca, cb = np.nonzero(cand)
-    if len(ca) == 0:
+    contacts_all, normals_all, tips_all, u_all, v_all = contacts, normals, tips, u, v
+
+    def run(sl: slice) -> npt.NDArray[np.bool_]:
+        contacts, normals, tips = contacts_all[sl], normals_all[sl], tips_all[sl]
+        u, v = u_all[sl], v_all[sl]
+        free = np.ones((len(contacts), k_bins), dtype=bool)
+        # ---- broad phase, dense (contacts x groups): height band and reach
+        off = (normals * contacts).sum(1)[:, None]
+        h_c = normals @ centre.T - off
+        cosang = np.clip(normals @ gnorm.T, -1.0, 1.0)
+        spread = radius * np.sqrt(1.0 - cosang**2) + thick * np.abs(cosang)
+        box_c, box_h = 0.5 * (lo_box + hi_box), 0.5 * (hi_box - lo_box)
+        h_box = normals @ box_c.T - off
+        s_box = np.abs(normals) @ box_h.T
+        h_lo = np.maximum(h_c - spread, h_box - s_box)
+        h_hi = np.minimum(h_c + spread, h_box + s_box)
+        d2 = (tips**2).sum(1)[:, None] + (centre**2).sum(1)[None, :] - 2.0 * tips @ centre.T
+        reach = length + big_r + radius
+        cand = (h_lo < 2.0 * r - tol) & (h_hi > tol) & (d2 < reach**2)
+        ca, cb = np.nonzero(cand)
+        if len(ca) == 0:
+            return free
+        res = 2.0 * math.pi / k_bins
+        big_r2 = big_r**2
+        # ---- group level: each group's first sample (a surface point) blocks exactly; a
+        # group whose points could only block bins that are blocked already is skipped
+        rep = gpts[starts]
+        rel = np.take(rep, cb, axis=0) - np.take(tips, ca, axis=0)
+        ga = _rowdot(rel, np.take(u, ca, axis=0))
+        gb = _rowdot(rel, np.take(v, ca, axis=0))
+        gw = _rowdot(rel, np.take(normals, ca, axis=0))
+        _mark(free, *_intervals(ca, ga, gb, big_r2 - gw**2, length, res, k_bins))
+        # every point x of group b: |x - rep| <= rep_radius, height above the axis plane
+        # within [h_lo - r, h_hi - r]
+        rep_radius = np.maximum.reduceat(
+            np.sqrt(_rowdot(gpts - rep[gid], gpts - rep[gid])) + gcov, starts
+        )
+        low = np.maximum(np.maximum(h_lo[ca, cb] - r, r - h_hi[ca, cb]), 0.0)
+        r_in = np.sqrt(np.maximum(big_r2 - low**2, 0.0)) + rep_radius[cb]
+        ia, lo_m, span = _intervals(np.arange(len(ca)), ga, gb, r_in**2, length, res, k_bins)
+        live = ia[_has_free(free, ca[ia], lo_m, span)]
+        ca, cb = ca[live], cb[live]
+        if len(ca) == 0:
+            return free
+        # ---- expand to parent samples (which lie on the surface too)
+        sizes = gsize[cb]
+        pa = np.repeat(ca, sizes)
+        first = np.repeat(starts[cb] - np.cumsum(sizes) + sizes, sizes)
+        pos = first + np.arange(len(pa))
+        rel = np.take(gpts, pos, axis=0) - np.take(tips, pa, axis=0)
+        na = np.take(normals, pa, axis=0)
+        rho = np.take(gcov, pos)
+        wn = _rowdot(rel, na)  # height above the axis plane
+        sin_t = np.sqrt(np.maximum(1.0 - _rowdot(np.take(gsn, pos, axis=0), na) ** 2, 0.0))
+        keep = (np.abs(wn) < big_r + rho * sin_t) & (
+            _rowdot(rel, rel) < (length + big_r + rho) ** 2
+        )
+        idx = np.flatnonzero(keep)
+        pa, rel, rho, wn, sin_t = pa[idx], rel[idx], rho[idx], wn[idx], sin_t[idx]
+        ps = np.take(order, pos[idx])
+        # everything below in each contact's local frame (u, v, n) about its tip centre
+        ua, va, na = np.take(u, pa, axis=0), np.take(v, pa, axis=0), np.take(normals, pa, axis=0)
+        tri = samples.sub_triangle[ps]
+        scale = samples.sub_scale[ps][:, None]
+        e1 = np.take(samples.tri_edge1, tri, axis=0) * scale
+        e2 = np.take(samples.tri_edge2, tri, axis=0) * scale
+        loc = np.stack([_rowdot(rel, ua), _rowdot(rel, va), wn], axis=1)  # (M, 3)
+        e1 = np.stack([_rowdot(e1, ua), _rowdot(e1, va), _rowdot(e1, na)], axis=1)
+        e2 = np.stack([_rowdot(e2, ua), _rowdot(e2, va), _rowdot(e2, na)], axis=1)
+        uv, up = centroid_pattern(2)
+        sign = np.where(up, 0.5, -0.5)[None, :, None]
+        while True:
+            wn = loc[:, 2]
+            # these points lie on the surface: exact collisions
+            _mark(free, *_intervals(pa, loc[:, 0], loc[:, 1], big_r2 - wn**2, length, res, k_bins))
+            # A point of this one's sub-triangle (within rho, in a plane at angle t to the
+            # tangent plane) has height >= |wn| - rho sin t and in-plane distance to the axis
+            # >= this one's minus rho: it can only block inside the interval for the in-plane
+            # radius sqrt(R^2 - (|wn| - rho sin t)_+^2) + rho. Refine (4 children, half the
+            # cover) while that interval still has a free bin and rho > target.
+            low = np.maximum(np.abs(wn) - rho * sin_t, 0.0)
+            cnd = np.flatnonzero((rho > target) & (low < big_r))
+            if len(cnd) == 0:
+                break
+            r_in = np.sqrt(big_r2 - low[cnd] ** 2) + rho[cnd]
+            ia, lo_m, span = _intervals(cnd, loc[cnd, 0], loc[cnd, 1], r_in**2, length, res, k_bins)
+            sel = ia[_has_free(free, pa[ia], lo_m, span)]
+            if len(sel) == 0:
+                break
+            e1s, e2s = e1[sel], e2[sel]
+            origin = loc[sel] - (e1s + e2s) / 3.0
+            loc = (
+                origin[:, None, :]
+                + uv[None, :, 0, None] * e1s[:, None, :]
+                + uv[None, :, 1, None] * e2s[:, None, :]
+            ).reshape(-1, 3)
+            e1 = (e1s[:, None, :] * sign).reshape(-1, 3)
+            e2 = (e2s[:, None, :] * sign).reshape(-1, 3)
+            pa, rho, sin_t = (
+                np.repeat(pa[sel], 4),
+                np.repeat(rho[sel] / 2, 4),
+                np.repeat(sin_t[sel], 4),
+            )
+            near = np.abs(loc[:, 2]) < big_r + rho * sin_t
+            if not near.all():
+                k = np.flatnonzero(near)
+                pa, rho, sin_t, loc, e1, e2 = pa[k], rho[k], sin_t[k], loc[k], e1[k], e2[k]
         return free
-    res = 2.0 * math.pi / k_bins
-    big_r2 = big_r**2
-    # ---- group level: each group's first sample (a surface point) blocks exactly; a
-    # group whose points could only block bins that are blocked already is skipped
-    rep = gpts[starts]
-    rel = np.take(rep, cb, axis=0) - np.take(tips, ca, axis=0)
-    ga = _rowdot(rel, np.take(u, ca, axis=0))
-    gb = _rowdot(rel, np.take(v, ca, axis=0))
-    gw = _rowdot(rel, np.take(normals, ca, axis=0))
-    _mark(free, *_intervals(ca, ga, gb, big_r2 - gw**2, length, res, k_bins))
-    # every point x of group b: |x - rep| <= rep_radius, height above the axis plane
-    # within [h_lo - r, h_hi - r]
-    rep_radius = np.maximum.reduceat(
-        np.sqrt(_rowdot(gpts - rep[gid], gpts - rep[gid])) + gcov, starts
-    )
-    low = np.maximum(np.maximum(h_lo[ca, cb] - r, r - h_hi[ca, cb]), 0.0)
-    r_in = np.sqrt(np.maximum(big_r2 - low**2, 0.0)) + rep_radius[cb]
-    ia, lo_m, span = _intervals(np.arange(len(ca)), ga, gb, r_in**2, length, res, k_bins)
-    live = ia[_has_free(free, ca[ia], lo_m, span)]
-    ca, cb = ca[live], cb[live]
-    if len(ca) == 0:
-        return free
-    # ---- expand to parent samples (which lie on the surface too)
-    sizes = gsize[cb]
-    pa = np.repeat(ca, sizes)
-    first = np.repeat(starts[cb] - np.cumsum(sizes) + sizes, sizes)
-    pos = first + np.arange(len(pa))
-    rel = np.take(gpts, pos, axis=0) - np.take(tips, pa, axis=0)
-    na = np.take(normals, pa, axis=0)
-    rho = np.take(gcov, pos)
-    wn = _rowdot(rel, na)  # height above the axis plane
-    sin_t = np.sqrt(np.maximum(1.0 - _rowdot(np.take(gsn, pos, axis=0), na) ** 2, 0.0))
-    keep = (np.abs(wn) < big_r + rho * sin_t) & (_rowdot(rel, rel) < (length + big_r + rho) ** 2)
-    idx = np.flatnonzero(keep)
-    pa, rel, rho, wn, sin_t = pa[idx], rel[idx], rho[idx], wn[idx], sin_t[idx]
-    ps = np.take(order, pos[idx])
-    # everything below in each contact's local frame (u, v, n) about its tip centre
-    ua, va, na = np.take(u, pa, axis=0), np.take(v, pa, axis=0), np.take(normals, pa, axis=0)
-    tri = samples.sub_triangle[ps]
-    scale = samples.sub_scale[ps][:, None]
-    e1 = np.take(samples.tri_edge1, tri, axis=0) * scale
-    e2 = np.take(samples.tri_edge2, tri, axis=0) * scale
-    loc = np.stack([_rowdot(rel, ua), _rowdot(rel, va), wn], axis=1)  # (M, 3)
-    e1 = np.stack([_rowdot(e1, ua), _rowdot(e1, va), _rowdot(e1, na)], axis=1)
-    e2 = np.stack([_rowdot(e2, ua), _rowdot(e2, va), _rowdot(e2, na)], axis=1)
-    uv, up = centroid_pattern(2)
-    sign = np.where(up, 0.5, -0.5)[None, :, None]
-    while True:
-        wn = loc[:, 2]
-        # these points lie on the surface: exact collisions
-        _mark(free, *_intervals(pa, loc[:, 0], loc[:, 1], big_r2 - wn**2, length, res, k_bins))
-        # A point of this one's sub-triangle (within rho, in a plane at angle t to the
-        # tangent plane) has height >= |wn| - rho sin t and in-plane distance to the axis
-        # >= this one's minus rho: it can only block inside the interval for the in-plane
-        # radius sqrt(R^2 - (|wn| - rho sin t)_+^2) + rho. Refine (4 children, half the
-        # cover) while that interval still has a free bin and rho > target.
-        low = np.maximum(np.abs(wn) - rho * sin_t, 0.0)
-        cnd = np.flatnonzero((rho > target) & (low < big_r))
-        if len(cnd) == 0:
-            break
-        r_in = np.sqrt(big_r2 - low[cnd] ** 2) + rho[cnd]
-        ia, lo_m, span = _intervals(cnd, loc[cnd, 0], loc[cnd, 1], r_in**2, length, res, k_bins)
-        sel = ia[_has_free(free, pa[ia], lo_m, span)]
-        if len(sel) == 0:
-            break
-        e1s, e2s = e1[sel], e2[sel]
-        origin = loc[sel] - (e1s + e2s) / 3.0
-        loc = (
-            origin[:, None, :]
-            + uv[None, :, 0, None] * e1s[:, None, :]
-            + uv[None, :, 1, None] * e2s[:, None, :]
-        ).reshape(-1, 3)
-        e1 = (e1s[:, None, :] * sign).reshape(-1, 3)
-        e2 = (e2s[:, None, :] * sign).reshape(-1, 3)
-        pa, rho, sin_t = np.repeat(pa[sel], 4), np.repeat(rho[sel] / 2, 4), np.repeat(sin_t[sel], 4)
-        near = np.abs(loc[:, 2]) < big_r + rho * sin_t
-        if not near.all():
-            k = np.flatnonzero(near)
-            pa, rho, sin_t, loc, e1, e2 = pa[k], rho[k], sin_t[k], loc[k], e1[k], e2[k]
-    return free
+
+    # contacts are independent: split them over the cores for large inputs (each chunk's
+    # result is the same as in one run, so the output does not depend on the split)
+    workers = min(_MAX_WORKERS, os.cpu_count() or 1)
+    if workers < 2 or n_areas < _PARALLEL_MIN_CONTACTS:
+        return run(slice(0, n_areas))
+    bounds = np.linspace(0, n_areas, workers + 1).astype(int)
+    with ThreadPoolExecutor(workers) as pool:
+        parts = list(pool.map(run, [slice(lo, hi) for lo, hi in itertools.pairwise(bounds)]))
+    return np.concatenate(parts, axis=0)
 
 
 def _rowdot(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
