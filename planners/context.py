@@ -5,6 +5,8 @@ from __future__ import annotations
 import time
 from functools import cached_property
 
+import numpy as np
+import numpy.typing as npt
 import trimesh
 
 from planners.graph import DexterousManipulationGraph
@@ -54,8 +56,48 @@ class PlannerContext:
         t0 = time.perf_counter()
         s = InHandSearch(self.graph, table)
         s.successors("adjacent")
+        _ = self.slide_bins
         self.timings_s["search_index"] = time.perf_counter() - t0
         return s
+
+    @cached_property
+    def node_contacts(self) -> npt.NDArray[np.float64]:
+        """(N, 3) node contacts, metres (the graph's property, materialised once)."""
+        a = np.ascontiguousarray(self.graph.node_contacts_in_object, dtype=np.float64)
+        a.setflags(write=False)
+        return a
+
+    @cached_property
+    def node_normals(self) -> npt.NDArray[np.float64]:
+        """(N, 3) unit outward node normals (materialised once)."""
+        a = np.ascontiguousarray(self.graph.node_normals_in_object, dtype=np.float64)
+        a.setflags(write=False)
+        return a
+
+    @cached_property
+    def slide_bins(self) -> dict[tuple[int, int, int], int]:
+        """Free bins for sliding through an area, per (area, principal comp, secondary comp).
+
+        Entry ``(a, c1, c2)`` is a bit set (bit ``b`` = angle bin ``b``): the union of the
+        joint masks of every pair whose principal node lies in area ``a`` and component
+        ``c1`` and whose secondary node lies in component ``c2``. Missing keys mean no bin.
+        """
+        g, t = self.graph, self.table
+        if t.n_pairs == 0:
+            return {}
+        c = g.n_components
+        key = (g.node_area[t.principal] * c + g.node_component[t.principal]) * c
+        key = key + g.node_component[t.secondary]
+        uniq, inv = np.unique(key, return_inverse=True)
+        union = np.zeros((uniq.shape[0], t.joint.shape[1]), dtype=bool)
+        np.logical_or.at(union, inv, t.joint)
+        packed = np.packbits(union, axis=1, bitorder="little")
+        out: dict[tuple[int, int, int], int] = {}
+        for u, row in zip(uniq.tolist(), packed, strict=True):
+            area, rest = divmod(u, c * c)
+            c1, c2 = divmod(rest, c)
+            out[(area, c1, c2)] = int.from_bytes(row.tobytes(), "little")
+        return out
 
     def warm_up(self) -> PlannerContext:
         """Build every cache now (for benchmarks and servers); returns ``self``."""

@@ -124,6 +124,8 @@ class InHandSearch:
         self.cos = [math.cos(b * self.res) for b in range(k)]
         self.sin = [math.sin(b * self.res) for b in range(k)]
         self._succ: dict[str, list[list[tuple[int, float, float, float]]]] = {}
+        self.principal: list[int] = table.principal.tolist()
+        self.node_contacts = np.ascontiguousarray(graph.node_contacts_in_object)
 
     def successors(self, rule: str) -> list[list[tuple[int, float, float, float]]]:
         """Translation successors of every pair under a secondary rule (cached)."""
@@ -168,7 +170,7 @@ class InHandSearch:
         optimum; ties are broken by the integer state key, so results are deterministic.
         """
         cost = cost or CostModel()
-        g, t, k = self.graph, self.table, self.k
+        g, k = self.graph, self.k
         comp = g.node_component
         if (
             comp[start.node] != comp[goal.node]
@@ -184,11 +186,10 @@ class InHandSearch:
         big = cost.large_rotation_cost_m_per_rad * self.res
         hook = cost.extra_cost
         pull = cost.pull_penalty
-        gd = np.linalg.norm(
-            g.node_contacts_in_object - g.node_contacts_in_object[goal.node], axis=1
-        )
-        hnode = gd.tolist()
-        principal = t.principal.tolist()
+        plain = hook is None and pull == 1.0
+        contacts = self.node_contacts
+        hnode = np.linalg.norm(contacts - contacts[goal.node], axis=1).tolist()
+        principal = self.principal
         bits, cosl, sinl = self.bits, self.cos, self.sin
         half = k // 2
 
@@ -196,17 +197,20 @@ class InHandSearch:
             d = (b - a) % k
             return k - d if d > half else d
 
-        def h(p: int, b: int) -> float:
-            return hnode[principal[p]] + rot * cdist(b, goal.bin)
-
+        # potential of the remaining rotation, and the rotation offset from the start
+        hrot = [rot * cdist(b, goal.bin) for b in range(k)]
+        dstart = [cdist(start.bin, b) for b in range(k)]
         s0 = start.pair * k + start.bin
         goal_key = goal.pair * k + goal.bin
         best: dict[int, float] = {s0: 0.0}
         prev: dict[int, int] = {}
-        heap: list[tuple[float, float, int]] = [(h(start.pair, start.bin), 0.0, s0)]
+        heap: list[tuple[float, float, int]] = [
+            (hnode[principal[start.pair]] + hrot[start.bin], 0.0, s0)
+        ]
         closed: set[int] = set()
+        push, pop, inf = heapq.heappush, heapq.heappop, math.inf
         while heap:
-            _, gs, s = heapq.heappop(heap)
+            _, gs, s = pop(heap)
             if s in closed:
                 continue
             closed.add(s)
@@ -214,29 +218,43 @@ class InHandSearch:
                 return InHandResult(self._path(prev, s, gs), "ok", len(closed))
             p, b = divmod(s, k)
             pb = bits[p]
-            db = cdist(start.bin, b)
-            for nb in ((b + 1) % k, (b - 1) % k):
+            hp = hnode[principal[p]]
+            base = p * k
+            for nb in (b + 1 if b + 1 < k else 0, b - 1 if b else k - 1):
                 if (pb >> nb) & 1:
                     c = gs + rot
-                    dn = cdist(start.bin, nb)
-                    if big and dn > big_bins and dn > db:
+                    if big and dstart[nb] > big_bins and dstart[nb] > dstart[b]:
                         c += big
-                    key = p * k + nb
-                    if c < best.get(key, math.inf):
-                        best[key], prev[key] = c, s
-                        heapq.heappush(heap, (c + h(p, nb), c, key))
+                    key = base + nb
+                    if c < best.get(key, inf):
+                        best[key] = c
+                        prev[key] = s
+                        push(heap, (c + (hp + hrot[nb]), c, key))
+            hb = hrot[b]
+            if plain:
+                for q, length, _a, _b in succ[p]:
+                    if (bits[q] >> b) & 1:
+                        c = gs + length
+                        key = q * k + b
+                        if c < best.get(key, inf):
+                            best[key] = c
+                            prev[key] = s
+                            push(heap, (c + (hnode[principal[q]] + hb), c, key))
+                continue
             n1 = principal[p]
+            cb, sb = cosl[b], sinl[b]
             for q, length, a, bb in succ[p]:
                 if not (bits[q] >> b) & 1:
                     continue
-                c = length * pull if (cosl[b] * a + sinl[b] * bb) > 0 else length
+                c = length * pull if (cb * a + sb * bb) > 0 else length
                 if hook is not None:
                     c += max(0.0, float(hook(n1, principal[q], b)))
                 c += gs
                 key = q * k + b
-                if c < best.get(key, math.inf):
-                    best[key], prev[key] = c, s
-                    heapq.heappush(heap, (c + h(q, b), c, key))
+                if c < best.get(key, inf):
+                    best[key] = c
+                    prev[key] = s
+                    push(heap, (c + (hnode[principal[q]] + hb), c, key))
         return InHandResult(
             None, "no in-hand path: every route is blocked for one of the fingers", len(closed)
         )

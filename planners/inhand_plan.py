@@ -16,13 +16,20 @@ from planners.primitives import Rotation, Translation, build_primitives, simplif
 from planners.shortcut import straighten
 
 
-def _direction(ctx: PlannerContext, node: int, angle_rad: float) -> npt.NDArray[np.float64]:
+def _directions(
+    ctx: PlannerContext, nodes: npt.NDArray[np.int64], angles_rad: npt.NDArray[np.float64]
+) -> npt.NDArray[np.float64]:
+    """(W, 3) unit finger directions at ``angles_rad`` (component frames) of ``nodes``."""
     g = ctx.graph
-    f = g.component_frames[g.node_component[node]]
-    n = g.node_normals_in_object[node]
-    d = math.cos(angle_rad) * f[1] + math.sin(angle_rad) * f[2]
-    d = d - (d @ n) * n
-    return np.asarray(d / max(float(np.linalg.norm(d)), 1e-12))
+    f = g.component_frames[g.node_component[nodes]]
+    n = ctx.node_normals[nodes]
+    d = np.cos(angles_rad)[:, None] * f[:, 1] + np.sin(angles_rad)[:, None] * f[:, 2]
+    d = d - np.einsum("ij,ij->i", d, n)[:, None] * n
+    return np.asarray(d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12))
+
+
+def _direction(ctx: PlannerContext, node: int, angle_rad: float) -> npt.NDArray[np.float64]:
+    return _directions(ctx, np.array([node]), np.array([angle_rad]))[0]
 
 
 def waypoint(
@@ -101,7 +108,8 @@ def sequence_from_path(
     raw = build_primitives(
         contacts, rot_bins, start.angle_rad, goal.angle_rad, res, start.state.bin, goal.state.bin
     )
-    wps = [mapped_waypoint(ctx, start)]
+    # waypoints after each non-zero primitive: (station, angle), directions in one batch
+    stops: list[tuple[int, float]] = []
     angle, station = start.angle_rad, 0
     for prim in raw:
         if isinstance(prim, Rotation):
@@ -112,17 +120,26 @@ def sequence_from_path(
             station += 1
             if float(np.linalg.norm(prim.vector_in_object)) <= 1e-12:
                 continue
-        p = pairs[station]
-        wps.append(
-            waypoint(
-                ctx,
-                contacts[station],
-                seconds[station],
-                angle,
-                int(t.principal[p]),
-                int(t.secondary[p]),
+        stops.append((station, angle))
+    wps = [mapped_waypoint(ctx, start)]
+    if stops:
+        st_pairs = [pairs[i] for i, _ in stops]
+        nodes = t.principal[st_pairs]
+        angles = np.mod(np.array([a for _, a in stops]), 2 * math.pi)
+        dirs = _directions(ctx, nodes, angles).tolist()
+        sec_nodes = t.secondary[st_pairs].tolist()
+        for j, (i, _) in enumerate(stops):
+            a = float(angles[j])
+            wps.append(
+                Waypoint(
+                    contact_m=tuple(contacts[i]),
+                    secondary_contact_m=tuple(seconds[i]),
+                    angle_deg=math.degrees(a) % 360.0,
+                    node=int(nodes[j]),
+                    secondary_node=int(sec_nodes[j]),
+                    finger_direction=tuple(dirs[j]),
+                )
             )
-        )
     wps[-1] = mapped_waypoint(ctx, goal)
     prims = raw
     if straight:

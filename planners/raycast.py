@@ -67,6 +67,7 @@ class SurfaceRays:
         self.intersector = make_intersector(mesh)
         self._tree = cKDTree(graph.area_contacts_in_object)
         self._face_normals = np.asarray(mesh.face_normals, dtype=np.float64)
+        self._tri_v0 = np.asarray(mesh.triangles[:, 0], dtype=np.float64)
         self._max_area_dist = np.maximum(graph.area_diameters_m, graph.params.area_res_m)
 
     def cast(
@@ -136,6 +137,49 @@ class SurfaceRays:
         has = ok[np.arange(p.shape[0]), first]
         out[has] = idx[np.arange(p.shape[0]), first][has]
         return out
+
+    def drop_onto_surface(
+        self, points: npt.ArrayLike, normal: npt.ArrayLike, tol_m: float
+    ) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """Whether points lie on an outward-facing surface along ``normal``, within ``tol_m``.
+
+        One ray per point from ``p + 2 tol n`` along ``-n``: a point is on the surface when
+        the first crossing enters the object (face normal against the ray) within ``tol_m``
+        of the point along ``n``. Cheaper than a closest-point query (one batched ray cast)
+        and stricter next to holes: a point over a gap is off the surface even if a face
+        edge lies within ``tol_m`` sideways.
+
+        Args:
+            points: (S, 3) points, metres.
+            normal: (3,) unit outward normal of the plane the points should lie on.
+            tol_m: Tolerance along the normal, metres.
+
+        Returns:
+            ``ok`` (S,) bool, the hit points (S, 3) and their face normals (S, 3) (the
+            points themselves and ``normal`` where not ``ok``).
+        """
+        p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        n = np.asarray(normal, dtype=np.float64).reshape(3)
+        lift = 2.0 * tol_m
+        origins = p + lift * n
+        dirs = np.broadcast_to(-n, p.shape)
+        tri = np.asarray(self.intersector.intersects_first(origins, dirs), dtype=np.int64)
+        ok = tri >= 0
+        fn = np.broadcast_to(n, p.shape).copy()
+        hit = p.copy()
+        if ok.any():
+            f = self._face_normals[tri[ok]]
+            v0 = self._tri_v0[tri[ok]]
+            denom = f @ -n  # f . d with d = -n: negative when the ray enters
+            enters = denom < -1e-9
+            t = np.einsum("ij,ij->i", f, v0 - origins[ok]) / np.where(enters, denom, -1.0)
+            good = enters & (np.abs(t - lift) <= tol_m)
+            idx = np.flatnonzero(ok)
+            ok[idx[~good]] = False
+            sel = idx[good]
+            fn[sel] = f[good]
+            hit[sel] = origins[sel] - t[good, None] * n
+        return ok, hit, fn
 
     def closest_surface_point(
         self, points: npt.ArrayLike

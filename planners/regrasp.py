@@ -9,9 +9,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from planners.antipodal import RegraspParams, antipodal_pairs, dn_score, ranked_bins
+from planners.clearance import state_boxes
 from planners.context import PlannerContext
 from planners.grasp_map import MappedGrasp, state_mapped
-from planners.gripper_model import GripperGeometry, grippers_collide
+from planners.gripper_model import GripperGeometry, boxes_collide, grasp_boxes, grippers_collide
 from planners.inhand import CostModel, GraspState
 from planners.inhand_plan import mapped_waypoint, plan_in_hand
 from planners.plan_types import InHandSequence
@@ -77,6 +78,7 @@ class RegraspPlanner:
         )
         self.antipodal = antipodal_pairs(ctx, params)
         self.tries = 0
+        self._second_bins: dict[int, list[int]] = {}
 
     def collide(self, a: MappedGrasp, b: MappedGrasp) -> bool:
         """Gripper/gripper collision of two grasps."""
@@ -128,8 +130,21 @@ class RegraspPlanner:
             if s0 is not None:
                 yield cand, s0
 
+    def second_bins(self, pair: int) -> list[int]:
+        """The (at most 4) bins tried for a second-gripper grasp at ``pair`` (cached)."""
+        bins = self._second_bins.get(pair)
+        if bins is None:
+            bins = ranked_bins(self.ctx, pair, self.params.second_side, require_side=True)[:4]
+            self._second_bins[pair] = bins
+        return bins
+
     def second_grasp(self, avoid: list[MappedGrasp]) -> MappedGrasp | None:
-        """Best second-gripper grasp by d_n (eq. 11) that collides with none of ``avoid``."""
+        """Best second-gripper grasp by d_n (eq. 11) that collides with none of ``avoid``.
+
+        Candidates are the ``MAX_SECOND_CANDIDATES`` best pairs with ``d_n > 0``, each with
+        its first four bins on the second gripper's side; all their gripper boxes are tested
+        against ``avoid`` in one batch and the first clear candidate (in that order) wins.
+        """
         t = self.ctx.table
         pairs = np.flatnonzero(self.antipodal)
         if pairs.shape[0] == 0:
@@ -138,15 +153,26 @@ class RegraspPlanner:
         p1 = self.ctx.graph.node_contacts_in_object[t.principal[pairs]]
         score = dn_score(p1, t.hit_in_object[pairs], lines, self.params)
         order = np.lexsort((pairs, -score))
+        cand_pairs: list[int] = []
+        cand_bins: list[int] = []
         for i in order[:MAX_SECOND_CANDIDATES].tolist():
             if score[i] <= 0:
                 break
             p = int(pairs[i])
-            for b in ranked_bins(self.ctx, p, self.params.second_side, require_side=True)[:4]:
-                cand = _state(self.ctx, p, b)
-                if not any(self.collide(cand, a) for a in avoid):
-                    return cand
-        return None
+            for b in self.second_bins(p):
+                cand_pairs.append(p)
+                cand_bins.append(b)
+        if not cand_pairs:
+            return None
+        boxes = state_boxes(self.ctx, cand_pairs, cand_bins, self.geom)
+        hit = np.zeros(len(cand_pairs), dtype=bool)
+        for a in avoid:
+            hit |= boxes_collide(boxes, grasp_boxes(a.grasp, self.geom), self.params.clearance_m)
+        free = np.flatnonzero(~hit)
+        if free.shape[0] == 0:
+            return None
+        i = int(free[0])
+        return _state(self.ctx, cand_pairs[i], cand_bins[i])
 
     def second_release(
         self, g2: MappedGrasp, g1: MappedGrasp

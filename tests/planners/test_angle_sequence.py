@@ -110,3 +110,37 @@ def test_infeasible_and_unknown_strategy() -> None:
         choose_angles(masks, 0, 25)
     with pytest.raises(InvalidParameterError):
         choose_angles(np.stack([ALL, ALL]), 0, 1, "shortest")
+
+
+def _delta_by_runs(mask: np.ndarray) -> np.ndarray:
+    """Reference rotation deltas from :func:`circular_runs` (independent of the vectorised code)."""
+    from planners.angles import circular_runs
+
+    k = mask.shape[0]
+    out = np.full((k, k), np.nan)
+    if mask.all():
+        for a in range(k):
+            for c in range(k):
+                d = (c - a) % k
+                out[a, c] = d - k if d > k // 2 else d
+        return out
+    for run in circular_runs(mask):
+        for i, a in enumerate(run):
+            for j, c in enumerate(run):
+                out[a, c] = j - i
+    return out
+
+
+def test_batched_rotation_deltas_match_run_by_run() -> None:
+    from planners.angle_sequence import rotation_delta_matrices
+
+    rng = np.random.default_rng(3)
+    masks = rng.random((40, 12)) < rng.uniform(0.2, 1.0, size=(40, 1))
+    masks[0] = True
+    masks[1] = False
+    masks[2] = [True] * 3 + [False] * 6 + [True] * 3  # one run across 0
+    got = rotation_delta_matrices(masks)
+    for m, d in zip(masks, got, strict=True):
+        ref = _delta_by_runs(m)
+        assert np.array_equal(np.isnan(ref), np.isnan(d))
+        assert np.array_equal(np.nan_to_num(ref), np.nan_to_num(d))

@@ -248,3 +248,20 @@ def test_random_queries_on_builtin_objects(builtin_context, name) -> None:
             comp = {g.node_component[w.node] for w in p.path}
             assert comp == {g.node_component[a]}
     assert in_hand > 0
+
+
+def test_drop_onto_surface_on_the_box(box_ctx) -> None:
+    up = np.array([0.0, 0.0, 1.0])
+    pts = np.array(
+        [
+            top(30, 20),  # on the top face
+            top(30, 20) + np.array([0, 0, 1e-4]),  # 0.1 mm above: within tolerance
+            top(30, 20) + np.array([0, 0, -5e-4]),  # 0.5 mm inside: not on the surface
+            top(61, 20),  # 1 mm beyond the edge: nothing below within tolerance
+            top(60.1, 20),  # 0.1 mm beyond the edge (a closest-point test would accept it)
+        ]
+    )
+    ok, hit, fn = box_ctx.rays.drop_onto_surface(pts, up, 2e-4)
+    assert ok.tolist() == [True, True, False, False, False]
+    assert np.allclose(hit[:2], top(30, 20), atol=1e-7)
+    assert np.allclose(fn[:2], up)

@@ -99,7 +99,11 @@ def test_random_regrasps_are_clear_of_each_other(builtin_context) -> None:
         ctx = builtin_context(name)
         g, t = ctx.graph, ctx.table
         found = 0
-        for _ in range(25):
+        # random node pairs in different components until a few regrasps were checked (many
+        # goals, e.g. the mug's inside, have no antipodal regrasp: those are infeasible)
+        for _ in range(400):
+            if found >= 3:
+                break
             a, b = rng.integers(0, g.n_nodes, size=2)
             if g.node_component[a] == g.node_component[b]:
                 continue
@@ -119,3 +123,41 @@ def test_random_regrasps_are_clear_of_each_other(builtin_context) -> None:
                 found += 1
                 check_regrasp(ctx, p)
         assert found > 0, name
+
+
+def test_batched_gripper_clearance_matches_pairwise_boxes() -> None:
+    from planners.gripper_model import boxes_collide, grasp_boxes, gripper_boxes_batch
+
+    rng = np.random.default_rng(5)
+    grasps = []
+    for _ in range(60):
+        p1 = rng.normal(size=3) * 0.03
+        n = rng.normal(size=3)
+        n /= np.linalg.norm(n)
+        d = rng.normal(size=3)
+        grasps.append(Grasp(p1, p1 - n * rng.uniform(0.005, 0.05), d - (d @ n) * n))
+    geom = GripperGeometry()
+    batch = gripper_boxes_batch(
+        [g.contact_in_object for g in grasps],
+        [g.secondary_contact_in_object for g in grasps],
+        [g.finger_direction_in_object for g in grasps],
+        geom,
+    )
+    for other in grasps[:5]:
+        got = boxes_collide(batch, grasp_boxes(other, geom), 0.002)
+        ref = [
+            any(
+                obb_overlap(p, q, 0.002)
+                for p in gripper_boxes_list(g, geom)
+                for q in gripper_boxes_list(other, geom)
+            )
+            for g in grasps
+        ]
+        assert got.tolist() == ref
+        assert 0 < int(got.sum()) < len(grasps)  # both outcomes occur
+
+
+def gripper_boxes_list(g: Grasp, geom: GripperGeometry) -> list:
+    from planners.gripper_model import gripper_boxes
+
+    return gripper_boxes(g, geom)
