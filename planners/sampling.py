@@ -194,7 +194,7 @@ def sample_surface(mesh: trimesh.Trimesh, spacing_m: float) -> SurfaceSamples:
     dbl_area = np.sqrt(np.einsum("ij,ij->i", cr, cr))
     area = 0.5 * dbl_area
     expected = area / spacing_m**2
-    n = np.rint(np.sqrt(expected)).astype(np.int64)
+    n = np.where(expected < 1.0, 0, np.rint(np.sqrt(expected))).astype(np.int64)
     # Triangles smaller than about h^2 get 0 or 1 sample by error diffusion along the
     # (spatially coherent) triangle order; a kept one stands for the area since the last.
     tiny = np.flatnonzero(n == 0)
