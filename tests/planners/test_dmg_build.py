@@ -140,3 +140,28 @@ def test_builtins_build(name: str) -> None:
     g = build_dmg(load_builtin(name), DmgParams.from_edge_units(area_res_mm=20), name)
     _check_structure(g)
     assert g.n_nodes > 0 and g.n_components > 1
+
+
+def test_scanned_like_meshes_build() -> None:
+    import trimesh
+
+    # not watertight (faces removed), duplicate vertices (unmerged), a degenerate face
+    mug = load_builtin("mug")
+    keep = np.ones(len(mug.faces), dtype=bool)
+    keep[::37] = False
+    v = mug.vertices[mug.faces[keep]].reshape(-1, 3)
+    f = np.arange(len(v)).reshape(-1, 3)
+    f = np.vstack([f, [[0, 0, 1]]])
+    open_mesh = trimesh.Trimesh(v, f, process=False)
+    g = build_dmg(open_mesh, DmgParams.from_edge_units(area_res_mm=20), "open-mug")
+    _check_structure(g)
+    assert g.n_nodes > 100
+
+
+def test_mesh_in_millimetres_is_refused() -> None:
+    import trimesh
+
+    from planners.errors import MeshError
+
+    with pytest.raises(MeshError, match="millimetres"):
+        build_dmg(trimesh.creation.box(extents=[60, 40, 30]))
