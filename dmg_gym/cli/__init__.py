@@ -16,6 +16,8 @@ SUBCOMMAND_MODULES: tuple[str, ...] = (
     "dmg_gym.cli.show",
     "dmg_gym.cli.demo",
     "dmg_gym.cli.plan",
+    "dmg_gym.cli.train",
+    "dmg_gym.cli.evaluate_push",
 )
 
 

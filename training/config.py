@@ -1,0 +1,139 @@
+"""Hyperparameters per env id (RL Zoo-style YAML) and the resolved config of one run."""
+
+from __future__ import annotations
+
+import copy
+import os
+import tempfile
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from planners.errors import InvalidParameterError
+
+ALGOS = ("sac", "ppo")
+VEC_ENVS = ("dummy", "subproc")
+CONFIG_DIR = Path(__file__).resolve().parent / "configs"
+#: Keys of a YAML entry that configure the run, not the algorithm's constructor.
+RUN_KEYS = ("n_envs", "vec_env", "checkpoint_freq", "env_kwargs", "eval_randomization")
+
+
+def load_hyperparams(algo: str, env_id: str, path: Path | None = None) -> dict[str, Any]:
+    """The YAML entry of ``env_id`` in ``configs/<algo>.yml`` (or in ``path``).
+
+    Raises:
+        InvalidParameterError: Unknown algorithm, or no entry for ``env_id``.
+    """
+    if algo not in ALGOS:
+        raise InvalidParameterError(f"algo must be one of {ALGOS}, got {algo!r}")
+    path = path or CONFIG_DIR / f"{algo}.yml"
+    with open(path, encoding="utf-8") as f:
+        table = yaml.safe_load(f) or {}
+    if env_id not in table:
+        raise InvalidParameterError(
+            f"{path} has no hyperparameters for {env_id!r}; known: {sorted(table)}"
+        )
+    return copy.deepcopy(table[env_id])
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything needed to rerun a training run or to rebuild its env for evaluation.
+
+    Attributes:
+        env_id: Gymnasium id.
+        algo: ``"sac"`` or ``"ppo"``.
+        seed: Seed of torch/numpy/random (``set_random_seed``) and of env ``i`` (seed + i).
+        timesteps: Total env steps over all envs.
+        n_envs: Number of vectorized envs.
+        vec_env: ``"dummy"`` (one process) or ``"subproc"``.
+        checkpoint_freq: Env steps between checkpoints (over all envs).
+        env_kwargs: Keyword arguments of ``gym.make`` during training.
+        eval_randomization: Env kwargs added by ``evaluate-push --randomize``.
+        hyperparams: Keyword arguments of the algorithm (YAML values; see
+            :func:`training.train.algo_kwargs` for the string-to-class mapping).
+        command: The command line that produced the run.
+    """
+
+    env_id: str
+    algo: str
+    seed: int
+    timesteps: int
+    n_envs: int = 1
+    vec_env: str = "dummy"
+    checkpoint_freq: int = 10_000
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    eval_randomization: dict[str, Any] = field(default_factory=dict)
+    hyperparams: dict[str, Any] = field(default_factory=dict)
+    command: str = ""
+
+    def __post_init__(self) -> None:
+        if self.algo not in ALGOS:
+            raise InvalidParameterError(f"algo must be one of {ALGOS}, got {self.algo!r}")
+        if self.vec_env not in VEC_ENVS:
+            raise InvalidParameterError(f"vec_env must be one of {VEC_ENVS}, got {self.vec_env!r}")
+        for name in ("timesteps", "n_envs", "checkpoint_freq"):
+            if int(getattr(self, name)) < 1:
+                raise InvalidParameterError(f"{name} must be a positive integer")
+        if int(self.seed) < 0:
+            raise InvalidParameterError(f"seed must be >= 0, got {self.seed}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain YAML/JSON-safe dict."""
+        return copy.deepcopy(asdict(self))
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> RunConfig:
+        """Inverse of :meth:`to_dict` (unknown keys are an error)."""
+        unknown = set(data) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise InvalidParameterError(f"unknown run config keys {sorted(unknown)}")
+        return cls(**copy.deepcopy(data))
+
+
+def resolve(
+    algo: str,
+    env_id: str,
+    timesteps: int,
+    seed: int,
+    command: str = "",
+    n_envs: int | None = None,
+    path: Path | None = None,
+) -> RunConfig:
+    """Merge the YAML entry with the command-line values into a :class:`RunConfig`."""
+    entry = load_hyperparams(algo, env_id, path)
+    run = {k: entry.pop(k) for k in RUN_KEYS if k in entry}
+    if n_envs is not None:
+        run["n_envs"] = n_envs
+    return RunConfig(
+        env_id=env_id,
+        algo=algo,
+        seed=int(seed),
+        timesteps=int(timesteps),
+        hyperparams=entry,
+        command=command,
+        **run,
+    )
+
+
+def env_kwargs(cfg: RunConfig, randomize: bool = False) -> dict[str, Any]:
+    """``gym.make`` kwargs of the run (lists become tuples), plus DR with ``randomize``."""
+    out = dict(cfg.env_kwargs)
+    if randomize:
+        out.update(cfg.eval_randomization)
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in out.items()}
+
+
+def write_yaml(data: dict[str, Any], path: Path) -> None:
+    """Write ``data`` as YAML atomically (temp file in the same folder, then ``os.replace``)."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            yaml.safe_dump(data, f, sort_keys=False)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

@@ -1,0 +1,165 @@
+"""Evaluate a learned push policy and the scripted push on the same seeded goals."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planners.errors import InvalidParameterError
+from training.config import RunConfig, env_kwargs
+from training.deps import algo_class, require
+from training.train import CONFIG_ATTR, CONFIG_NAME
+
+
+@dataclass(frozen=True)
+class Episode:
+    """Outcome of one evaluation episode (final step of the episode).
+
+    Attributes:
+        success: ``info["is_success"]`` at the last step.
+        pos_error_m: Contact displacement error at the last step, m.
+        rot_error_rad: Finger angle error at the last step, rad.
+        steps: Episode length (env steps).
+        first_success_step: First step (1-based) with ``is_success``, or 0 if never.
+        dropped: The object was dropped (termination).
+        unstable: The simulation diverged (truncation).
+    """
+
+    success: bool
+    pos_error_m: float
+    rot_error_rad: float
+    steps: int
+    first_success_step: int
+    dropped: bool
+    unstable: bool
+
+
+def load_run(model_path: Path) -> tuple[Any, RunConfig]:
+    """Load an SB3 model saved by :func:`training.train.train` and its run config.
+
+    The config is read from the model's data (``dmg_gym_run_config``), else from
+    ``config.yml`` next to the model.
+
+    Raises:
+        InvalidParameterError: The file is missing, not an SB3 zip, or has no run config.
+    """
+    if not model_path.is_file():
+        raise InvalidParameterError(
+            f"model file {str(model_path)!r} does not exist; train one with `dmg-gym train`"
+        )
+    save_util = require("stable_baselines3.common.save_util")
+    try:
+        data, _, _ = save_util.load_from_zip_file(model_path, load_data=True, device="cpu")
+    except Exception as exc:  # zipfile.BadZipFile, KeyError, ...
+        raise InvalidParameterError(
+            f"{str(model_path)!r} is not a stable-baselines3 model .zip ({exc})"
+        ) from exc
+    raw = (data or {}).get(CONFIG_ATTR)
+    side = model_path.parent / CONFIG_NAME
+    if raw is None and side.is_file():
+        import yaml
+
+        raw = yaml.safe_load(side.read_text(encoding="utf-8"))
+    if not isinstance(raw, dict):
+        raise InvalidParameterError(
+            f"{str(model_path)!r} records no env config and has no {CONFIG_NAME} next to it"
+        )
+    cfg = RunConfig.from_dict(raw)
+    # prediction only: no replay buffer (HER's would need the training env)
+    light: dict[str, Any] = {
+        "buffer_size": 1,
+        "replay_buffer_class": None,
+        "replay_buffer_kwargs": {},
+    }
+    model = algo_class(cfg.algo).load(
+        model_path, device="cpu", **(light if cfg.algo == "sac" else {})
+    )
+    return model, cfg
+
+
+def run_episode(policy: Any, env: Any, seed: int) -> Episode:
+    """Roll out ``policy`` (SB3-style ``predict``, deterministic) for one episode from ``seed``."""
+    obs, _ = env.reset(seed=seed)
+    steps, first = 0, 0
+    while True:
+        action, _ = policy.predict(obs, deterministic=True)
+        obs, _, term, trunc, info = env.step(action)
+        steps += 1
+        if info["is_success"] and not first:
+            first = steps
+        if term or trunc:
+            break
+    return Episode(
+        bool(info["is_success"]),
+        float(info["pos_error_m"]),
+        float(info["rot_error_rad"]),
+        steps,
+        first,
+        bool(info["dropped"]),
+        bool(info["sim_unstable"]),
+    )
+
+
+def summarize(episodes: list[Episode]) -> dict[str, Any]:
+    """Success rate, final errors (mm, deg), steps, drops and divergences of ``episodes``."""
+    pos = np.array([e.pos_error_m for e in episodes]) * 1000.0
+    rot = np.degrees([e.rot_error_rad for e in episodes])
+    wins = [e.first_success_step for e in episodes if e.first_success_step]
+    return {
+        "episodes": len(episodes),
+        "success_rate": float(np.mean([e.success for e in episodes])),
+        "ever_success_rate": float(np.mean([e.first_success_step > 0 for e in episodes])),
+        "mean_final_error_mm": float(pos.mean()),
+        "median_final_error_mm": float(np.median(pos)),
+        "mean_final_error_deg": float(np.mean(rot)),
+        "mean_steps": float(np.mean([e.steps for e in episodes])),
+        "mean_steps_to_success": float(np.mean(wins)) if wins else None,
+        "drops": int(sum(e.dropped for e in episodes)),
+        "sim_unstable": int(sum(e.unstable for e in episodes)),
+    }
+
+
+def evaluate_push(
+    model_path: Path, episodes: int, seed: int, randomize: bool = False
+) -> dict[str, Any]:
+    """Learned policy vs :class:`ScriptedPushPolicy` on the same reset seeds.
+
+    Episode ``i`` of both policies starts from ``env.reset(seed=seed + i)`` of the env the
+    model was trained on (id and kwargs from its run config), plus the run's
+    ``eval_randomization`` kwargs (friction, mass, camera pose noise) with ``randomize``.
+
+    Returns:
+        ``{"learned": summary, "scripted": summary, "env_id", "env_kwargs", "seeds"}``
+        (summaries from :func:`summarize`).
+    """
+    if episodes < 1:
+        raise InvalidParameterError(f"--episodes must be >= 1, got {episodes}")
+    if seed < 0:
+        raise InvalidParameterError(f"--seed must be >= 0, got {seed}")
+    model, cfg = load_run(model_path)
+    gym = require("gymnasium")
+    import dmg_gym  # noqa: F401  (registers the ids)
+    from dmg_gym.envs.scripted_push import ScriptedPushPolicy
+
+    kwargs = env_kwargs(cfg, randomize)
+    seeds = list(range(seed, seed + episodes))
+    out: dict[str, Any] = {}
+    env = gym.make(cfg.env_id, **kwargs)
+    try:
+        policies = {"learned": model, "scripted": ScriptedPushPolicy(env)}
+        for name, policy in policies.items():
+            out[name] = summarize([run_episode(policy, env, s) for s in seeds])
+    finally:
+        env.close()
+    out.update(
+        env_id=cfg.env_id,
+        env_kwargs={k: list(v) if isinstance(v, tuple) else v for k, v in kwargs.items()},
+        randomize=randomize,
+        seeds=[seeds[0], seeds[-1]],
+        algo=cfg.algo,
+        trained_timesteps=cfg.timesteps,
+    )
+    return out

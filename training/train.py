@@ -1,0 +1,110 @@
+"""Train a stable-baselines3 agent on a dmg-gym env: seeded vec envs, logs, checkpoints, model."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+from planners.errors import InvalidParameterError
+from training.config import RunConfig, env_kwargs, write_yaml
+from training.deps import algo_class, require
+
+MODEL_NAME = "model.zip"
+CONFIG_NAME = "config.yml"
+#: Attribute of the saved SB3 model (stored in the .zip's data) holding the run config.
+CONFIG_ATTR = "dmg_gym_run_config"
+
+
+def algo_kwargs(cfg: RunConfig) -> dict[str, Any]:
+    """Algorithm constructor kwargs from the YAML values (class names resolved)."""
+    kw = dict(cfg.hyperparams)
+    if kw.get("replay_buffer_class") == "HerReplayBuffer":
+        kw["replay_buffer_class"] = require("stable_baselines3").HerReplayBuffer
+    elif "replay_buffer_class" in kw:
+        raise InvalidParameterError(
+            f"replay_buffer_class {kw['replay_buffer_class']!r} is unknown; use HerReplayBuffer"
+        )
+    pk = dict(kw.get("policy_kwargs") or {})
+    if pk.get("features_extractor_class") == "ScaledDictExtractor":
+        pk["features_extractor_class"] = require("training.features").ScaledDictExtractor
+    kw["policy_kwargs"] = pk
+    return kw
+
+
+def make_env(cfg: RunConfig, monitor_dir: Path | None, randomize: bool = False) -> Any:
+    """Seeded, monitored vec env of the run (env ``i`` reset with ``seed + i``)."""
+    env_util = require("stable_baselines3.common.env_util")
+    vec = require("stable_baselines3.common.vec_env")
+    import dmg_gym  # noqa: F401  (registers the ids)
+
+    return env_util.make_vec_env(
+        cfg.env_id,
+        n_envs=cfg.n_envs,
+        seed=cfg.seed,
+        monitor_dir=None if monitor_dir is None else str(monitor_dir),
+        monitor_kwargs={"info_keywords": ("is_success",)},
+        env_kwargs={"render_mode": None, **env_kwargs(cfg, randomize)},
+        vec_env_cls=vec.SubprocVecEnv if cfg.vec_env == "subproc" else vec.DummyVecEnv,
+    )
+
+
+def save_model_atomic(model: Any, path: Path) -> None:
+    """``model.save`` to a temp ``.zip`` in the same folder, then ``os.replace``."""
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.zip")
+    try:
+        model.save(tmp)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def train(cfg: RunConfig, out: Path, progress_bar: bool = True, verbose: int = 0) -> Path:
+    """Train ``cfg`` and write the run folder.
+
+    Writes ``out/config.yml`` (the resolved :class:`RunConfig`), ``out/tb/`` (TensorBoard),
+    ``out/checkpoints/``, ``out/monitor/<i>.monitor.csv``, ``out/model.zip`` (with the run
+    config stored in the model data) and ``out/learning_curve.png``.
+
+    Args:
+        cfg: The run.
+        out: Run folder (created; its parent must exist).
+        progress_bar: Show SB3's tqdm/rich progress bar.
+        verbose: SB3 verbosity.
+
+    Returns:
+        Path of the saved model.
+    """
+    if not out.parent.is_dir():
+        raise InvalidParameterError(f"folder {str(out.parent)!r} of --out does not exist")
+    utils = require("stable_baselines3.common.utils")
+    callbacks = require("stable_baselines3.common.callbacks")
+    kwargs = algo_kwargs(cfg)  # validates names before creating folders and envs
+    out.mkdir(exist_ok=True)
+    write_yaml(cfg.to_dict(), out / CONFIG_NAME)
+    utils.set_random_seed(cfg.seed)
+    require("torch").set_num_threads(1)
+    env = make_env(cfg, out / "monitor")
+    try:
+        policy = kwargs.pop("policy")
+        model = algo_class(cfg.algo)(
+            policy, env, seed=cfg.seed, tensorboard_log=str(out / "tb"), verbose=verbose, **kwargs
+        )
+        setattr(model, CONFIG_ATTR, cfg.to_dict())
+        ckpt = callbacks.CheckpointCallback(
+            save_freq=max(cfg.checkpoint_freq // cfg.n_envs, 1),
+            save_path=str(out / "checkpoints"),
+            name_prefix=cfg.algo,
+        )
+        model.learn(cfg.timesteps, callback=ckpt, progress_bar=progress_bar, tb_log_name=cfg.algo)
+        path = out / MODEL_NAME
+        save_model_atomic(model, path)
+    finally:
+        env.close()
+    from training.plot_curve import plot_learning_curve
+
+    plot_learning_curve(
+        out / "monitor", out / "learning_curve.png", title=f"{cfg.algo} {cfg.env_id}"
+    )
+    return path
