@@ -24,6 +24,7 @@ import itertools
 import math
 import os
 from concurrent.futures import ThreadPoolExecutor
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -182,41 +183,53 @@ def free_angle_masks(
         low = np.maximum(np.maximum(h_lo[ca, cb] - r, r - h_hi[ca, cb]), 0.0)
         r_in = np.sqrt(np.maximum(big_r2 - low**2, 0.0)) + rep_radius[cb]
         ia, lo_m, span = _intervals(np.arange(len(ca)), ga, gb, r_in**2, length, res, k_bins)
-        live = ia[_has_free(free, ca[ia], lo_m, span)]
-        ca, cb = ca[live], cb[live]
-        if len(ca) == 0:
-            return free
-        # ---- expand to parent samples (which lie on the surface too)
-        sizes = gsize[cb]
-        pa = np.repeat(ca, sizes)
-        first = np.repeat(starts[cb] - np.cumsum(sizes) + sizes, sizes)
-        pos = first + np.arange(len(pa))
-        rel = np.take(gpts, pos, axis=0) - np.take(tips, pa, axis=0)
-        na = np.take(normals, pa, axis=0)
-        rho = np.take(gcov, pos)
-        wn = _rowdot(rel, na)  # height above the axis plane
-        sin_t = np.sqrt(np.maximum(1.0 - _rowdot(np.take(gsn, pos, axis=0), na) ** 2, 0.0))
-        keep = (np.abs(wn) < big_r + rho * sin_t) & (
-            _rowdot(rel, rel) < (length + big_r + rho) ** 2
-        )
-        idx = np.flatnonzero(keep)
-        pa, rel, rho, wn, sin_t = pa[idx], rel[idx], rho[idx], wn[idx], sin_t[idx]
-        ps = np.take(order, pos[idx])
-        # everything below in each contact's local frame (u, v, n) about its tip centre
-        ua, va, na = np.take(u, pa, axis=0), np.take(v, pa, axis=0), np.take(normals, pa, axis=0)
-        tri = samples.sub_triangle[ps]
-        scale = samples.sub_scale[ps][:, None]
-        e1 = np.take(samples.tri_edge1, tri, axis=0) * scale
-        e2 = np.take(samples.tri_edge2, tri, axis=0) * scale
-        loc = np.stack([_rowdot(rel, ua), _rowdot(rel, va), wn], axis=1)  # (M, 3)
-        e1 = np.stack([_rowdot(e1, ua), _rowdot(e1, va), _rowdot(e1, na)], axis=1)
-        e2 = np.stack([_rowdot(e2, ua), _rowdot(e2, va), _rowdot(e2, na)], axis=1)
+
+        def expand(
+            ca: npt.NDArray[np.int64], cb: npt.NDArray[np.int64]
+        ) -> tuple[npt.NDArray[Any], ...]:
+            """Parent samples of (contact, group) pairs in the band, in local frames."""
+            sizes = gsize[cb]
+            pa = np.repeat(ca, sizes)
+            first = np.repeat(starts[cb] - np.cumsum(sizes) + sizes, sizes)
+            pos = first + np.arange(len(pa))
+            rel = np.take(gpts, pos, axis=0) - np.take(tips, pa, axis=0)
+            na = np.take(normals, pa, axis=0)
+            rho = np.take(gcov, pos)
+            wn = _rowdot(rel, na)  # height above the axis plane
+            sin_t = np.sqrt(np.maximum(1.0 - _rowdot(np.take(gsn, pos, axis=0), na) ** 2, 0.0))
+            keep = (np.abs(wn) < big_r + rho * sin_t) & (
+                _rowdot(rel, rel) < (length + big_r + rho) ** 2
+            )
+            idx = np.flatnonzero(keep)
+            pa, rel, rho, wn, sin_t, na = pa[idx], rel[idx], rho[idx], wn[idx], sin_t[idx], na[idx]
+            ps = np.take(order, pos[idx])
+            # in each contact's local frame (u, v, n) about its tip centre
+            ua, va = np.take(u, pa, axis=0), np.take(v, pa, axis=0)
+            tri = samples.sub_triangle[ps]
+            scale = samples.sub_scale[ps][:, None]
+            e1 = np.take(samples.tri_edge1, tri, axis=0) * scale
+            e2 = np.take(samples.tri_edge2, tri, axis=0) * scale
+            loc = np.stack([_rowdot(rel, ua), _rowdot(rel, va), wn], axis=1)  # (M, 3)
+            e1 = np.stack([_rowdot(e1, ua), _rowdot(e1, va), _rowdot(e1, na)], axis=1)
+            e2 = np.stack([_rowdot(e2, ua), _rowdot(e2, va), _rowdot(e2, na)], axis=1)
+            # these points lie on the surface: exact collisions
+            _mark(free, *_intervals(pa, loc[:, 0], loc[:, 1], big_r2 - wn**2, length, res, k_bins))
+            return pa, loc, e1, e2, rho, sin_t
+
+        # near groups first: their exact marks often make the farther groups' possible
+        # bins all blocked, and those are then skipped
+        live = _has_free(free, ca[ia], lo_m, span)
+        close = d2[ca[ia], cb[ia]] < (0.5 * (length + big_r)) ** 2
+        first_pass = ia[live & close]
+        parts = [expand(ca[first_pass], cb[first_pass])]
+        later = np.flatnonzero(live & ~close)
+        later = later[_has_free(free, ca[ia[later]], lo_m[later], span[later])]
+        parts.append(expand(ca[ia[later]], cb[ia[later]]))
+        pa, loc, e1, e2, rho, sin_t = (np.concatenate(z) for z in zip(*parts, strict=True))
         uv, up = centroid_pattern(2)
         sign = np.where(up, 0.5, -0.5)[None, :, None]
         while True:
             wn = loc[:, 2]
-            # these points lie on the surface: exact collisions
-            _mark(free, *_intervals(pa, loc[:, 0], loc[:, 1], big_r2 - wn**2, length, res, k_bins))
             # A point of this one's sub-triangle (within rho, in a plane at angle t to the
             # tangent plane) has height >= |wn| - rho sin t and in-plane distance to the axis
             # >= this one's minus rho: it can only block inside the interval for the in-plane
@@ -249,6 +262,8 @@ def free_angle_masks(
             if not near.all():
                 k = np.flatnonzero(near)
                 pa, rho, sin_t, loc, e1, e2 = pa[k], rho[k], sin_t[k], loc[k], e1[k], e2[k]
+            wn = loc[:, 2]
+            _mark(free, *_intervals(pa, loc[:, 0], loc[:, 1], big_r2 - wn**2, length, res, k_bins))
         return free
 
     # contacts are independent: split them over the cores for large inputs (each chunk's
