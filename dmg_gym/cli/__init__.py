@@ -18,6 +18,7 @@ SUBCOMMAND_MODULES: tuple[str, ...] = (
     "dmg_gym.cli.plan",
     "dmg_gym.cli.train",
     "dmg_gym.cli.evaluate_push",
+    "dmg_gym.cli.rollouts",
 )
 
 

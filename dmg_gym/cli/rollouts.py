@@ -1,0 +1,104 @@
+"""``dmg-gym rollouts``: record DMG-expert episodes of YumiInHand-v0 as a Minari dataset."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from typing import Any
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``rollouts`` subcommand."""
+    p = subparsers.add_parser(
+        "rollouts",
+        help="record DMG-expert episodes as a Minari dataset",
+        description="Run the DMG expert (plan from the observed grasp, one primitive per "
+        "step, replan on drift) on seeded tasks (episode i uses seed S+i) and record the "
+        "episodes as a Minari dataset under $MINARI_DATASETS_PATH.",
+    )
+    p.add_argument("--env", default="dmg_gym/YumiInHand-v0", help="env id (default %(default)s)")
+    p.add_argument("--object", default="stairs", help="built-in object or mesh file")
+    p.add_argument("--task", default="any", choices=("in-hand", "regrasp", "any"))
+    p.add_argument("--episodes", type=int, default=10, help="episodes (default %(default)s)")
+    p.add_argument("--seed", type=int, default=0, help="seed of episode 0 (default %(default)s)")
+    p.add_argument(
+        "--dataset-id",
+        default=None,
+        metavar="ID",
+        help="Minari id (default dmg-gym/<object>-<task>-expert-v0)",
+    )
+    p.add_argument("--workers", type=int, default=1, help="local processes (default 1)")
+    p.add_argument(
+        "--ray-address",
+        default=None,
+        metavar="ADDR",
+        help="run on Ray: 'local', 'auto' or a cluster address (needs dmg-gym[distributed])",
+    )
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument(
+        "--resume", action="store_true", help="reuse the finished episodes of an interrupted run"
+    )
+    mode.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.set_defaults(func=run)
+
+
+def default_dataset_id(obj: str, task: str) -> str:
+    """``dmg-gym/<object>-<task>-expert-v0`` (object stem, Minari-safe characters)."""
+    from pathlib import Path
+
+    stem = "".join(c if c.isalnum() else "-" for c in Path(obj).stem).strip("-") or "object"
+    return f"dmg-gym/{stem}-{task}-expert-v0"
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``dmg-gym rollouts``; returns the exit code."""
+    from training.rollout_store import check_free, open_scratch, save_episode, write_dataset
+    from training.rollouts import RolloutConfig, summarize, timed_collect
+
+    config = RolloutConfig(args.env, args.object, args.task, args.episodes, args.seed)
+    dataset_id = args.dataset_id or default_dataset_id(args.object, args.task)
+    check_free(dataset_id, args.overwrite)
+    done = open_scratch(dataset_id, config.to_dict(), args.resume)
+    from training.rollout_store import scratch_dir
+
+    scratch = scratch_dir(dataset_id)
+    recs, seconds = timed_collect(
+        config,
+        workers=args.workers,
+        ray_address=args.ray_address,
+        done=done,
+        on_episode=lambda r: save_episode(scratch, r),
+        progress=not args.no_progress,
+    )
+    path = write_dataset(
+        dataset_id,
+        args.env,
+        recs,
+        args.overwrite,
+        algorithm_name="dmg-expert",
+        author="dmg-gym",
+        description=f"DMG expert on {args.object!r}, task {args.task}, seeds "
+        f"{args.seed}..{args.seed + args.episodes - 1}",
+    )
+    shutil.rmtree(scratch, ignore_errors=True)
+    report = {
+        **summarize(recs, seconds),
+        "resumed_episodes": len(done),
+        "dataset": {"id": dataset_id, "path": str(path)},
+        "config": config.to_dict(),
+    }
+    if args.json:
+        sys.stdout.write(json.dumps(report, indent=2) + "\n")
+    else:
+        f = report["failures"]
+        sys.stdout.write(
+            f"{report['solved']}/{report['episodes']} solved "
+            f"({report['infeasible']} infeasible) in {seconds:.1f} s; failures: "
+            + ", ".join(f"{k} {v}" for k, v in f.items())
+            + f"\ndataset {dataset_id} at {path}\n"
+        )
+    return 0

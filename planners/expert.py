@@ -1,0 +1,217 @@
+"""DMG expert for YumiInHand-v0: plan from the observed grasp, one primitive per step, replan."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, cast
+
+import numpy as np
+import numpy.typing as npt
+
+from planners.context import PlannerContext
+from planners.errors import PlanningError
+from planners.expert_cache import load_or_build_graph
+from planners.expert_grasp import grasp_drift, map_vector, vector_errors
+from planners.expert_steps import Step, noop_action, plan_steps
+from planners.grasp_map import InfeasibleGrasp
+from planners.plan import plan
+
+#: Status codes of an episode (the policy's ``state``, one per env).
+RUNNING, REACHED, INFEASIBLE, GAVE_UP = 0, 1, 2, 3
+STATUS_NAMES = {
+    RUNNING: "running",
+    REACHED: "reached",
+    INFEASIBLE: "infeasible",
+    GAVE_UP: "gave-up",
+}
+
+
+@dataclass
+class EpisodeState:
+    """What the expert knows about one episode (mutable, owned by the policy)."""
+
+    desired: npt.NDArray[np.float64] = field(default_factory=lambda: np.full(8, np.nan))
+    steps: list[Step] = field(default_factory=list)
+    last: Step | None = None
+    before: npt.NDArray[np.float64] | None = None
+    status: int = RUNNING
+    first_kind: str = ""
+    plans: int = 0
+    reason: str = ""
+
+
+class DmgExpertPolicy:
+    """The DMG planner as a stable-baselines3-style policy for ``dmg_gym/YumiInHand-v0``.
+
+    It plans from the observed grasp (``achieved_goal``) to ``desired_goal``, issues the
+    plan's primitives one per step, and replans when the observed grasp drifts from the
+    grasp expected after the last step by more than ``contact_tol_m`` or ``angle_tol_rad``,
+    and once the plan is done if the goal is not met within those tolerances (the final
+    correction of the paper's Fig. 12f), at most ``max_plans`` plans per episode.
+
+    Giving up: on an infeasible plan, a drop, or no plan budget left, the episode's status
+    (the returned ``state``) becomes :data:`INFEASIBLE` or :data:`GAVE_UP` and every later
+    action is the no-op (:func:`planners.expert_steps.noop_action`, a zero translation that
+    the env executes without any motion). The env does not end on a no-op; the rollout loop
+    (:mod:`training.rollouts`) ends the episode when the status is not :data:`RUNNING`,
+    while SB3's ``evaluate_policy`` simply runs the cheap no-ops to the time limit.
+
+    Args:
+        env: A YumiInHand-v0 env (``env.unwrapped.env_object`` gives mesh, graph, params).
+        angles: Planner angle strategy.
+        contact_tol_m: Replanning threshold on the principal contact, m.
+        angle_tol_rad: Replanning threshold on the finger direction, rad.
+        max_plans: Plans allowed per episode (the first included).
+    """
+
+    def __init__(
+        self,
+        env: Any,
+        angles: str = "fewest-rotations",
+        contact_tol_m: float = 0.002,
+        angle_tol_rad: float = math.radians(3.0),
+        max_plans: int = 5,
+    ) -> None:
+        obj = env.unwrapped.env_object
+        graph, self.graph_path = load_or_build_graph(
+            obj.mesh, obj.graph.params, obj.name, prebuilt=obj.graph
+        )
+        self.ctx = obj.ctx if graph is obj.graph else PlannerContext(graph, obj.mesh)
+        self.angles = angles
+        self.contact_tol_m = contact_tol_m
+        self.angle_tol_rad = angle_tol_rad
+        self.max_plans = max_plans
+        self.episodes: list[EpisodeState] = []
+
+    @property
+    def cache_path(self) -> Path:
+        """The DMG cache file used."""
+        return self.graph_path
+
+    def reset(self, n_envs: int = 1) -> None:
+        """Forget every episode (call at the start of new episodes)."""
+        self.episodes = [EpisodeState() for _ in range(n_envs)]
+
+    def predict(
+        self,
+        observation: dict[str, Any],
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[Any, npt.NDArray[np.int64]]:
+        """SB3 ``predict``: the next action(s) and the per-env status codes.
+
+        Args:
+            observation: An env observation dict, or a VecEnv batch (leading axis B).
+            state: Ignored (the expert keeps its own per-env state).
+            episode_start: (B,) bools marking new episodes; a change of ``desired_goal``
+                also starts a new episode.
+            deterministic: Ignored (the expert is deterministic).
+
+        Returns:
+            ``(action, status)``: an action dict (a list of B dicts for a batch) and the
+            (B,) int64 status codes (:data:`RUNNING`, :data:`REACHED`, ...).
+        """
+        ach = np.asarray(observation["achieved_goal"], dtype=np.float64)
+        batched = ach.ndim == 2
+        obs = {
+            k: np.asarray(v, dtype=np.float64).reshape(-1, v.shape[-1])
+            for k, v in (
+                (k, np.asarray(observation[k]))
+                for k in ("observation", "achieved_goal", "desired_goal")
+            )
+        }
+        n = obs["achieved_goal"].shape[0]
+        if len(self.episodes) != n:
+            self.reset(n)
+        starts = np.zeros(n, bool) if episode_start is None else np.asarray(episode_start)
+        actions = []
+        for i in range(n):
+            if bool(np.reshape(starts, -1)[i]) or not np.array_equal(
+                self.episodes[i].desired, obs["desired_goal"][i]
+            ):
+                self.episodes[i] = EpisodeState(desired=obs["desired_goal"][i].copy())
+            actions.append(
+                self._act(self.episodes[i], obs["observation"][i], obs["achieved_goal"][i])
+            )
+        status = np.array([e.status for e in self.episodes], dtype=np.int64)
+        return (actions if batched else actions[0]), status
+
+    def _act(self, ep: EpisodeState, o: Any, achieved: Any) -> dict[str, Any]:
+        if ep.status != RUNNING:
+            return noop_action()
+        if ep.plans and (o[13] <= 0.0 or o[14] <= 0.0):
+            return self._stop(ep, GAVE_UP, "the object is not held")
+        if ep.plans == 0:
+            self._replan(ep, achieved)
+        elif not ep.steps:
+            pos, ang = vector_errors(achieved, ep.desired)
+            if pos <= self.contact_tol_m and ang <= self.angle_tol_rad:
+                return self._stop(ep, REACHED, "goal reached")
+            self._replan(ep, achieved)
+        elif ep.last is not None and self._drifted(achieved, ep.last):
+            if ep.before is not None and np.allclose(ep.before, achieved, atol=1e-6):
+                return self._stop(ep, GAVE_UP, "a primitive failed without moving the grasp")
+            self._replan(ep, achieved)
+        if ep.status != RUNNING:
+            return noop_action()
+        if not ep.steps:
+            return self._stop(ep, GAVE_UP, "the new plan has no step that reduces the error")
+        ep.last = ep.steps.pop(0)
+        ep.before = np.array(achieved, dtype=np.float64)
+        return ep.last.action(o)
+
+    def _stop(self, ep: EpisodeState, status: int, reason: str) -> dict[str, Any]:
+        ep.status, ep.reason, ep.steps = status, reason, []
+        return noop_action()
+
+    def _drifted(self, achieved: Any, step: Step) -> bool:
+        try:
+            pos, ang = grasp_drift(
+                self.ctx, achieved, step.expected_contact, step.expected_direction
+            )
+        except PlanningError:
+            return True
+        return pos > self.contact_tol_m or ang > self.angle_tol_rad
+
+    def _replan(self, ep: EpisodeState, achieved: Any) -> None:
+        if ep.plans >= self.max_plans:
+            self._stop(ep, GAVE_UP, f"no plan budget left after {ep.plans} plans")
+            return
+        first = ep.plans == 0
+        ep.plans += 1
+        try:
+            goal = map_vector(self.ctx, ep.desired, spread_bins=0)
+        except (InfeasibleGrasp, PlanningError) as exc:
+            self._stop(ep, INFEASIBLE, f"goal grasp: {exc}")
+            return
+        try:
+            start = map_vector(self.ctx, achieved)
+        except (InfeasibleGrasp, PlanningError) as exc:
+            self._stop(ep, INFEASIBLE if first else GAVE_UP, f"observed grasp: {exc}")
+            return
+        # plan() resolves a MappedGrasp as it is (exact grasp and state)
+        result = plan(
+            self.ctx.graph, None, cast(Any, start), cast(Any, goal), self.angles, context=self.ctx
+        )
+        if first:
+            ep.first_kind = result.kind
+        if result.kind == "infeasible":
+            self._stop(ep, INFEASIBLE if first else GAVE_UP, result.reason)
+            return
+        ep.steps = plan_steps(
+            self.ctx, result, start.grasp.contact_in_object, start.state.node, start.angle_rad
+        )
+        ep.last = None
+
+    def episode_summary(self, i: int = 0) -> dict[str, Any]:
+        """JSON-able summary of episode ``i``: status, first plan kind, plans, reason."""
+        ep = self.episodes[i]
+        return {
+            "status": STATUS_NAMES[ep.status],
+            "first_plan": ep.first_kind,
+            "plans": ep.plans,
+            "reason": ep.reason,
+        }

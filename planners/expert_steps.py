@@ -1,0 +1,154 @@
+"""A DMG plan as YumiInHand-v0 steps: one primitive each, with the grasp expected after it."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from planners.context import PlannerContext
+from planners.expert_grasp import direction_at
+from planners.plan_types import GraspConfig, InHandSequence, Plan
+from planners.primitives import Rotation, Translation
+
+FloatArray = npt.NDArray[np.float64]
+
+#: Action types of YumiInHand-v0.
+TRANSLATE, ROTATE, REGRASP = 0, 1, 2
+#: Longest translation and rotation of one step (the env clips at 0.05 m and 1 rad).
+MAX_TRANSLATION_M = 0.045
+MAX_ROTATION_RAD = 0.9
+#: Shorter primitives are no-ops in the env (it skips < 1e-4 m and < 1e-3 rad): not issued.
+MIN_TRANSLATION_M = 2e-4
+MIN_ROTATION_RAD = math.radians(0.1)
+
+
+@dataclass(frozen=True, eq=False)
+class Step:
+    """One env action of a plan and the first gripper's grasp expected after it.
+
+    Attributes:
+        kind: :data:`TRANSLATE`, :data:`ROTATE` or :data:`REGRASP`.
+        translation_in_object: (3,) fingertip displacement, object frame, m (translations).
+        rotation_rad: Finger rotation in the DMG component frame, rad (rotations).
+        regrasp: (12,) second grasp (contact m, direction) then first regrasp (contact,
+            direction), object frame (regrasps).
+        expected_contact: (3,) principal contact after the step, object frame, m.
+        expected_direction: (3,) unit finger direction after the step, object frame.
+    """
+
+    kind: int
+    expected_contact: FloatArray
+    expected_direction: FloatArray
+    translation_in_object: FloatArray = field(default_factory=lambda: np.zeros(3))
+    rotation_rad: float = 0.0
+    regrasp: FloatArray = field(default_factory=lambda: np.zeros(12))
+
+    def action(self, observation: FloatArray) -> dict[str, FloatArray | int]:
+        """The env action of this step given the current (17,) ``observation`` vector.
+
+        Translations are expressed in the holding TCP frame with the object rotation read
+        from the observation (columns x, y of ``R_TCP_object`` at indices 3..8). The env
+        turns the finger about its closing axis, which points into the object, opposite to
+        the DMG component frame's ``x`` (the outward normal): hence the sign flip.
+        """
+        out = noop_action()
+        out["type"] = self.kind
+        if self.kind == TRANSLATE:
+            x, y = observation[3:6], observation[6:9]
+            r_to = np.stack([x, y, np.cross(x, y)], axis=1)
+            out["translation_m"] = r_to @ self.translation_in_object
+        elif self.kind == ROTATE:
+            out["rotation_rad"] = np.array([-self.rotation_rad])
+        else:
+            out["regrasp"] = self.regrasp.copy()
+        return out
+
+
+def noop_action() -> dict[str, FloatArray | int]:
+    """The expert's no-op: a zero translation (the env returns at once, no physics)."""
+    return {
+        "type": TRANSLATE,
+        "translation_m": np.zeros(3),
+        "rotation_rad": np.zeros(1),
+        "regrasp": np.zeros(12),
+    }
+
+
+def _sequence_steps(
+    ctx: PlannerContext,
+    seq: InHandSequence,
+    contact: FloatArray,
+    node: int,
+    angle_rad: float,
+) -> list[Step]:
+    """Steps of an in-hand sequence from ``contact`` at ``angle_rad`` (``node``'s frame)."""
+    out: list[Step] = []
+    c = np.array(contact, dtype=np.float64)
+    a = angle_rad
+    for prim in seq.primitives:
+        if isinstance(prim, Rotation):
+            if abs(prim.angle_rad) < MIN_ROTATION_RAD:
+                a += prim.angle_rad
+                continue
+            n = max(1, math.ceil(abs(prim.angle_rad) / MAX_ROTATION_RAD))
+            for _ in range(n):
+                a += prim.angle_rad / n
+                d = direction_at(ctx, node, a, c)
+                out.append(Step(ROTATE, c.copy(), d, rotation_rad=prim.angle_rad / n))
+        elif isinstance(prim, Translation):
+            v = prim.vector_in_object
+            if float(np.linalg.norm(v)) < MIN_TRANSLATION_M:
+                c = c + v
+                continue
+            n = max(1, math.ceil(float(np.linalg.norm(v)) / MAX_TRANSLATION_M))
+            for _ in range(n):
+                c = c + v / n
+                d = direction_at(ctx, node, a, c)
+                out.append(Step(TRANSLATE, c.copy(), d, translation_in_object=v / n))
+    return out
+
+
+def _grasp_vector12(second: GraspConfig, first: GraspConfig) -> FloatArray:
+    return np.concatenate(
+        [second.contact_m, second.finger_direction, first.contact_m, first.finger_direction]
+    ).astype(np.float64)
+
+
+def plan_steps(
+    ctx: PlannerContext, plan: Plan, start_contact: FloatArray, start_node: int, start_angle: float
+) -> list[Step]:
+    """The env steps of a plan (empty for an infeasible plan).
+
+    Args:
+        ctx: Planner context of the graph the plan was made on.
+        plan: An ``in-hand`` or ``regrasp`` plan.
+        start_contact: (3,) principal contact of the plan's start, object frame, m.
+        start_node: Principal node of the start (its component frame holds the angle).
+        start_angle: Start finger angle, rad.
+
+    Returns:
+        In-hand: one step per (split) primitive. Regrasp: ``S0``, one regrasp step
+        (second gripper at ``grasp_second``, first gripper at ``grasp_first``), ``S1``.
+        ``S2`` (the second gripper's own in-hand motion, only in the VI-D fallback) has no
+        env action and is skipped.
+    """
+    if plan.kind == "in-hand":
+        return _sequence_steps(ctx, plan.in_hand, start_contact, start_node, start_angle)
+    if plan.kind != "regrasp":
+        return []
+    steps = _sequence_steps(ctx, plan.sequences["S0"], start_contact, start_node, start_angle)
+    g2, g1 = plan.grasps["grasp_second"], plan.grasps["grasp_first"]
+    steps.append(
+        Step(
+            REGRASP,
+            np.array(g1.contact_m),
+            np.array(g1.finger_direction),
+            regrasp=_grasp_vector12(g2, g1),
+        )
+    )
+    a1 = math.radians(g1.angle_deg)
+    steps += _sequence_steps(ctx, plan.sequences["S1"], np.array(g1.contact_m), g1.node, a1)
+    return steps

@@ -1,0 +1,219 @@
+"""Episode scratch files and the atomic Minari dataset write of expert rollouts."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planners.errors import DatasetExistsError, InvalidParameterError, MissingDependencyError
+from training.rollout_episode import EpisodeRecord
+
+_FIELDS = ("observations", "actions", "infos")
+
+
+def require_minari() -> Any:
+    """Import minari (with h5py) or raise :class:`MissingDependencyError`."""
+    try:
+        import h5py  # noqa: F401
+        import minari
+    except ImportError as exc:
+        raise MissingDependencyError(
+            f"recording datasets needs minari with h5py ({exc}); pip install 'dmg-gym[data]'"
+        ) from exc
+    return minari
+
+
+def dataset_dir(dataset_id: str) -> Path:
+    """Folder of a Minari dataset id under ``$MINARI_DATASETS_PATH`` (or ``~/.minari``)."""
+    minari = require_minari()
+    from minari.dataset.minari_dataset import parse_dataset_id
+
+    try:
+        parse_dataset_id(dataset_id)
+    except ValueError as exc:
+        raise InvalidParameterError(
+            f"--dataset-id {dataset_id!r} is malformed: use (namespace/)name-v<version>, "
+            "e.g. dmg-gym/stairs-in-hand-expert-v0"
+        ) from exc
+    del minari
+    from minari.storage.datasets_root_dir import get_dataset_path
+
+    return Path(get_dataset_path(dataset_id))
+
+
+def scratch_dir(dataset_id: str) -> Path:
+    """Folder of the finished episodes of an unfinished run (kept for ``--resume``)."""
+    final = dataset_dir(dataset_id)
+    return final.parent / f".{final.name}.partial"
+
+
+def save_episode(folder: Path, rec: EpisodeRecord) -> None:
+    """Write one episode to ``folder/episode_<i>.npz`` (+ summary JSON) atomically."""
+    arrays: dict[str, Any] = {
+        "rewards": rec.rewards,
+        "terminations": rec.terminations,
+        "truncations": rec.truncations,
+    }
+    for f in _FIELDS:
+        for k, v in getattr(rec, f).items():
+            arrays[f"{f}/{k}"] = v
+    meta = json.dumps({"index": rec.index, "seed": rec.seed, "summary": rec.summary})
+    arrays["meta"] = np.frombuffer(meta.encode(), dtype=np.uint8)
+    fd, tmp = tempfile.mkstemp(dir=folder, suffix=".npz.tmp")
+    with os.fdopen(fd, "wb") as fh:
+        np.savez(fh, **arrays)
+    os.replace(tmp, folder / f"episode_{rec.index:06d}.npz")
+
+
+def load_episode(path: Path) -> EpisodeRecord:
+    """Read an episode written by :func:`save_episode`."""
+    with np.load(path, allow_pickle=False) as z:
+        meta = json.loads(z["meta"].tobytes().decode())
+        parts: dict[str, dict[str, Any]] = {f: {} for f in _FIELDS}
+        for key in z.files:
+            head, _, sub = key.partition("/")
+            if head in parts:
+                parts[head][sub] = z[key]
+        return EpisodeRecord(
+            index=int(meta["index"]),
+            seed=int(meta["seed"]),
+            observations=parts["observations"],
+            actions=parts["actions"],
+            rewards=z["rewards"],
+            terminations=z["terminations"],
+            truncations=z["truncations"],
+            infos=parts["infos"],
+            summary=meta["summary"],
+        )
+
+
+def open_scratch(dataset_id: str, config: dict[str, Any], resume: bool) -> dict[int, EpisodeRecord]:
+    """Prepare the scratch folder; with ``resume``, the finished episodes of the same config.
+
+    Raises:
+        InvalidParameterError: ``resume`` but the scratch folder holds another run's config.
+    """
+    folder = scratch_dir(dataset_id)
+    cfg_path = folder / "config.json"
+    done: dict[int, EpisodeRecord] = {}
+    if folder.is_dir() and resume and cfg_path.is_file():
+        old = json.loads(cfg_path.read_text())
+        if {k: v for k, v in old.items() if k != "episodes"} != {
+            k: v for k, v in config.items() if k != "episodes"
+        }:
+            raise InvalidParameterError(
+                f"--resume: the unfinished run of {dataset_id!r} used {old}; rerun with the "
+                "same --env/--object/--task/--seed, or without --resume to start over"
+            )
+        for p in sorted(folder.glob("episode_*.npz")):
+            rec = load_episode(p)
+            done[rec.index] = rec
+    elif folder.exists():
+        shutil.rmtree(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    cfg_path.write_text(json.dumps(config, sort_keys=True))
+    return done
+
+
+def check_free(dataset_id: str, overwrite: bool) -> Path:
+    """The dataset's folder; refuses an existing one unless ``overwrite``.
+
+    Raises:
+        DatasetExistsError: The dataset exists and ``overwrite`` is false.
+    """
+    final = dataset_dir(dataset_id)
+    if final.exists() and not overwrite:
+        raise DatasetExistsError(
+            f"dataset {dataset_id!r} exists already at {final}; choose another --dataset-id, "
+            "or pass --overwrite to replace it (--resume continues an interrupted run)"
+        )
+    return final
+
+
+def write_dataset(
+    dataset_id: str, env_id: str, records: list[EpisodeRecord], overwrite: bool, **meta: Any
+) -> Path:
+    """Write the episodes (in order) as a Minari dataset: temp folder, then rename.
+
+    Args:
+        dataset_id: Minari id.
+        env_id: Env id stored as the dataset's env spec (made once for the spaces).
+        records: Episodes in episode order.
+        overwrite: Replace an existing dataset.
+        **meta: ``algorithm_name``, ``description``, ``author``... of the metadata.
+
+    Returns:
+        The dataset folder.
+    """
+    minari = require_minari()
+    import gymnasium as gym
+    from minari.data_collector.episode_buffer import EpisodeBuffer
+    from minari.dataset.minari_storage import MinariStorage
+    from minari.utils import _generate_dataset_metadata
+
+    final = check_free(dataset_id, overwrite)
+    from minari.dataset.minari_dataset import parse_dataset_id
+
+    namespace = parse_dataset_id(dataset_id)[0]
+    if namespace is not None and namespace not in minari.list_local_namespaces():
+        minari.create_namespace(namespace)
+    env = gym.make(env_id)
+    tmp = Path(tempfile.mkdtemp(dir=final.parent, prefix=f".{final.name}.tmp-"))
+    try:
+        storage = MinariStorage.new(
+            tmp / "data",
+            observation_space=env.observation_space,
+            action_space=env.action_space,
+            env_spec=env.spec,
+            data_format="hdf5",
+        )
+        storage.update_metadata(
+            _generate_dataset_metadata(
+                dataset_id,
+                env.spec,
+                None,
+                meta.get("algorithm_name"),
+                meta.get("author"),
+                None,
+                meta.get("code_permalink"),
+                None,
+                None,
+                None,
+                100,
+                meta.get("description"),
+                meta.get("requirements"),
+            )
+        )
+        storage.update_episodes(
+            EpisodeBuffer(
+                id=i,
+                seed=r.seed,
+                observations=dict(r.observations),
+                actions=dict(r.actions),
+                rewards=list(r.rewards),
+                terminations=list(r.terminations),
+                truncations=list(r.truncations),
+                infos=dict(r.infos),
+            )
+            for i, r in enumerate(records)
+        )
+        os.chmod(tmp, 0o755)
+        if final.exists():
+            old = final.parent / f".{final.name}.old-{os.getpid()}"
+            os.replace(final, old)
+            os.replace(tmp, final)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, final)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    finally:
+        env.close()
+    return final

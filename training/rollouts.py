@@ -1,0 +1,195 @@
+"""Expert rollouts of YumiInHand-v0 on local processes or Ray, recorded as a Minari dataset."""
+
+from __future__ import annotations
+
+import functools
+import math
+import multiprocessing as mp
+import time
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from planners.errors import InvalidParameterError, MissingDependencyError
+from training.rollout_episode import FAILURE_CLASSES, EpisodeRecord, run_episode
+
+TASKS = ("in-hand", "regrasp", "any")
+
+
+@dataclass(frozen=True)
+class RolloutConfig:
+    """What to roll out: episode ``i`` resets with seed ``seed + i``.
+
+    Attributes:
+        env_id: Gymnasium id (``dmg_gym/YumiInHand-v0``).
+        object: Built-in object name or mesh path.
+        task: Task family, one of :data:`TASKS`.
+        episodes: Number of episodes.
+        seed: Seed of episode 0.
+    """
+
+    env_id: str = "dmg_gym/YumiInHand-v0"
+    object: str = "stairs"
+    task: str = "any"
+    episodes: int = 10
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.task not in TASKS:
+            raise InvalidParameterError(f"--task must be one of {TASKS}, got {self.task!r}")
+        if self.episodes < 1:
+            raise InvalidParameterError(f"--episodes must be >= 1, got {self.episodes}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form."""
+        return asdict(self)
+
+
+@functools.lru_cache(maxsize=2)
+def _env_and_expert(env_id: str, obj: str, task: str) -> tuple[Any, Any]:
+    """One env and expert per (process, config), reused across that process's episodes."""
+    import gymnasium as gym
+
+    import dmg_gym  # noqa: F401  (registers the envs)
+    from planners.expert import DmgExpertPolicy
+
+    env = gym.make(env_id, object=obj, task=task)
+    return env, DmgExpertPolicy(env)
+
+
+def run_one(config: RolloutConfig, index: int) -> EpisodeRecord:
+    """Run episode ``index`` of ``config`` in this process."""
+    env, expert = _env_and_expert(config.env_id, config.object, config.task)
+    return run_episode(env, expert, index, config.seed + index)
+
+
+def _run_star(args: tuple[RolloutConfig, int]) -> EpisodeRecord:
+    return run_one(*args)
+
+
+def _local(config: RolloutConfig, todo: list[int], workers: int) -> Iterator[EpisodeRecord]:
+    if workers <= 1:
+        for i in todo:
+            yield run_one(config, i)
+        return
+    ctx = mp.get_context("spawn")
+    with ctx.Pool(min(workers, len(todo))) as pool:
+        yield from pool.imap_unordered(_run_star, [(config, i) for i in todo])
+
+
+def _require_ray() -> Any:
+    try:
+        import ray
+    except ImportError as exc:
+        raise MissingDependencyError(
+            f"--ray-address needs Ray ({exc}); pip install 'dmg-gym[distributed]'"
+        ) from exc
+    return ray
+
+
+def _ray(config: RolloutConfig, todo: list[int], address: str) -> Iterator[EpisodeRecord]:
+    ray = _require_ray()
+    started = not ray.is_initialized()
+    if started:
+        if address == "local":
+            ray.init(include_dashboard=False, log_to_driver=False)
+        else:
+            ray.init(address=address, log_to_driver=False)
+    try:
+        remote = ray.remote(num_cpus=1)(run_one)
+        pending = [remote.remote(config, i) for i in todo]
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            yield ray.get(ready[0])
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def collect(
+    config: RolloutConfig,
+    *,
+    workers: int = 1,
+    ray_address: str | None = None,
+    done: dict[int, EpisodeRecord] | None = None,
+    on_episode: Callable[[EpisodeRecord], None] | None = None,
+    progress: bool = False,
+) -> list[EpisodeRecord]:
+    """Run the expert over every episode of ``config``; records in episode order.
+
+    Args:
+        config: The rollout.
+        workers: Local processes (``spawn``); 1 runs in this process.
+        ray_address: Run on Ray instead: ``"local"`` (start a local instance), ``"auto"``
+            or a cluster address. An already initialised Ray is used as it is.
+        done: Episodes already recorded (``--resume``), by index; not rerun.
+        on_episode: Called with each new record as it arrives (e.g. to save it).
+        progress: Show a tqdm progress bar (stderr).
+
+    Returns:
+        One record per episode, sorted by index: the same for any worker count or backend
+        (episode ``i`` always resets with seed ``seed + i`` in a fresh episode).
+    """
+    if workers < 1:
+        raise InvalidParameterError(f"--workers must be >= 1, got {workers}")
+    out = dict(done or {})
+    todo = [i for i in range(config.episodes) if i not in out]
+    if todo:
+        it: Iterable[EpisodeRecord] = (
+            _ray(config, todo, ray_address) if ray_address else _local(config, todo, workers)
+        )
+        if progress:
+            from tqdm import tqdm
+
+            it = tqdm(it, total=len(todo), desc="rollouts", unit="ep", dynamic_ncols=True)
+        for rec in it:
+            out[rec.index] = rec
+            if on_episode is not None:
+                on_episode(rec)
+    return [out[i] for i in range(config.episodes)]
+
+
+def _mean(xs: list[float]) -> float | None:
+    return float(sum(xs) / len(xs)) if xs else None
+
+
+def summarize(records: list[EpisodeRecord], seconds: float) -> dict[str, Any]:
+    """The JSON report of a rollout (success rate, errors, failures by class).
+
+    ``success_rate`` is solved / episodes and ``feasible_success_rate`` solved / episodes
+    the planner did not declare infeasible. Final errors are means over the feasible
+    episodes that ended with the object held (a dropped object has no grasp to measure).
+    """
+    s = [r.summary for r in records]
+    n = len(s)
+    solved = sum(bool(x["success"]) for x in s)
+    infeasible = sum(bool(x["infeasible"]) for x in s)
+    measured = [x for x in s if not x["infeasible"] and x["held"]]
+    failures = {c: [x["index"] for x in s if x["failure"] == c] for c in FAILURE_CLASSES}
+    feasible = n - infeasible
+    work_s = sum(float(x["seconds"]) for x in s)
+    return {
+        "episodes": n,
+        "solved": solved,
+        "success_rate": solved / n if n else 0.0,
+        "infeasible": infeasible,
+        "feasible_success_rate": solved / feasible if feasible else None,
+        "mean_final_contact_error_mm": _mean([x["final_contact_error_mm"] for x in measured]),
+        "mean_final_angle_error_deg": _mean([x["final_angle_error_deg"] for x in measured]),
+        "mean_steps": _mean([float(x["steps"]) for x in s]),
+        "first_plans": {
+            k: sum(x["expert_first_plan"] == k for x in s) for k in ("in-hand", "regrasp", "")
+        },
+        "failures": {c: len(v) for c, v in failures.items()},
+        "failed_episodes": failures,
+        "seconds": seconds,
+        "episode_seconds_total": work_s,
+        "episodes_per_minute_per_core": 60.0 * n / work_s if work_s > 0 else math.nan,
+    }
+
+
+def timed_collect(config: RolloutConfig, **kw: Any) -> tuple[list[EpisodeRecord], float]:
+    """:func:`collect` and its wall time, seconds."""
+    t0 = time.perf_counter()
+    recs = collect(config, **kw)
+    return recs, time.perf_counter() - t0
