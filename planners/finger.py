@@ -213,8 +213,11 @@ def free_angle_masks(
             e1 = np.stack([_rowdot(e1, ua), _rowdot(e1, va), _rowdot(e1, na)], axis=1)
             e2 = np.stack([_rowdot(e2, ua), _rowdot(e2, va), _rowdot(e2, na)], axis=1)
             # these points lie on the surface: exact collisions
-            _mark(free, *_intervals(pa, loc[:, 0], loc[:, 1], big_r2 - wn**2, length, res, k_bins))
-            return pa, loc, e1, e2, rho, sin_t
+            rho2 = loc[:, 0] ** 2 + loc[:, 1] ** 2
+            alpha = np.arctan2(loc[:, 1], loc[:, 0])
+            half = _blocked_half_width(rho2, big_r2 - wn**2, length)
+            _mark(free, *_bins(pa, alpha, half, res, k_bins))
+            return pa, loc, e1, e2, rho, sin_t, rho2, alpha
 
         # near groups first: their exact marks often make the farther groups' possible
         # bins all blocked, and those are then skipped
@@ -225,9 +228,11 @@ def free_angle_masks(
         later = np.flatnonzero(live & ~close)
         later = later[_has_free(free, ca[ia[later]], lo_m[later], span[later])]
         parts.append(expand(ca[ia[later]], cb[ia[later]]))
-        pa, loc, e1, e2, rho, sin_t = (np.concatenate(z) for z in zip(*parts, strict=True))
+        pa, loc, e1, e2, rho, sin_t, rho2, alpha = (
+            np.concatenate(z) for z in zip(*parts, strict=True)
+        )
         uv, up = centroid_pattern(2)
-        sign = np.where(up, 0.5, -0.5)[None, :, None]
+        sign4 = np.where(up, 0.5, -0.5)
         while True:
             wn = loc[:, 2]
             # A point of this one's sub-triangle (within rho, in a plane at angle t to the
@@ -240,7 +245,8 @@ def free_angle_masks(
             if len(cnd) == 0:
                 break
             r_in = np.sqrt(big_r2 - low[cnd] ** 2) + rho[cnd]
-            ia, lo_m, span = _intervals(cnd, loc[cnd, 0], loc[cnd, 1], r_in**2, length, res, k_bins)
+            half = _blocked_half_width(rho2[cnd], r_in**2, length)
+            ia, lo_m, span = _bins(cnd, alpha[cnd], half, res, k_bins)
             sel = ia[_has_free(free, pa[ia], lo_m, span)]
             if len(sel) == 0:
                 break
@@ -251,8 +257,11 @@ def free_angle_masks(
                 + uv[None, :, 0, None] * e1s[:, None, :]
                 + uv[None, :, 1, None] * e2s[:, None, :]
             ).reshape(-1, 3)
-            e1 = (e1s[:, None, :] * sign).reshape(-1, 3)
-            e2 = (e2s[:, None, :] * sign).reshape(-1, 3)
+            sign_col = np.tile(sign4, len(sel))[:, None]
+            e1 = np.repeat(e1s, 4, axis=0)
+            e1 *= sign_col
+            e2 = np.repeat(e2s, 4, axis=0)
+            e2 *= sign_col
             pa, rho, sin_t = (
                 np.repeat(pa[sel], 4),
                 np.repeat(rho[sel] / 2, 4),
@@ -263,7 +272,10 @@ def free_angle_masks(
                 k = np.flatnonzero(near)
                 pa, rho, sin_t, loc, e1, e2 = pa[k], rho[k], sin_t[k], loc[k], e1[k], e2[k]
             wn = loc[:, 2]
-            _mark(free, *_intervals(pa, loc[:, 0], loc[:, 1], big_r2 - wn**2, length, res, k_bins))
+            rho2 = loc[:, 0] ** 2 + loc[:, 1] ** 2
+            alpha = np.arctan2(loc[:, 1], loc[:, 0])
+            half = _blocked_half_width(rho2, big_r2 - wn**2, length)
+            _mark(free, *_bins(pa, alpha, half, res, k_bins))
         return free
 
     # contacts are independent: split them over the cores for large inputs (each chunk's
@@ -297,16 +309,22 @@ def _intervals(
         ``(pa, first, span)`` of the points that block something: bins
         ``first, ..., first + span - 1`` (mod K) are blocked; ``span == K`` blocks all.
     """
-    hit = rp2 > 0.0
-    pa, a, b, rp2 = pa[hit], a[hit], b[hit], rp2[hit]
     half = _blocked_half_width(a * a + b * b, rp2, length)
-    hit = half >= 0.0
-    pa, half = pa[hit], half[hit]
-    alpha = np.arctan2(b[hit], a[hit])
+    return _bins(pa, np.arctan2(b, a), half, res, k_bins)
+
+
+def _bins(
+    pa: npt.NDArray[np.int64],
+    alpha: npt.NDArray[np.float64],
+    half: npt.NDArray[np.float64],
+    res: float,
+    k_bins: int,
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    """``(pa, first, span)`` of the bins strictly within ``half`` of ``alpha`` (none if < 0)."""
     lo = np.floor((alpha - half) / res).astype(np.int64) + 1
     hi = np.ceil((alpha + half) / res).astype(np.int64) - 1
     span = np.minimum(hi - lo + 1, k_bins)
-    some = span > 0
+    some = np.flatnonzero(span > 0)
     return pa[some], np.mod(lo[some], k_bins), span[some]
 
 
