@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
+import time
 import sys
 from pathlib import Path
 from typing import Any
@@ -56,7 +58,9 @@ def main() -> int:
                             "refinement": paper_ref,
                             "total": round(paper_total, 6),
                         },
+                        "ours_total_cpu_s": round(statistics.median(cpu), 6),
                         "speedup_total": round(paper_total / med["total"], 1),
+                        "speedup_total_cpu": round(paper_total / statistics.median(cpu), 1),
                         "speedup_segmentation": round(
                             float(row["segmentation"]) / (med["sampling"] + med["segmentation"]), 1
                         ),
@@ -73,10 +77,16 @@ def main() -> int:
     report = {
         "benchmark": "dmg_build",
         "repeats": args.repeats,
+        "cpus": os.cpu_count(),
+        "load_average_1min_at_end": round(os.getloadavg()[0], 2),
         "note": "ours: median wall time (sampling + segmentation + refinement) from the "
-        "trimesh mesh; our 'segmentation' speedup counts sampling + segmentation",
+        "trimesh mesh; our 'segmentation' speedup counts sampling + segmentation; "
+        "ours_total_cpu_s is the process CPU time (less sensitive to other load, but "
+        "counts both threads when the finger test runs on 2 cores)",
         "cells": cells,
         "min_speedup_total": min(c["speedup_total"] for c in cells),
+        "cells_at_least_100x": sum(c["speedup_total"] >= 100 for c in cells),
+        "n_cells": len(cells),
         "all_cells_at_least_100x": all(c["speedup_total"] >= 100 for c in cells),
     }
     print(json.dumps(report, indent=1))
