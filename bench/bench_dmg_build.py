@@ -9,7 +9,6 @@ import argparse
 import json
 import os
 import statistics
-import time
 import sys
 from pathlib import Path
 from typing import Any
@@ -38,7 +37,11 @@ def main() -> int:
             for angle_deg in (5, 20):
                 params = DmgParams.from_edge_units(area_res_mm=res_mm, angle_res_deg=angle_deg)
                 build_dmg(mesh, params, ours)  # warm-up
-                runs = [build_dmg(mesh, params, ours) for _ in range(args.repeats)]
+                runs, cpu = [], []
+                for _ in range(args.repeats):
+                    c0 = time.process_time()
+                    runs.append(build_dmg(mesh, params, ours))
+                    cpu.append(time.process_time() - c0)
                 med = {
                     k: statistics.median(g.timings_s[k] for g in runs) for k in runs[0].timings_s
                 }
