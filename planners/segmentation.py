@@ -157,7 +157,7 @@ def segment_surface(
     q = np.concatenate([-2.0 * ws * pts, -2.0 * normal_importance * nrm], axis=1)
     wv = np.concatenate([pts, nrm, np.ones((n, 1))], axis=1) * w[:, None]
     label = seeds[:0]
-    for it in range(iterations + 1):
+    for it in range(iterations):
         g = seed_v[:, :3]
         c0 = ws * np.einsum("ij,ij->i", g, g) + penalty
         cost = np.einsum("nj,ncj->nc", q, np.take(seed_v, cand, axis=0))
@@ -170,7 +170,7 @@ def segment_surface(
         mm = sums[live, 3:6]
         seed_v[live, 3:] = mm / np.maximum(np.sqrt(np.einsum("ij,ij->i", mm, mm)), 1e-300)[:, None]
         # seeds with too few samples stop attracting (they revive only as a last resort)
-        if it < iterations:
+        if it < iterations - 1:
             counts = np.bincount(label, minlength=n_seeds + 1)
             penalty[:n_seeds] = np.where(counts[:n_seeds] < min_count, 1e6, 0.0)
     g, m = seed_v[:, :3], seed_v[:, 3:]
@@ -201,7 +201,8 @@ def _finish(
     rms2 = np.bincount(label, weights=w * d2, minlength=n_areas) / wsum
     diameters = 2.0 * math.sqrt(2.0) * np.sqrt(rms2)
     # adjacency: neighbouring samples of different areas with compatible normals
-    pairs = cKDTree(pts).query_pairs(ADJACENCY_RADIUS_H * samples.spacing_m, output_type="ndarray")
+    tree = cKDTree(pts, balanced_tree=False, compact_nodes=False)
+    pairs = tree.query_pairs(ADJACENCY_RADIUS_H * samples.spacing_m, output_type="ndarray")
     if len(pairs):
         la, lb = label[pairs[:, 0]], label[pairs[:, 1]]
         ok = (la != lb) & (
