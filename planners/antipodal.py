@@ -117,15 +117,19 @@ def ranked_bins(
     toward the side. Ties go to the lower bin. With ``require_side``, bins pointing away
     from the side (``d . side < 0``) are left out.
     """
-    from planners.grasp import finger_directions
-
     t = ctx.table
     bins = np.flatnonzero(t.joint[pair])
     if bins.shape[0] == 0:
         return []
-    d = finger_directions(ctx.graph, int(t.principal[pair]), bins)
+    node = int(t.principal[pair])
+    phi = bins * ctx.graph.params.angle_res_rad
+    u, v = ctx.tangent_uv
+    d = np.cos(phi)[:, None] * u[node] + np.sin(phi)[:, None] * v[node]  # finger_directions
     s = np.asarray(side, dtype=np.float64)
     toward = d @ (s / max(float(np.linalg.norm(s)), 1e-12))
+    # fingers across the side (d . side = 0 up to rounding) point neither way: without this,
+    # float noise of the direction decides whether they rank first
+    toward = np.where(np.abs(toward) < 1e-9, 0.0, toward)
     k = ctx.graph.params.n_angles
     second = (
         circular_bin_distance(bins, target_bin, k).astype(np.float64)

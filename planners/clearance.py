@@ -19,15 +19,10 @@ def state_directions(
         nodes: (S,) principal nodes.
         bins: (S,) angle bins in each node's component frame.
     """
-    g = ctx.graph
     n_idx = np.asarray(nodes, dtype=np.int64).reshape(-1)
-    phi = np.asarray(bins, dtype=np.int64).reshape(-1) * g.params.angle_res_rad
-    f = g.component_frames[g.node_component[n_idx]]
-    d = np.cos(phi)[:, None] * f[:, 1] + np.sin(phi)[:, None] * f[:, 2]
-    n = g.node_normals_in_object[n_idx]
-    d = d - np.einsum("ij,ij->i", d, n)[:, None] * n
-    norm = np.linalg.norm(d, axis=1, keepdims=True)
-    return np.asarray(d / np.maximum(norm, 1e-9), dtype=np.float64)
+    phi = np.asarray(bins, dtype=np.int64).reshape(-1) * ctx.graph.params.angle_res_rad
+    u, v = ctx.tangent_uv[0][n_idx], ctx.tangent_uv[1][n_idx]
+    return np.asarray(np.cos(phi)[:, None] * u + np.sin(phi)[:, None] * v, dtype=np.float64)
 
 
 def state_boxes(

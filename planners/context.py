@@ -56,7 +56,7 @@ class PlannerContext:
         t0 = time.perf_counter()
         s = InHandSearch(self.graph, table)
         s.successors("adjacent")
-        _ = self.slide_bins
+        _ = self.slide_bins, self.tangent_uv
         self.timings_s["search_index"] = time.perf_counter() - t0
         return s
 
@@ -73,6 +73,16 @@ class PlannerContext:
         a = np.ascontiguousarray(self.graph.node_normals_in_object, dtype=np.float64)
         a.setflags(write=False)
         return a
+
+    @cached_property
+    def tangent_uv(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """(N, 3) tangent axes ``u``, ``v`` of all nodes (:func:`planners.grasp.tangent_axes`)."""
+        from planners.grasp import tangent_axes
+
+        u, v = tangent_axes(self.graph, np.arange(self.graph.n_nodes))
+        u.setflags(write=False)
+        v.setflags(write=False)
+        return u, v
 
     @cached_property
     def slide_bins(self) -> dict[tuple[int, int, int], int]:

@@ -67,13 +67,33 @@ class Grasp:
         )
 
 
+def tangent_axes(
+    graph: DexterousManipulationGraph, nodes: npt.ArrayLike
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """In-plane finger axes ``(u, v)`` of nodes, (B, 3) each: angle ``phi`` is ``cos u + sin v``.
+
+    The DMG builder's convention (:func:`planners.finger.tangent_basis`): the component
+    frame's y axis projected onto the node's tangent plane, and ``v = n x u``. Every bin of
+    ``node_angles`` was checked for collisions along these directions, so every conversion
+    between angles and directions in the planner goes through this basis.
+    """
+    from planners.finger import tangent_basis
+
+    idx = np.asarray(nodes, dtype=np.int64).reshape(-1)
+    normals = graph.area_normals_in_object[graph.node_area[idx]]
+    frames = graph.component_frames[graph.node_component[idx]]
+    u, v = tangent_basis(normals, frames)
+    return np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64)
+
+
 def finger_directions(
     graph: DexterousManipulationGraph, node: int, bins: npt.ArrayLike | None = None
 ) -> npt.NDArray[np.float64]:
     """World finger directions of angle bins at a node.
 
-    ``d(phi) = cos(phi) y + sin(phi) z`` in the node's component frame, projected onto the
-    node's tangent plane and normalised; it points from the fingertip toward the gripper base.
+    ``d(phi) = cos(phi) u + sin(phi) v`` with the node's tangent axes (:func:`tangent_axes`:
+    the component frame's y and z axes carried onto the node's tangent plane, as the DMG
+    builder does); it points from the fingertip toward the gripper base.
 
     Args:
         graph: The DMG.
@@ -86,28 +106,24 @@ def finger_directions(
     k = graph.params.n_angles
     b = np.arange(k) if bins is None else np.asarray(bins, dtype=np.int64).reshape(-1)
     phi = b * graph.params.angle_res_rad
-    frame = graph.component_frames[graph.node_component[node]]
-    d = np.cos(phi)[:, None] * frame[1] + np.sin(phi)[:, None] * frame[2]
-    n = graph.node_normals_in_object[node]
-    d = d - (d @ n)[:, None] * n
-    norm = np.linalg.norm(d, axis=1, keepdims=True)
-    return np.asarray(d / np.maximum(norm, _DEGENERATE), dtype=np.float64)
+    u, v = tangent_axes(graph, [node])
+    return np.asarray(np.cos(phi)[:, None] * u + np.sin(phi)[:, None] * v, dtype=np.float64)
 
 
 def direction_to_angle(
     graph: DexterousManipulationGraph, node: int, direction: npt.ArrayLike
 ) -> float:
-    """Angle (radians, [0, 2 pi)) of a finger direction in the frame of ``node``'s component.
+    """Angle (radians, [0, 2 pi)) of a finger direction at ``node`` (its component's angles).
 
-    The direction is projected onto the component's yz plane; its angle there is
-    ``atan2(d . z, d . y)`` (the inverse of :func:`finger_directions`).
+    The direction is read in the node's tangent axes ``(u, v)``: ``atan2(d . v, d . u)``
+    (the inverse of :func:`finger_directions`).
 
     Raises:
-        PlanningError: If the direction is (nearly) parallel to the component's x axis.
+        PlanningError: If the direction is (nearly) along the node's normal.
     """
     d = _unit(direction, "finger direction")
-    frame = graph.component_frames[graph.node_component[node]]
-    y, z = float(d @ frame[1]), float(d @ frame[2])
+    u, v = tangent_axes(graph, [node])
+    y, z = float(d @ u[0]), float(d @ v[0])
     if np.hypot(y, z) < 1e-6:
         raise PlanningError(
             "the finger direction is along the surface normal, so it has no angle in the "

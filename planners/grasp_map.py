@@ -11,7 +11,7 @@ import numpy.typing as npt
 from planners.angles import angle_to_bin
 from planners.context import PlannerContext
 from planners.errors import PlanningError
-from planners.grasp import Grasp, direction_to_angle, finger_directions
+from planners.grasp import Grasp, direction_to_angle
 from planners.inhand import GraspState
 
 #: Query points farther than this from the surface are refused, metres.
@@ -124,9 +124,8 @@ def map_grasp(
         pair = min(pairs, key=lambda i: (not bool(t.outermost[i]), i))
     n_area = g.area_normals_in_object[area]
     sec = _secondary_contact(ctx, q[0], n_area, t.hit_in_object[pair])
-    frame = g.component_frames[g.node_component[node]]
-    d = math.cos(a) * frame[1] + math.sin(a) * frame[2]
-    direction = d - (d @ n_area) * n_area
+    u, v = ctx.tangent_uv
+    direction = math.cos(a) * u[node] + math.sin(a) * v[node]
     state = GraspState(pair, node, int(t.secondary[pair]), b)
     return MappedGrasp(Grasp(q[0], sec, np.asarray(direction, dtype=np.float64)), state, a)
 
@@ -174,7 +173,9 @@ def map_pose(ctx: PlannerContext, pose_in_object: npt.ArrayLike) -> MappedGrasp:
 def state_grasp(ctx: PlannerContext, state: GraspState) -> Grasp:
     """The grasp of a DMG state: area contact, the pair's ray hit, the bin's finger direction."""
     g, t = ctx.graph, ctx.table
-    d = finger_directions(g, state.node, [state.bin])[0]
+    phi = state.bin * g.params.angle_res_rad
+    u, v = ctx.tangent_uv
+    d = math.cos(phi) * u[state.node] + math.sin(phi) * v[state.node]  # finger_directions
     return Grasp(g.node_contacts_in_object[state.node], t.hit_in_object[state.pair], d)
 
 
@@ -198,8 +199,7 @@ def node_state(ctx: PlannerContext, node: int, angle_rad: float) -> MappedGrasp:
             f"no secondary finger position admits angle {math.degrees(a):g} deg at node {node}"
         )
     pair = min(pairs, key=lambda i: (not bool(t.outermost[i]), i))
-    frame = g.component_frames[g.node_component[node]]
-    n = g.node_normals_in_object[node]
-    d = math.cos(a) * frame[1] + math.sin(a) * frame[2]
-    grasp = Grasp(g.node_contacts_in_object[node], t.hit_in_object[pair], d - (d @ n) * n)
+    u, v = ctx.tangent_uv
+    d = math.cos(a) * u[node] + math.sin(a) * v[node]
+    grasp = Grasp(g.node_contacts_in_object[node], t.hit_in_object[pair], d)
     return MappedGrasp(grasp, GraspState(pair, node, int(t.secondary[pair]), b), a)

@@ -12,6 +12,7 @@ import numpy as np
 
 from planners.errors import InvalidParameterError
 from planners.graph import DexterousManipulationGraph
+from planners.grasp import tangent_axes
 from planners.secondary import SecondaryTable
 
 #: Extra cost hook: (from principal node, to principal node, angle bin) -> cost >= 0, metres.
@@ -136,22 +137,18 @@ class InHandSearch:
     def _build_successors(self, rule: str) -> list[list[tuple[int, float, float, float]]]:
         g, t = self.graph, self.table
         contacts = g.node_contacts_in_object
-        normals = g.node_normals_in_object
         comp = g.node_component
-        frames = g.component_frames
+        u_all, v_all = tangent_axes(g, np.arange(g.n_nodes))
         out: list[list[tuple[int, float, float, float]]] = []
         for p in range(t.n_pairs):
             n1, n2 = int(t.principal[p]), int(t.secondary[p])
             near2 = set(g.neighbors(n2).tolist()) | {n2}
-            f = frames[comp[n1]]
-            n = normals[n1]
             row: list[tuple[int, float, float, float]] = []
             for m1 in g.neighbors(n1).tolist():
                 vec = contacts[m1] - contacts[n1]
                 length = float(np.linalg.norm(vec))
-                nt = float(n @ vec)
-                a = float(f[1] @ vec - (f[1] @ n) * nt)
-                b = float(f[2] @ vec - (f[2] @ n) * nt)
+                a = float(u_all[n1] @ vec)  # d(phi) . vec = cos(phi) a + sin(phi) b
+                b = float(v_all[n1] @ vec)
                 for q in range(int(t.indptr[m1]), int(t.indptr[m1 + 1])):
                     m2 = int(t.secondary[q])
                     ok = m2 in near2 if rule == "adjacent" else comp[m2] == comp[n2]
@@ -273,11 +270,8 @@ class InHandSearch:
         for i, (p, q) in enumerate(itertools.pairwise(pairs)):
             n1, m1 = int(t.principal[p]), int(t.principal[q])
             vec = g.node_contacts_in_object[m1] - g.node_contacts_in_object[n1]
-            n = g.node_normals_in_object[n1]
-            f = g.component_frames[g.node_component[n1]]
-            nt = float(n @ vec)
-            a = float(f[1] @ vec - (f[1] @ n) * nt)
-            b = float(f[2] @ vec - (f[2] @ n) * nt)
+            u, v = tangent_axes(g, [n1])
+            a, b = float(u[0] @ vec), float(v[0] @ vec)
             pull = (np.cos(phi) * a + np.sin(phi) * b) > 0
             out[i] = pull * (cost.pull_penalty - 1.0) * float(np.linalg.norm(vec))
             if cost.extra_cost is not None:

@@ -20,11 +20,9 @@ def _directions(
     ctx: PlannerContext, nodes: npt.NDArray[np.int64], angles_rad: npt.NDArray[np.float64]
 ) -> npt.NDArray[np.float64]:
     """(W, 3) unit finger directions at ``angles_rad`` (component frames) of ``nodes``."""
-    g = ctx.graph
-    f = g.component_frames[g.node_component[nodes]]
-    n = ctx.node_normals[nodes]
-    d = np.cos(angles_rad)[:, None] * f[:, 1] + np.sin(angles_rad)[:, None] * f[:, 2]
-    d = d - np.einsum("ij,ij->i", d, n)[:, None] * n
+    u_all, v_all = ctx.tangent_uv
+    u, v = u_all[nodes], v_all[nodes]
+    d = np.cos(angles_rad)[:, None] * u + np.sin(angles_rad)[:, None] * v
     return np.asarray(d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12))
 
 

@@ -8,6 +8,7 @@ import numpy as np
 import numpy.typing as npt
 
 from planners.graph import DexterousManipulationGraph
+from planners.grasp import tangent_axes
 from planners.raycast import SurfaceRays
 
 
@@ -73,18 +74,17 @@ def map_angle_bins(
     Returns:
         (P, K) int64: entry ``[p, b]`` is the bin, in the component frame of
         ``secondary[p]``, of the finger direction of bin ``b`` at ``principal[p]``
-        (both fingers share the direction).
+        (both fingers share the direction). Directions and angles are converted with each
+        node's tangent axes (:func:`planners.grasp.tangent_axes`).
     """
     k = graph.params.n_angles
     res = graph.params.angle_res_rad
     phi = np.arange(k) * res
-    f1 = graph.component_frames[graph.node_component[principal]]  # (P, 3, 3)
-    f2 = graph.component_frames[graph.node_component[secondary]]
-    d = np.cos(phi)[None, :, None] * f1[:, None, 1] + np.sin(phi)[None, :, None] * f1[:, None, 2]
-    n1 = graph.node_normals_in_object[principal]
-    d = d - np.einsum("pkj,pj->pk", d, n1)[..., None] * n1[:, None, :]
-    y2 = np.einsum("pkj,pj->pk", d, f2[:, 1])
-    z2 = np.einsum("pkj,pj->pk", d, f2[:, 2])
+    u1, v1 = tangent_axes(graph, principal)  # (P, 3): bins at the principal node
+    u2, v2 = tangent_axes(graph, secondary)  # bins at the secondary node
+    d = np.cos(phi)[None, :, None] * u1[:, None, :] + np.sin(phi)[None, :, None] * v1[:, None, :]
+    y2 = np.einsum("pkj,pj->pk", d, u2)
+    z2 = np.einsum("pkj,pj->pk", d, v2)
     ang = np.mod(np.arctan2(z2, y2), 2.0 * np.pi)
     return np.asarray(np.rint(ang / res), dtype=np.int64) % k
 

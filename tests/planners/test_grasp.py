@@ -110,3 +110,65 @@ def test_grasp_validation() -> None:
     assert g.opening_m == pytest.approx(0.02)
     assert np.allclose(g.finger_direction_in_object, [0, 1, 0])
     assert np.allclose(gripper_pose([0, 0, 0], [0, 0, 0.02], [0, 1, 0])[:3, 3], [0, 0, 0.01])
+
+
+def _tilted_graph(tilt_deg: float):
+    """Two nodes (one area each) whose normals are tilted from their component frames' x.
+
+    Node 0: normal rotated by ``tilt`` about z from +x, frame rows x=+x, y=+y, z=+z.
+    Node 1: opposite side, normal rotated by ``-tilt`` from -x, its own component with frame
+    x=-x, y=+y, z=-z.
+    """
+    from planners.graph import DexterousManipulationGraph
+    from planners.params import DmgParams
+
+    t = math.radians(tilt_deg)
+    params = DmgParams(area_res_m=0.01, angle_res_rad=math.radians(5.0))
+    k = params.n_angles
+    return DexterousManipulationGraph(
+        params=params,
+        object_name="tilted",
+        object_digest="0" * 64,
+        area_contacts_in_object=np.array([[0.02, 0.0, 0.0], [-0.02, 0.0, 0.0]]),
+        area_normals_in_object=np.array(
+            [[math.cos(t), math.sin(t), 0.0], [-math.cos(t), math.sin(t), 0.0]]
+        ),
+        area_diameters_m=np.full(2, 0.01),
+        node_area=np.array([0, 1]),
+        node_angles=np.ones((2, k), dtype=bool),
+        node_component=np.array([0, 1]),
+        indptr=np.array([0, 0, 0]),
+        indices=np.zeros(0, dtype=np.int64),
+        component_frames=np.array([np.eye(3), np.diag([-1.0, 1.0, -1.0])]),
+    )
+
+
+def test_bin_directions_follow_the_builders_tangent_axes() -> None:
+    # The DMG builder checks bin phi along cos(phi) u + sin(phi) v with u = the frame's y
+    # projected on the tangent plane, v = n x u. For a 30 deg tilt about z:
+    # u = (-sin 30, cos 30, 0), v = z, so bin 45 deg is exactly 45 deg from u (projecting
+    # cos(phi) y + sin(phi) z instead would give atan2(sin 45, cos 45 cos 30) = 49.1 deg).
+    from planners.finger import finger_directions as builder_directions
+    from planners.grasp import finger_directions
+    from planners.secondary import map_angle_bins
+
+    g = _tilted_graph(30.0)
+    u = np.array([-0.5, math.sqrt(3) / 2, 0.0])
+    d45 = finger_directions(g, 0, [9])[0]
+    assert math.degrees(math.acos(float(d45 @ u))) == pytest.approx(45.0, abs=1e-9)
+    assert np.allclose(d45 @ np.array([0.0, 0.0, 1.0]), math.sin(math.radians(45)))
+    for node in (0, 1):
+        ref = builder_directions(g.node_normals_in_object[node], g.component_frames[node], 72)
+        assert np.allclose(finger_directions(g, node), ref, atol=1e-12)
+        for b in (0, 9, 17, 40, 71):
+            a = direction_to_angle(g, node, ref[b])
+            assert a == pytest.approx(b * math.radians(5.0), abs=1e-9)
+    # eq. 7: the secondary bin of each principal bin has the same finger direction there
+    mapped = map_angle_bins(g, np.zeros(72, np.int64), np.ones(72, np.int64))[0]
+    d1 = finger_directions(g, 0)
+    d2 = finger_directions(g, 1, mapped)
+    cos = np.einsum("ij,ij->i", d1, d2)
+    # the two tangent planes differ (normals 120 deg apart here), so compare in-plane angles
+    # only where the direction lies in both planes (bins 90 and 270 deg: along +-z)
+    assert cos[18] == pytest.approx(1.0) and cos[54] == pytest.approx(1.0)
+    assert (cos > 0).all()
