@@ -1,0 +1,286 @@
+"""A learned YumiPush-v0 policy run as one in-hand push primitive in another YuMi scene env."""
+
+from __future__ import annotations
+
+import inspect
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from dmg_gym.envs.contacts import HOLD_TIP_PRINCIPAL, HOLD_TIP_SECONDARY, PUSHER, ContactSensor
+from dmg_gym.envs.poses import other_side, pusher_tcp_pose
+from dmg_gym.envs.push_env import OBS_DIM, YumiPushEnv
+from dmg_gym.envs.push_geometry import rotation_push_point, translation_push_point
+from dmg_gym.envs.twist_control import ArmTwistController
+from dmg_gym.robot.kinematics import Side
+from planners.errors import InvalidParameterError
+
+FloatArray = npt.NDArray[np.float64]
+#: Pre-contact stand-off of the approach and the retreat, m (as the scripted executor).
+STANDOFF_M = 0.04
+
+
+@dataclass(frozen=True)
+class PushSettings:
+    """The YumiPush-v0 settings the policy was trained with (its action and goal scales).
+
+    Attributes:
+        frame_skip: Physics steps per policy step.
+        max_linear_speed: m/s of a unit linear action.
+        max_angular_speed: rad/s of a unit angular action.
+        grip_force_range: ``(low, high)`` holding grip force of actions -1 and 1, N.
+        pos_tol_m: Success tolerance on the contact displacement, m.
+        rot_tol_rad: Success tolerance on the finger angle, rad.
+        start_gap_m: Gap between pusher and push point at the start, m.
+        push_offset_m: Lateral offset of rotation push points, m.
+    """
+
+    frame_skip: int
+    max_linear_speed: float
+    max_angular_speed: float
+    grip_force_range: tuple[float, float]
+    pos_tol_m: float
+    rot_tol_rad: float
+    start_gap_m: float
+    push_offset_m: float = 0.02
+
+    @classmethod
+    def from_env_kwargs(cls, kwargs: dict[str, Any]) -> PushSettings:
+        """Defaults of :class:`YumiPushEnv` overridden by the run's ``env_kwargs``."""
+        sig = inspect.signature(YumiPushEnv.__init__).parameters
+        v = {k: kwargs.get(k, p.default) for k, p in sig.items() if k != "self"}
+        if v.get("alpha", 1.0) != 1.0:
+            raise InvalidParameterError("the learned push supports alpha=1 policies only")
+        tp = v.get("task_params")
+        return cls(
+            int(v["frame_skip"]),
+            float(v["max_linear_speed"]),
+            float(v["max_angular_speed"]),
+            (float(v["grip_force_range"][0]), float(v["grip_force_range"][1])),
+            float(v["success_pos_tol_m"]),
+            float(np.radians(v["success_rot_tol_deg"])),
+            float(v["start_gap_m"]),
+            0.02 if tp is None else float(tp.push_offset_m),
+        )
+
+
+@dataclass(frozen=True)
+class PushOutcome:
+    """Result of one learned push.
+
+    Attributes:
+        success: Both goal errors within tolerance at the end, object still held.
+        steps: Policy steps taken.
+        pos_error_m: Final contact displacement error, m.
+        rot_error_rad: Final finger angle error, rad.
+        dropped: Neither holding fingertip touched the object for 3 steps.
+    """
+
+    success: bool
+    steps: int
+    pos_error_m: float
+    rot_error_rad: float
+    dropped: bool
+
+
+class LearnedPushPrimitive:
+    """Runs a policy trained on ``YumiPush-v0`` for one translation or rotation primitive.
+
+    Works on any :class:`dmg_gym.envs.base.YumiSceneEnv` (e.g. ``YumiInHand-v0``) whose
+    holding gripper grips the object: :meth:`push` rebuilds the 30-d YumiPush observation
+    (holding-TCP frame, fingertip/pusher forces, previous action) and goal, maps actions
+    exactly as :meth:`YumiPushEnv.step` (pusher twist by per-step DLS, holder kept, grip
+    force from ``a[6]``) and steps ``frame_skip`` physics steps per action. :meth:`translate`
+    and :meth:`rotate` add the approach to the push point and the retreat with a
+    :class:`dmg_gym.robot.motions.DualArmController`, like the scripted executor.
+
+    Args:
+        model_path: ``model.zip`` written by ``dmg-gym train`` (its run config gives the
+            env settings).
+        max_steps: Largest number of policy steps of one push (100 = YumiPush episodes).
+        stop_on_success: End the push at the first step within tolerance.
+    """
+
+    def __init__(
+        self, model_path: str | Path, max_steps: int = 100, stop_on_success: bool = True
+    ) -> None:
+        from training.config import env_kwargs
+        from training.evaluate import load_run
+
+        self.policy, self.run_config = load_run(Path(model_path))
+        if self.run_config.env_id != "dmg_gym/YumiPush-v0":
+            raise InvalidParameterError(
+                f"{model_path} was trained on {self.run_config.env_id}, not dmg_gym/YumiPush-v0"
+            )
+        self.settings = PushSettings.from_env_kwargs(env_kwargs(self.run_config))
+        self.max_steps = int(max_steps)
+        self.stop_on_success = stop_on_success
+
+    # ------------------------------------------------------------------ full primitives
+    def translate(self, env: Any, ctl: Any, holder: Side, t_grasp: npt.ArrayLike) -> PushOutcome:
+        """Approach, push so the holder's contact slides by ``t_grasp`` (``H``, m), retreat.
+
+        Args:
+            env: The scene env (``YumiSceneEnv``).
+            ctl: Its ``DualArmController`` (its tracker is re-synced after the push).
+            holder: Holding side.
+            t_grasp: (3,) contact translation in the holding TCP frame; its grasp-plane part
+                ``(0, y, z)`` is executed.
+        """
+        t = np.array([0.0, *np.asarray(t_grasp, dtype=np.float64)[1:3]])
+        goal = np.zeros(4)
+        goal[:3] = t
+        hit = translation_push_point(env.env_object, _grasp_pose(env, holder), t)
+        return self._primitive(env, ctl, holder, goal, hit)
+
+    def rotate(self, env: Any, ctl: Any, holder: Side, gamma: float) -> PushOutcome:
+        """Approach, turn the finger by ``gamma`` rad on the object (about ``x_H``), retreat."""
+        goal = np.array([0.0, 0.0, 0.0, float(gamma)])
+        hit = rotation_push_point(
+            env.env_object, _grasp_pose(env, holder), float(gamma), self.settings.push_offset_m
+        )
+        return self._primitive(env, ctl, holder, goal, hit)
+
+    def _primitive(
+        self, env: Any, ctl: Any, holder: Side, goal: FloatArray, hit: Any
+    ) -> PushOutcome:
+        if hit is None:
+            return PushOutcome(False, 0, float(np.linalg.norm(goal[:3])), abs(goal[3]), False)
+        d = env.data
+        o_pos, o_mat = d.xpos[env.object_body], d.xmat[env.object_body].reshape(3, 3)
+        point, normal = o_pos + o_mat @ hit[0], o_mat @ hit[1]
+        h_mat = d.site_xmat[env.tcp_site[holder]].reshape(3, 3)
+        pusher = other_side(holder)
+        home = ctl.tracker.tcp_pose(pusher)
+        pos, mat = pusher_tcp_pose(point, normal, h_mat[:, 0], self.settings.start_gap_m)
+        ctl.tracker.grippers[pusher].close(d, 20.0)
+        ctl.move_to(pusher, pos + normal * STANDOFF_M, mat)
+        ctl.move_to(pusher, pos, mat, speed=0.03)
+        grip = ctl.tracker.grippers[holder].force_limit()
+        out = self.push(env, holder, goal)
+        ctl.tracker.grippers[holder].set_force(grip)
+        ctl.tracker.sync()
+        ctl.retreat(pusher, normal, STANDOFF_M)
+        ctl.move_to(pusher, *home)
+        return out
+
+    # ------------------------------------------------------------------ the learned push
+    def push(self, env: Any, holder: Side, desired_goal: npt.ArrayLike) -> PushOutcome:
+        """Run the policy from the current state (pusher at the push point) toward the goal.
+
+        Args:
+            env: The scene env; its ``model``/``data`` are stepped in place.
+            holder: Holding side (the other arm pushes).
+            desired_goal: (4,) YumiPush goal: contact displacement in the holding TCP frame
+                at the start (m) and finger rotation about ``x_H`` (rad).
+
+        Returns:
+            The outcome; the holder's grip force is left at the policy's last command.
+        """
+        s = self.settings
+        m, d = env.model, env.data
+        pusher = other_side(holder)
+        desired = np.asarray(desired_goal, dtype=np.float64).reshape(4).copy()
+        ctl = ArmTwistController(m, pusher)
+        ctl.reset(d)
+        sensor = ContactSensor(m, env.object_geoms, holder)
+        ref = _Reference(env, holder)
+        lo, span = s.grip_force_range[0], s.grip_force_range[1] - s.grip_force_range[0]
+        act = env.gripper_act[holder]
+        speed = np.array([s.max_linear_speed] * 3 + [s.max_angular_speed] * 3)
+        dt = float(m.opt.timestep) * s.frame_skip
+        last = np.zeros(7)
+        no_grip, steps, dropped = 0, 0, False
+        pos_err, rot_err = _errors(ref.achieved(), desired)
+        for steps in range(1, self.max_steps + 1):  # noqa: B007
+            obs = ref.observation(sensor, last, desired)
+            a, _ = self.policy.predict(obs, deterministic=True)
+            a = np.clip(np.asarray(a, dtype=np.float64).reshape(7), -1.0, 1.0)
+            rot = d.site_xmat[env.tcp_site[holder]].reshape(3, 3)
+            tw = a[:6] * speed
+            ctl.apply(d, np.concatenate([rot @ tw[:3], rot @ tw[3:]]), dt)
+            force = lo + 0.5 * (a[6] + 1.0) * span
+            m.actuator_forcerange[act] = (-force, force)
+            last = a
+            mujoco.mj_step(m, d, nstep=s.frame_skip)
+            f = sensor.forces(d)
+            no_grip = 0 if (f[HOLD_TIP_PRINCIPAL] > 0 or f[HOLD_TIP_SECONDARY] > 0) else no_grip + 1
+            dropped = no_grip >= 3
+            pos_err, rot_err = _errors(ref.achieved(), desired)
+            ok = pos_err < s.pos_tol_m and rot_err < s.rot_tol_rad
+            if dropped or (ok and self.stop_on_success):
+                break
+        success = pos_err < s.pos_tol_m and rot_err < s.rot_tol_rad and not dropped
+        return PushOutcome(bool(success), steps, pos_err, rot_err, dropped)
+
+
+class _Reference:
+    """YumiPush observation and achieved goal relative to the state at the push start."""
+
+    def __init__(self, env: Any, holder: Side) -> None:
+        self.env, self.holder, self.pusher = env, holder, other_side(holder)
+        d = env.data
+        hold_mat = d.site_xmat[env.tcp_site[holder]].reshape(3, 3)
+        obj_mat = d.xmat[env.object_body].reshape(3, 3)
+        self.c0 = obj_mat.T @ (self._contact() - d.xpos[env.object_body])
+        self.r_ho0 = hold_mat.T @ obj_mat
+
+    def _contact(self) -> FloatArray:
+        e, d = self.env, self.env.data
+        x_axis = d.site_xmat[e.tcp_site[self.holder]].reshape(3, 3)[:, 0]
+        return np.asarray(
+            d.geom_xpos[e.fingertip_geoms[self.holder][0]] + e.fingertip_radius * x_axis
+        )
+
+    def achieved(self) -> FloatArray:
+        """(4,) achieved goal as in ``YumiPushEnv._achieved``."""
+        e, d = self.env, self.env.data
+        hold_mat = d.site_xmat[e.tcp_site[self.holder]].reshape(3, 3)
+        obj_pos, obj_mat = d.xpos[e.object_body], d.xmat[e.object_body].reshape(3, 3)
+        out = np.empty(4)
+        out[:3] = self.r_ho0 @ (obj_mat.T @ (self._contact() - obj_pos) - self.c0)
+        rel = (hold_mat.T @ obj_mat) @ self.r_ho0.T
+        out[3] = -np.arctan2(rel[2, 1] - rel[1, 2], rel[1, 1] + rel[2, 2])
+        return out
+
+    def observation(
+        self, sensor: ContactSensor, last: FloatArray, desired: FloatArray
+    ) -> dict[str, FloatArray]:
+        """The YumiPush Dict observation (layout in ``YumiPushEnv``), no camera noise."""
+        e, d, h, p = self.env, self.env.data, self.holder, self.pusher
+        hold_pos = d.site_xpos[e.tcp_site[h]]
+        hold_mat = d.site_xmat[e.tcp_site[h]].reshape(3, 3)
+        obj_mat = d.xmat[e.object_body].reshape(3, 3)
+        push_mat = d.site_xmat[e.tcp_site[p]].reshape(3, 3)
+        o = np.empty(OBS_DIM)
+        o[0:3] = hold_mat.T @ (d.xpos[e.object_body] - hold_pos)
+        o[3:9] = (hold_mat.T @ obj_mat[:, :2]).T.reshape(-1)
+        o[9:12] = hold_mat.T @ (d.site_xpos[e.tcp_site[p]] - hold_pos)
+        o[12:18] = (hold_mat.T @ push_mat[:, :2]).T.reshape(-1)
+        o[18] = d.ten_length[e.opening_tendon[h]]
+        o[19] = e.model.actuator_forcerange[e.gripper_act[h], 1] / 20.0
+        f = sensor.forces(d)
+        o[20], o[21], o[22] = f[HOLD_TIP_PRINCIPAL], f[HOLD_TIP_SECONDARY], f[PUSHER]
+        o[23:30] = last
+        return {"observation": o, "achieved_goal": self.achieved(), "desired_goal": desired.copy()}
+
+
+def _grasp_pose(env: Any, side: Side) -> FloatArray:
+    """TCP pose of ``side`` in the object frame (4x4)."""
+    d = env.data
+    o_pos, o_mat = d.xpos[env.object_body], d.xmat[env.object_body].reshape(3, 3)
+    t_pos, t_mat = d.site_xpos[env.tcp_site[side]], d.site_xmat[env.tcp_site[side]].reshape(3, 3)
+    out = np.eye(4)
+    out[:3, :3] = o_mat.T @ t_mat
+    out[:3, 3] = o_mat.T @ (t_pos - o_pos)
+    return out
+
+
+def _errors(achieved: FloatArray, desired: FloatArray) -> tuple[float, float]:
+    pos = float(np.linalg.norm(achieved[:3] - desired[:3]))
+    rot = float(abs(np.angle(np.exp(1j * (achieved[3] - desired[3])))))
+    return pos, rot
