@@ -17,6 +17,7 @@ from planners.expert_grasp import grasp_drift, map_vector, vector_errors
 from planners.expert_steps import Step, noop_action, plan_steps
 from planners.grasp_map import InfeasibleGrasp
 from planners.plan import plan
+from planners.plan_types import Plan
 
 #: Status codes of an episode (the policy's ``state``, one per env).
 RUNNING, REACHED, INFEASIBLE, GAVE_UP = 0, 1, 2, 3
@@ -38,8 +39,15 @@ class EpisodeState:
     before: npt.NDArray[np.float64] | None = None
     status: int = RUNNING
     first_kind: str = ""
+    first_plan: Plan | None = None
     plans: int = 0
     reason: str = ""
+
+
+def _unmoved(before: Any, after: Any) -> bool:
+    """Whether a step left the grasp where it was (< 0.2 mm and < 0.2 deg)."""
+    pos, ang = vector_errors(before, after)
+    return pos < 2e-4 and ang < math.radians(0.2)
 
 
 class DmgExpertPolicy:
@@ -152,7 +160,7 @@ class DmgExpertPolicy:
                 return self._stop(ep, REACHED, "goal reached")
             self._replan(ep, achieved)
         elif ep.last is not None and self._drifted(achieved, ep.last):
-            if ep.before is not None and np.allclose(ep.before, achieved, atol=1e-6):
+            if ep.before is not None and _unmoved(ep.before, achieved):
                 return self._stop(ep, GAVE_UP, "a primitive failed without moving the grasp")
             self._replan(ep, achieved)
         if ep.status != RUNNING:
@@ -197,7 +205,7 @@ class DmgExpertPolicy:
             self.ctx.graph, None, cast(Any, start), cast(Any, goal), self.angles, context=self.ctx
         )
         if first:
-            ep.first_kind = result.kind
+            ep.first_kind, ep.first_plan = result.kind, result
         if result.kind == "infeasible":
             self._stop(ep, INFEASIBLE if first else GAVE_UP, result.reason)
             return

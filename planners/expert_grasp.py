@@ -9,7 +9,8 @@ import numpy.typing as npt
 
 from planners.context import PlannerContext
 from planners.errors import PlanningError
-from planners.grasp import Grasp
+from planners.finger import tangent_basis
+from planners.grasp import Grasp, tangent_axes
 from planners.grasp_map import InfeasibleGrasp, MappedGrasp, map_grasp
 
 FloatArray = npt.NDArray[np.float64]
@@ -31,23 +32,27 @@ def angle_node(ctx: PlannerContext, contact_in_object: FloatArray) -> int:
 
 
 def surface_normal(ctx: PlannerContext, point_in_object: FloatArray) -> FloatArray:
-    """(3,) outward normal of the surface point nearest to ``point_in_object``."""
-    _, _, fn = ctx.rays.closest_surface_point(np.asarray(point_in_object)[None])
+    """(3,) outward normal at the point: its DMG area's normal, else the face normal."""
+    q, _, fn = ctx.rays.closest_surface_point(np.asarray(point_in_object)[None])
+    area = int(ctx.rays.areas_of_points(q, fn)[0])
+    if area >= 0:
+        return np.asarray(ctx.graph.area_normals_in_object[area], dtype=np.float64)
     return np.asarray(fn[0], dtype=np.float64)
 
 
 def direction_at(
     ctx: PlannerContext, node: int, angle_rad: float, point_in_object: FloatArray
 ) -> FloatArray:
-    """Unit finger direction of ``angle_rad`` (frame of ``node``'s component) at a point.
+    """Unit finger direction of ``angle_rad`` (angles of ``node``'s component) at a point.
 
-    ``cos(a) y + sin(a) z`` of the component frame, projected onto the tangent plane of the
-    surface point nearest to ``point_in_object``.
+    ``cos(a) u + sin(a) v`` in the planner's tangent axes (:func:`planners.finger.
+    tangent_basis`: the component frame's y projected onto the tangent plane, ``v = n x u``)
+    with the normal of the surface at the point nearest to ``point_in_object``.
     """
-    f = ctx.graph.component_frames[ctx.graph.node_component[node]]
-    d = math.cos(angle_rad) * f[1] + math.sin(angle_rad) * f[2]
+    frame = ctx.graph.component_frames[ctx.graph.node_component[node]]
     n = surface_normal(ctx, point_in_object)
-    d = d - (d @ n) * n
+    u, v = tangent_basis(n[None], frame[None])
+    d = math.cos(angle_rad) * u[0] + math.sin(angle_rad) * v[0]
     return np.asarray(d / max(float(np.linalg.norm(d)), 1e-12), dtype=np.float64)
 
 
@@ -61,8 +66,9 @@ def vector_grasp(ctx: PlannerContext, goal_vector: npt.ArrayLike) -> Grasp:
     if v.shape != (8,) or not np.all(np.isfinite(v)):
         raise PlanningError(f"a grasp goal vector has 8 finite numbers, got {v!r}")
     node = angle_node(ctx, v[:3])
-    d = direction_at(ctx, node, math.atan2(v[6], v[7]), v[:3])
-    return Grasp(v[:3], v[3:6], d)
+    u, w = tangent_axes(ctx.graph, [node])
+    phi = math.atan2(v[6], v[7])
+    return Grasp(v[:3], v[3:6], math.cos(phi) * u[0] + math.sin(phi) * w[0])
 
 
 def map_vector(
@@ -84,8 +90,10 @@ def map_vector(
     base = math.atan2(v[6], v[7])
     res = g.params.angle_res_rad
     last: InfeasibleGrasp | None = None
+    u, w = tangent_axes(g, [node])
     for k in [0, *[s * i for i in range(1, spread_bins + 1) for s in (1, -1)]]:
-        d = direction_at(ctx, node, base + k * res, grasp.contact_in_object)
+        a = base + k * res
+        d = math.cos(a) * u[0] + math.sin(a) * w[0]
         try:
             return map_grasp(
                 ctx,

@@ -6,6 +6,7 @@ import json
 import os
 import shutil
 import tempfile
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -137,13 +138,20 @@ def check_free(dataset_id: str, overwrite: bool) -> Path:
 
 
 def write_dataset(
-    dataset_id: str, env_id: str, records: list[EpisodeRecord], overwrite: bool, **meta: Any
+    dataset_id: str,
+    env_id: str,
+    records: list[EpisodeRecord],
+    overwrite: bool,
+    env_kwargs: dict[str, Any] | None = None,
+    **meta: Any,
 ) -> Path:
     """Write the episodes (in order) as a Minari dataset: temp folder, then rename.
 
     Args:
         dataset_id: Minari id.
         env_id: Env id stored as the dataset's env spec (made once for the spaces).
+        env_kwargs: Keyword arguments of the env (object, task), kept in the spec so that
+            ``recover_environment`` makes the same env.
         records: Episodes in episode order.
         overwrite: Replace an existing dataset.
         **meta: ``algorithm_name``, ``description``, ``author``... of the metadata.
@@ -151,19 +159,20 @@ def write_dataset(
     Returns:
         The dataset folder.
     """
-    minari = require_minari()
+    require_minari()
     import gymnasium as gym
     from minari.data_collector.episode_buffer import EpisodeBuffer
     from minari.dataset.minari_storage import MinariStorage
+    from minari.namespace import create_namespace, list_local_namespaces
     from minari.utils import _generate_dataset_metadata
 
     final = check_free(dataset_id, overwrite)
     from minari.dataset.minari_dataset import parse_dataset_id
 
     namespace = parse_dataset_id(dataset_id)[0]
-    if namespace is not None and namespace not in minari.list_local_namespaces():
-        minari.create_namespace(namespace)
-    env = gym.make(env_id)
+    if namespace is not None and namespace not in list_local_namespaces():
+        create_namespace(namespace)
+    env = gym.make(env_id, **(env_kwargs or {}))
     tmp = Path(tempfile.mkdtemp(dir=final.parent, prefix=f".{final.name}.tmp-"))
     try:
         storage = MinariStorage.new(
@@ -173,8 +182,9 @@ def write_dataset(
             env_spec=env.spec,
             data_format="hdf5",
         )
-        storage.update_metadata(
-            _generate_dataset_metadata(
+        with warnings.catch_warnings():  # permalink/email/eval_env hints of minari
+            warnings.simplefilter("ignore", UserWarning)
+            metadata = _generate_dataset_metadata(
                 dataset_id,
                 env.spec,
                 None,
@@ -189,7 +199,7 @@ def write_dataset(
                 meta.get("description"),
                 meta.get("requirements"),
             )
-        )
+        storage.update_metadata(metadata)
         storage.update_episodes(
             EpisodeBuffer(
                 id=i,

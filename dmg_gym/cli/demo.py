@@ -17,9 +17,11 @@ def register(subparsers: Any) -> None:
     """Add the ``demo`` subcommand."""
     parser = subparsers.add_parser(
         "demo",
-        help="build the DMG of a built-in object and draw it (takes seconds)",
+        help="the paper loop on a built-in object: DMG, plan, expert in simulation, video",
         description="Build the DMG of a built-in object with default parameters and write "
-        "the graph (.npz) and its picture (.png) into a folder.",
+        "the graph (.npz) and its picture (.png) into a folder, plan a regrasp, then let the "
+        "DMG expert execute a seeded regrasp task in YumiInHand-v0 and write the video "
+        "(MP4, or GIF without ffmpeg) and the expert's plan picture.",
     )
     parser.add_argument(
         "--object",
@@ -33,11 +35,25 @@ def register(subparsers: Any) -> None:
         metavar="DIR",
         help="folder for the files, created if missing (default %(default)s)",
     )
+    parser.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="seed of the simulated regrasp task (default %(default)s)",
+    )
+    parser.add_argument(
+        "--no-sim",
+        action="store_true",
+        help="skip the simulation step (graph, plan and pictures only)",
+    )
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``dmg-gym demo``; returns the exit code."""
+    import os
+
+    os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering; read when mujoco loads
     out_dir = Path(args.out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise InvalidParameterError(f"--out-dir {str(out_dir)!r} is a file; choose a folder")
@@ -61,6 +77,10 @@ def run(args: argparse.Namespace) -> int:
         f"Next: dmg-gym build {name} --json --include-nodes   (every node, as JSON)",
     ]
     lines += _planning_step(graph, mesh, name, out_dir)
+    if not getattr(args, "no_sim", False):
+        from dmg_gym.cli._demo_sim import simulate
+
+        lines += simulate(name, out_dir, args.seed)
     sys.stdout.write("\n".join(lines) + "\n")
     return 0
 

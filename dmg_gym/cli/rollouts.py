@@ -79,6 +79,7 @@ def run(args: argparse.Namespace) -> int:
         args.env,
         recs,
         args.overwrite,
+        env_kwargs={"object": args.object, "task": args.task},
         algorithm_name="dmg-expert",
         author="dmg-gym",
         description=f"DMG expert on {args.object!r}, task {args.task}, seeds "

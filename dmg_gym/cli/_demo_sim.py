@@ -1,0 +1,114 @@
+"""The demo's simulation step: the DMG expert solves a regrasp task in YumiInHand-v0 on video."""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+#: Render one frame every this many physics steps during a primitive.
+FRAME_EVERY = 40
+#: Frames per second of the video.
+FPS = 20
+
+
+def _record_frames(env: Any, frames: list[Any], max_frames: int) -> None:
+    """Wrap the env's Cartesian tracker step so that every FRAME_EVERY-th step renders."""
+    tracker = env.unwrapped.ctl.tracker
+    inner = tracker.step
+    count = [0]
+
+    def step(*args: Any, **kwargs: Any) -> Any:
+        out = inner(*args, **kwargs)
+        count[0] += 1
+        if count[0] % FRAME_EVERY == 0 and len(frames) < max_frames:
+            frames.append(np.asarray(env.render()).copy())
+        return out
+
+    tracker.step = step
+
+
+def write_video(frames: list[Any], path: Path) -> Path:
+    """Write frames as MP4 (imageio-ffmpeg) or, failing that, a GIF; the path written."""
+    import imageio.v2 as imageio
+
+    tmp = path.with_name(f".{path.name}.tmp{path.suffix}")
+    try:
+        imageio.mimwrite(tmp, frames, fps=FPS, macro_block_size=1)
+        os.replace(tmp, path)
+        return path
+    except Exception:  # no ffmpeg backend: fall back to GIF
+        tmp.unlink(missing_ok=True)
+        gif = path.with_suffix(".gif")
+        tmp_gif = gif.with_name(f".{gif.name}.tmp.gif")
+        imageio.mimwrite(tmp_gif, frames, duration=1.0 / FPS)
+        os.replace(tmp_gif, gif)
+        return gif
+
+
+def simulate(name: str, out_dir: Path, seed: int, max_frames: int = 900) -> list[str]:
+    """Execute a seeded regrasp task of ``name`` with the DMG expert; report lines.
+
+    Writes ``<name>-expert.mp4`` (or .gif) and ``<name>-expert-plan.png`` (the expert's
+    first plan) into ``out_dir``.
+    """
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    import gymnasium as gym
+
+    import dmg_gym  # noqa: F401
+    from planners.expert import RUNNING, DmgExpertPolicy
+    from planners.plan_plot import plot_plan
+
+    env = gym.make(
+        "dmg_gym/YumiInHand-v0",
+        object=name,
+        task="regrasp",
+        render_mode="rgb_array",
+        width=320,
+        height=320,
+    )
+    try:
+        expert = DmgExpertPolicy(env)
+        obs, _ = env.reset(seed=seed)
+        frames: list[Any] = [np.asarray(env.render()).copy()]
+        _record_frames(env, frames, max_frames)
+        info: dict[str, Any] = {}
+        steps, ended = 0, ""
+        while True:
+            action, status = expert.predict(obs)
+            if status[0] != RUNNING:
+                break
+            obs, _, term, trunc, info = env.step(action)
+            steps += 1
+            if term or trunc:
+                ended = "object dropped" if term else "episode truncated"
+                break
+        frames.append(np.asarray(env.render()).copy())
+        video = write_video(frames, out_dir / f"{name}-expert.mp4")
+    finally:
+        env.close()
+    ep = expert.episodes[0]
+    plan_path = out_dir / f"{name}-expert-plan.png"
+    if ep.first_plan is not None and ep.first_plan.kind != "infeasible":
+        plot_plan(expert.ctx, ep.first_plan, plan_path)
+    summ = expert.episode_summary()
+    why = ended or f"{summ['status']}: {summ['reason']}"
+    ok = bool(info.get("is_success", False))
+    err = (
+        f"final contact error {info['contact_error_m'] * 1e3:.1f} mm, angle error "
+        f"{math.degrees(info['angle_error_rad']):.1f} deg"
+        if info
+        else "no step executed"
+    )
+    return [
+        f"Simulated: YumiInHand-v0 {name!r} regrasp task (seed {seed}); the expert's first "
+        f"plan was {summ['first_plan'] or 'none'}, {summ['plans']} plan(s), {steps} primitive "
+        f"step(s): {'SOLVED' if ok else 'not solved'} ({why}); "
+        f"{err}.",
+        f"  video:        {video} ({len(frames)} frames)",
+        f"  expert plan:  {plan_path if plan_path.exists() else '(none)'}",
+        f"Next: dmg-gym rollouts --object {name} --task regrasp --episodes 20 --json",
+    ]

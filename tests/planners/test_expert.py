@@ -1,0 +1,150 @@
+"""DMG expert: graph cache, goal-vector mapping, action conversion, SB3 interface, solved tasks."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import dmg_gym  # noqa: F401
+from dmg_gym.envs.inhand_goals import candidate_vector
+from planners.expert import GAVE_UP, INFEASIBLE, REACHED, RUNNING, DmgExpertPolicy
+from planners.expert_cache import graph_cache_path, load_or_build_graph
+from planners.expert_grasp import map_vector, vector_errors
+from planners.expert_steps import REGRASP, ROTATE, TRANSLATE, Step, noop_action
+from planners.graph_io import load_graph
+from planners.objects import load_builtin
+from planners.params import DmgParams
+
+ENV_ID = "dmg_gym/YumiInHand-v0"
+
+
+@pytest.fixture(scope="module")
+def env() -> gym.Env:
+    e = gym.make(ENV_ID, object="stairs", task="in-hand")
+    yield e
+    e.close()
+
+
+@pytest.fixture(scope="module")
+def expert(env: gym.Env) -> DmgExpertPolicy:
+    return DmgExpertPolicy(env)
+
+
+def test_graph_cache_written_once_and_read_back(tmp_path, monkeypatch) -> None:
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    mesh = load_builtin("box")
+    params = DmgParams(area_res_m=0.02)
+    path = graph_cache_path(mesh, params)
+    assert path.parent == tmp_path / "dmg-gym" / "graphs"
+    assert path.name.endswith(".npz") and "-" in path.stem
+    g1, p1 = load_or_build_graph(mesh, params, "box")
+    assert p1 == path and path.is_file()
+    stamp = path.stat().st_mtime_ns
+    g2, _ = load_or_build_graph(mesh, params, "box")
+    assert path.stat().st_mtime_ns == stamp  # read, not rewritten
+    assert g2 == g1 == load_graph(path)
+    other = graph_cache_path(mesh, DmgParams(area_res_m=0.015))
+    assert other != path  # the parameters are part of the key
+
+
+def test_goal_vectors_of_candidates_map_back_to_their_states(env: gym.Env, expert) -> None:
+    u = env.unwrapped
+    cands = u.candidates
+    rng = np.random.default_rng(0)
+    for i in rng.choice(len(cands.openings_m), 25, replace=False).tolist():
+        m = map_vector(expert.ctx, candidate_vector(u.env_object, cands, i), spread_bins=0)
+        assert m.state.node == cands.states[i, 1]
+        assert m.state.bin == cands.states[i, 3]
+        pose = cands.poses_in_object[i]
+        contact = pose[:3, 3] - 0.5 * cands.openings_m[i] * pose[:3, 0]
+        assert np.linalg.norm(m.grasp.contact_in_object - contact) < 1e-6
+        assert m.grasp.finger_direction_in_object @ -pose[:3, 2] > math.cos(math.radians(0.5))
+
+
+def test_step_actions_in_the_holding_frame() -> None:
+    # object frame rotated 90 deg about z in the TCP frame: x_O -> y_T, y_O -> -x_T
+    obs = np.zeros(17)
+    obs[3:6], obs[6:9] = (0.0, 1.0, 0.0), (-1.0, 0.0, 0.0)
+    c, d = np.zeros(3), np.array([0.0, 0.0, 1.0])
+    t = Step(TRANSLATE, c, d, translation_in_object=np.array([0.01, 0.0, 0.02])).action(obs)
+    assert t["type"] == TRANSLATE and np.allclose(t["translation_m"], [0.0, 0.01, 0.02])
+    r = Step(ROTATE, c, d, rotation_rad=0.3).action(obs)
+    assert r["type"] == ROTATE and np.allclose(r["rotation_rad"], [-0.3])
+    g = Step(REGRASP, c, d, regrasp=np.arange(12) / 100).action(obs)
+    assert g["type"] == REGRASP and np.allclose(g["regrasp"], np.arange(12) / 100)
+    n = noop_action()
+    assert n["type"] == TRANSLATE and not np.any(n["translation_m"])
+
+
+def test_blocked_goal_angle_gives_up_with_noop(env: gym.Env, expert) -> None:
+    obs, _ = env.reset(seed=3)
+    g = expert.ctx.graph
+    m = map_vector(expert.ctx, obs["desired_goal"], spread_bins=0)
+    blocked = np.flatnonzero(~g.node_angles[m.state.node])
+    assert blocked.size, "stairs nodes have blocked angles (the finger hits the walls)"
+    phi = blocked[len(blocked) // 2] * g.params.angle_res_rad
+    bad = {k: v.copy() for k, v in obs.items()}
+    bad["desired_goal"][6:8] = math.sin(phi), math.cos(phi)
+    action, status = expert.predict(bad, episode_start=np.array([True]))
+    assert status.tolist() == [INFEASIBLE]
+    assert action["type"] == TRANSLATE and not np.any(action["translation_m"])
+    assert expert.episode_summary()["status"] == "infeasible"
+
+
+def test_predict_accepts_a_vecenv_batch_of_one(env: gym.Env, expert) -> None:
+    obs, _ = env.reset(seed=0)
+    batch = {k: v[None] for k, v in obs.items()}
+    actions, status = expert.predict(batch, episode_start=np.array([True]))
+    assert isinstance(actions, list) and len(actions) == 1 and status.shape == (1,)
+    single, _ = expert.predict(obs, episode_start=np.array([True]))
+    assert single["type"] == actions[0]["type"]
+    assert np.array_equal(single["rotation_rad"], actions[0]["rotation_rad"])
+
+
+def _solve(env: gym.Env, expert: DmgExpertPolicy, seed: int) -> tuple[dict, int]:
+    obs, _ = env.reset(seed=seed)
+    expert.reset()
+    info: dict = {}
+    for _ in range(20):
+        action, status = expert.predict(obs)
+        if status[0] != RUNNING:
+            return info, int(status[0])
+        obs, _, term, trunc, info = env.step(action)
+        if term or trunc:
+            break
+    return info, int(expert.predict(obs)[1][0])
+
+
+#: Seeded tasks the expert solves (checked against the physics of this commit).
+SOLVED = {"in-hand": [0, 6], "regrasp": [5]}
+
+
+@pytest.mark.parametrize(("task", "seed"), [(t, s) for t, ss in SOLVED.items() for s in ss])
+def test_expert_solves_seeded_tasks(task: str, seed: int) -> None:
+    e = gym.make(ENV_ID, object="stairs", task=task)
+    ex = DmgExpertPolicy(e)
+    info, status = _solve(e, ex, seed)
+    assert status == REACHED, ex.episode_summary()
+    assert info["is_success"] and info["held"]
+    assert info["contact_error_m"] <= 0.002 + 1e-9
+    assert info["angle_error_rad"] <= math.radians(3.0) + 1e-9
+    e.close()
+
+
+def test_evaluate_policy_runs_the_expert(env: gym.Env, expert) -> None:
+    evaluation = pytest.importorskip("stable_baselines3.common.evaluation")
+    mean, _ = evaluation.evaluate_policy(
+        expert, env, n_eval_episodes=1, deterministic=True, warn=False
+    )
+    assert np.isfinite(mean) and -20.0 <= mean <= 0.0
+    assert expert.episodes[0].status in (REACHED, GAVE_UP, INFEASIBLE, RUNNING)
+
+
+def test_vector_errors_wrap_the_angle() -> None:
+    a = np.array([0, 0, 0, 0, 0, 0, math.sin(3.1), math.cos(3.1)])
+    b = np.array([0.003, 0.004, 0, 0, 0, 0, math.sin(-3.1), math.cos(-3.1)])
+    pos, ang = vector_errors(a, b)
+    assert pos == pytest.approx(0.005) and ang == pytest.approx(2 * math.pi - 6.2)
