@@ -17,7 +17,7 @@ MAX_SAMPLES = 3_000_000
 
 #: Default sample spacing is ``area_res_m / SAMPLES_PER_AREA_RES`` (about that many squared
 #: samples per surface area), so the work per area is the same at every resolution.
-SAMPLES_PER_AREA_RES = 5
+SAMPLES_PER_AREA_RES = 5.0
 
 #: Triangles with less area than this (m^2) are degenerate and not sampled.
 _MIN_TRIANGLE_AREA_M2 = 1e-14
