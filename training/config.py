@@ -18,6 +18,8 @@ VEC_ENVS = ("dummy", "subproc")
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 #: Keys of a YAML entry that configure the run, not the algorithm's constructor.
 RUN_KEYS = ("n_envs", "vec_env", "checkpoint_freq", "env_kwargs", "eval_randomization")
+#: ``YumiPush-v0`` kwargs of domain randomization (dropped for nominal evaluation).
+DR_KEYS = ("friction_scale_range", "mass_range_kg", "camera_pos_noise_m", "camera_rot_noise_rad")
 
 
 def load_hyperparams(algo: str, env_id: str, path: Path | None = None) -> dict[str, Any]:
@@ -55,6 +57,8 @@ class RunConfig:
         hyperparams: Keyword arguments of the algorithm (YAML values; see
             :func:`training.train.algo_kwargs` for the string-to-class mapping).
         command: The command line that produced the run.
+        trained_timesteps: Env steps actually trained (set after training; fewer than
+            ``timesteps`` when a wall-clock budget stopped the run).
     """
 
     env_id: str
@@ -68,6 +72,7 @@ class RunConfig:
     eval_randomization: dict[str, Any] = field(default_factory=dict)
     hyperparams: dict[str, Any] = field(default_factory=dict)
     command: str = ""
+    trained_timesteps: int | None = None
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
@@ -118,12 +123,25 @@ def resolve(
     )
 
 
-def env_kwargs(cfg: RunConfig, randomize: bool = False) -> dict[str, Any]:
-    """``gym.make`` kwargs of the run (lists become tuples), plus DR with ``randomize``."""
-    out = dict(cfg.env_kwargs)
+def env_kwargs(cfg: RunConfig) -> dict[str, Any]:
+    """``gym.make`` kwargs of training (YAML lists become tuples)."""
+    return _tuples(cfg.env_kwargs)
+
+
+def eval_env_kwargs(cfg: RunConfig, randomize: bool = False) -> dict[str, Any]:
+    """``gym.make`` kwargs of evaluation.
+
+    The training kwargs at nominal physics (without :data:`DR_KEYS`), plus the run's
+    ``eval_randomization`` with ``randomize``.
+    """
+    out = {k: v for k, v in cfg.env_kwargs.items() if k not in DR_KEYS}
     if randomize:
         out.update(cfg.eval_randomization)
-    return {k: tuple(v) if isinstance(v, list) else v for k, v in out.items()}
+    return _tuples(out)
+
+
+def _tuples(kwargs: dict[str, Any]) -> dict[str, Any]:
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in kwargs.items()}
 
 
 def write_yaml(data: dict[str, Any], path: Path) -> None:

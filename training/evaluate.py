@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from planners.errors import InvalidParameterError
-from training.config import RunConfig, env_kwargs
+from training.config import RunConfig, eval_env_kwargs
 from training.deps import algo_class, require
 from training.train import CONFIG_ATTR, CONFIG_NAME
 
@@ -128,8 +128,9 @@ def evaluate_push(
     """Learned policy vs :class:`ScriptedPushPolicy` on the same reset seeds.
 
     Episode ``i`` of both policies starts from ``env.reset(seed=seed + i)`` of the env the
-    model was trained on (id and kwargs from its run config), plus the run's
-    ``eval_randomization`` kwargs (friction, mass, camera pose noise) with ``randomize``.
+    model was trained on (id and kwargs from its run config) at nominal physics, or with
+    the run's ``eval_randomization`` kwargs (friction, mass, camera pose noise) with
+    ``randomize`` (see :func:`training.config.eval_env_kwargs`).
 
     Returns:
         ``{"learned": summary, "scripted": summary, "env_id", "env_kwargs", "seeds"}``
@@ -144,7 +145,7 @@ def evaluate_push(
     import dmg_gym  # noqa: F401  (registers the ids)
     from dmg_gym.envs.scripted_push import ScriptedPushPolicy
 
-    kwargs = env_kwargs(cfg, randomize)
+    kwargs = eval_env_kwargs(cfg, randomize)
     seeds = list(range(seed, seed + episodes))
     out: dict[str, Any] = {}
     env = gym.make(cfg.env_id, **kwargs)

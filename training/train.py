@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from pathlib import Path
 from typing import Any
@@ -32,7 +33,7 @@ def algo_kwargs(cfg: RunConfig) -> dict[str, Any]:
     return kw
 
 
-def make_env(cfg: RunConfig, monitor_dir: Path | None, randomize: bool = False) -> Any:
+def make_env(cfg: RunConfig, monitor_dir: Path | None) -> Any:
     """Seeded, monitored vec env of the run (env ``i`` reset with ``seed + i``)."""
     env_util = require("stable_baselines3.common.env_util")
     vec = require("stable_baselines3.common.vec_env")
@@ -44,7 +45,7 @@ def make_env(cfg: RunConfig, monitor_dir: Path | None, randomize: bool = False) 
         seed=cfg.seed,
         monitor_dir=None if monitor_dir is None else str(monitor_dir),
         monitor_kwargs={"info_keywords": ("is_success",)},
-        env_kwargs={"render_mode": None, **env_kwargs(cfg, randomize)},
+        env_kwargs={"render_mode": None, **env_kwargs(cfg)},
         vec_env_cls=vec.SubprocVecEnv if cfg.vec_env == "subproc" else vec.DummyVecEnv,
     )
 
@@ -60,7 +61,13 @@ def save_model_atomic(model: Any, path: Path) -> None:
         tmp.unlink(missing_ok=True)
 
 
-def train(cfg: RunConfig, out: Path, progress_bar: bool = True, verbose: int = 0) -> Path:
+def train(
+    cfg: RunConfig,
+    out: Path,
+    progress_bar: bool = True,
+    verbose: int = 0,
+    max_minutes: float | None = None,
+) -> Path:
     """Train ``cfg`` and write the run folder.
 
     Writes ``out/config.yml`` (the resolved :class:`RunConfig`), ``out/tb/`` (TensorBoard),
@@ -72,6 +79,8 @@ def train(cfg: RunConfig, out: Path, progress_bar: bool = True, verbose: int = 0
         out: Run folder (created; its parent must exist).
         progress_bar: Show SB3's tqdm/rich progress bar.
         verbose: SB3 verbosity.
+        max_minutes: Wall-clock budget of ``learn``; when it runs out, training stops early
+            and the model is saved (``config.yml`` then records ``trained_timesteps``).
 
     Returns:
         Path of the saved model.
@@ -80,6 +89,8 @@ def train(cfg: RunConfig, out: Path, progress_bar: bool = True, verbose: int = 0
         raise InvalidParameterError(f"folder {str(out.parent)!r} of --out does not exist")
     utils = require("stable_baselines3.common.utils")
     callbacks = require("stable_baselines3.common.callbacks")
+    if max_minutes is not None and not max_minutes > 0:
+        raise InvalidParameterError(f"--max-minutes must be positive, got {max_minutes}")
     kwargs = algo_kwargs(cfg)  # validates names before creating folders and envs
     out.mkdir(exist_ok=True)
     write_yaml(cfg.to_dict(), out / CONFIG_NAME)
@@ -97,9 +108,20 @@ def train(cfg: RunConfig, out: Path, progress_bar: bool = True, verbose: int = 0
             save_path=str(out / "checkpoints"),
             name_prefix=cfg.algo,
         )
-        model.learn(cfg.timesteps, callback=ckpt, progress_bar=progress_bar, tb_log_name=cfg.algo)
+        cbs = [ckpt]
+        if max_minutes is not None:
+            cbs.append(require("training.callbacks").WallClockLimit(60.0 * max_minutes))
+        model.learn(
+            cfg.timesteps,
+            callback=callbacks.CallbackList(cbs),
+            progress_bar=progress_bar,
+            tb_log_name=cfg.algo,
+        )
+        record = dataclasses.replace(cfg, trained_timesteps=int(model.num_timesteps)).to_dict()
+        setattr(model, CONFIG_ATTR, record)
         path = out / MODEL_NAME
         save_model_atomic(model, path)
+        write_yaml(record, out / CONFIG_NAME)
     finally:
         env.close()
     from training.plot_curve import plot_learning_curve

@@ -26,6 +26,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="run folder")
     p.add_argument("--n-envs", type=int, default=None, metavar="K", help="override n_envs")
     p.add_argument("--config", type=Path, default=None, metavar="YML", help="hyperparameter file")
+    p.add_argument("--max-minutes", type=float, default=None, metavar="M", help="wall-clock budget")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("-v", "--verbose", type=int, default=0, choices=(0, 1, 2))
     p.set_defaults(func=run)
@@ -42,8 +43,16 @@ def run(args: argparse.Namespace) -> int:
         words += ["--n-envs", str(args.n_envs)]
     if args.config is not None:
         words += ["--config", str(args.config)]
+    if args.max_minutes is not None:
+        words += ["--max-minutes", str(args.max_minutes)]
     command = shlex.join(words)
     cfg = resolve(args.algo, args.env, args.timesteps, args.seed, command, args.n_envs, args.config)
-    path = train(cfg, args.out, progress_bar=not args.no_progress, verbose=args.verbose)
+    path = train(
+        cfg,
+        args.out,
+        progress_bar=not args.no_progress,
+        verbose=args.verbose,
+        max_minutes=args.max_minutes,
+    )
     sys.stdout.write(f"model written to {path}\n")
     return 0

@@ -11,7 +11,7 @@ import torch as th
 from rl_helpers import ENV_ID, tiny_config
 
 from planners.errors import InvalidParameterError
-from training.config import RunConfig, env_kwargs, load_hyperparams, resolve
+from training.config import RunConfig, env_kwargs, eval_env_kwargs, load_hyperparams, resolve
 from training.features import ScaledDictExtractor
 from training.learned_push import LearnedPushPrimitive, _Reference
 from training.plot_curve import plot_learning_curve, read_monitors, rolling_mean
@@ -31,10 +31,11 @@ def test_shipped_yaml_has_the_push_env(algo: str) -> None:
     cfg = resolve(algo, ENV_ID, 1000, 1, "cmd")
     assert "env_kwargs" not in cfg.hyperparams and cfg.env_kwargs["task"] == "translation"
     assert RunConfig.from_dict(cfg.to_dict()) == cfg
-    dr = env_kwargs(cfg, randomize=True)
-    assert dr["friction_scale_range"] == (0.7, 1.3) and "friction_scale_range" not in env_kwargs(
-        cfg
-    )
+    dr = eval_env_kwargs(cfg, randomize=True)
+    assert dr["friction_scale_range"] == (0.7, 1.3) and dr["mass_range_kg"] == (0.05, 0.2)
+    nominal = eval_env_kwargs(cfg)
+    assert "friction_scale_range" not in nominal and nominal["task"] == "translation"
+    assert set(env_kwargs(cfg)) >= set(nominal)
 
 
 def test_run_config_validation() -> None:

@@ -6,9 +6,13 @@ dmg_gym/YumiPush-v0:
   n_envs: 2
   vec_env: dummy
   checkpoint_freq: 20000
-  env_kwargs:
+  env_kwargs:  # trained under the evaluation's randomization (nominal physics is inside it)
     task: translation
     reward_type: sparse
+    friction_scale_range: [0.7, 1.3]
+    mass_range_kg: [0.05, 0.2]
+    camera_pos_noise_m: 0.002
+    camera_rot_noise_rad: 0.02
   eval_randomization:
     friction_scale_range: [0.7, 1.3]
     mass_range_kg: [0.05, 0.2]
