@@ -20,19 +20,22 @@ from dmg_gym.envs.inhand_goals import (
 )
 from dmg_gym.envs.inhand_primitives import PrimitiveExecutor
 from dmg_gym.envs.object_cache import env_object
-from dmg_gym.envs.poses import arm_ik, holding_tcp_pose, other_side, solve_tcp
+from dmg_gym.envs.poses import arm_ik, other_side, solve_tcp
 from dmg_gym.envs.push_geometry import grasp_candidates
 from dmg_gym.envs.randomization import DomainRandomization, ModelRandomizer
 from dmg_gym.robot.kinematics import Side
 from dmg_gym.robot.motions import DualArmController
+from dmg_gym.sim.held_scene import hold_tcp_pose
 from dmg_gym.sim.object_body import ObjectPhysics
-from planners.errors import InvalidParameterError
+from planners.errors import DmgError, InvalidParameterError
 from planners.grasp_map import InfeasibleGrasp, map_grasp
 from planners.params import DmgParams
 
 FloatArray = npt.NDArray[np.float64]
 OBS_DIM = 17
 TRANSLATE, ROTATE, REGRASP = 0, 1, 2
+#: Narrowest grasp opening of objects without a candidate of 10 mm or more, m.
+MIN_THIN_OPENING_M = 0.008
 
 
 class YumiInHandEnv(YumiSceneEnv):
@@ -53,6 +56,25 @@ class YumiInHandEnv(YumiSceneEnv):
     ``achieved_goal`` / ``desired_goal`` (8,): principal contact (3, m), secondary contact
     (3, m), finger angle ``(sin, cos)`` in the DMG component frame of the contact.
     Success: principal contact within 5 mm and angle within 10 deg, object held.
+
+    Layout and execution (issue 5): the first gripper holds the object in the side layout
+    of :mod:`dmg_gym.sim.held_scene` (approach axis horizontal toward the other arm, grasp
+    plane vertical, base behind the contacts); the primitives run the measured robot-side
+    procedures (:func:`~dmg_gym.robot.primitive_execution.execute_translation` /
+    ``execute_rotation`` with the other gripper pushing tip first from above or from its
+    own side, :mod:`dmg_gym.robot.handover` for regrasps). Restrictions: a translation needs
+    ``t_z >= 0`` (no push from the holder's side) and a push point at most 40 mm from the
+    grasp centre; both signs of ``t_y`` and of the rotation are reachable because the
+    holder flips its wrist half a turn about its approach axis when needed (the TCP frame
+    then has its y axis up; the observation stays in the current TCP frame). A regrasp's
+    second grasp must be approachable from above or the second arm's side, 30 mm or more
+    from the holder's TCP, both at the current object pose and at the pose that puts the
+    first gripper's new grasp at the layout's holding pose (the second gripper carries the
+    object there, the first grasps it, the second lets go). :meth:`translation_feasible`,
+    :meth:`rotation_feasible` and :meth:`regrasp_feasible` tell without simulating; an
+    infeasible primitive returns ``info["primitive_ok"] = False`` and leaves the grasp.
+    Objects without two grasp candidates of 10 mm or more (the mug: its 9 mm handle) use
+    candidates down to 8 mm.
     """
 
     def __init__(
@@ -75,6 +97,8 @@ class YumiInHandEnv(YumiSceneEnv):
         self.settle_steps = settle_steps
         obj = env_object(object, dmg_params)
         self.candidates = grasp_candidates(obj)
+        if len(self.candidates.openings_m) < 2:  # thin parts only (the mug's 9 mm handle)
+            self.candidates = grasp_candidates(obj, min_opening_m=MIN_THIN_OPENING_M)
         if len(self.candidates.openings_m) < 2:
             raise InvalidParameterError(f"object {object!r} has too few graspable DMG grasps")
         box = spaces.Box(-np.inf, np.inf, (OBS_DIM,), dtype=np.float64)
@@ -100,17 +124,14 @@ class YumiInHandEnv(YumiSceneEnv):
         )
         mujoco.mj_resetData(m, d)
         self.set_home()
-        self.hold_pose = holding_tcp_pose(holding_side)
+        self.hold_pose = hold_tcp_pose(holding_side)
         q, ok = solve_tcp(arm_ik(m, holding_side), d, *self.hold_pose)
         if not ok:
             raise InvalidParameterError("the holding TCP pose is out of reach")
         self.q_hold = q
-        d.qpos[self.arm_qpos_adr[holding_side]] = q
-        mujoco.mj_kinematics(m, d)
-        self.hold_pos0 = np.array(d.site_xpos[self.tcp_site[holding_side]])
-        self.hold_mat0 = np.array(d.site_xmat[self.tcp_site[holding_side]]).reshape(3, 3)
+        self.hold_pos0, self.hold_mat0 = self.hold_pose
         self.ctl = DualArmController(m, d)
-        self.executor = PrimitiveExecutor(self.ctl, obj)
+        self.executor = PrimitiveExecutor(self.ctl, obj, holding_side)
         self._desired = np.zeros(GRASP_GOAL_DIM)
         self.homes: dict[Side, tuple[FloatArray, FloatArray]] = {}
 
@@ -121,34 +142,71 @@ class YumiInHandEnv(YumiSceneEnv):
         s, g = sample_start_goal(rng, self.env_object, self.candidates, self.task)
         self._desired = candidate_vector(self.env_object, self.candidates, g)
         self.goal_index = g
+        self.start_index = s
         h = self.first
         self.set_home()
         d.qpos[self.arm_qpos_adr[h]] = self.q_hold
-        d.ctrl[self.ctl.tracker.act_ids[h]] = self.q_hold
         t_og = self.candidates.poses_in_object[s]
         r_wo = self.hold_mat0 @ t_og[:3, :3].T
         self.set_object_pose(self.hold_pos0 - r_wo @ t_og[:3, 3], r_wo)
-        d.qpos[self.finger_qpos_adr[h]] = 0.5 * float(self.candidates.openings_m[s])
-        d.ctrl[self.gripper_act[h]] = 0.0
-        m.actuator_forcerange[self.gripper_act[h]] = (-15.0, 15.0)
+        d.qpos[self.finger_qpos_adr[h]] = 0.5 * float(self.candidates.openings_m[s]) + 5e-4
         mujoco.mj_forward(m, d)
+        self.ctl.tracker.sync()
+        self.executor.flipped = False
+        self.ctl.grasp(h)
         mujoco.mj_step(m, d, nstep=self.settle_steps)
         self.ctl.tracker.sync()
         self.homes = {side: self.ctl.tracker.tcp_pose(side) for side in ("left", "right")}
+        self.executor.homes = self.homes
         return self._get_obs()
 
-    def _grasp_of(self, values: FloatArray) -> Any:
-        c, direction = values[:3], values[3:6]
-        return map_grasp(self.env_object.ctx, c, direction_in_object=direction).grasp
+    def _regrasp_poses(self, regrasp: FloatArray) -> tuple[FloatArray, FloatArray] | None:
+        """``T_O_G`` (4x4) of the second and first grippers' grasps of a regrasp action."""
+        ctx = self.env_object.ctx
+        try:
+            return tuple(  # type: ignore[return-value]
+                map_grasp(ctx, v[:3], direction_in_object=v[3:6]).grasp.pose_in_object()
+                for v in (regrasp[:6], regrasp[6:12])
+            )
+        except (InfeasibleGrasp, DmgError, ValueError):
+            return None
+
+    def translation_feasible(self, t_in_tcp: npt.ArrayLike) -> bool:
+        """Whether a translation action (holder TCP frame, m) is executable from here.
+
+        The pusher works from above and from its own side: ``t_z >= 0`` (contacts toward
+        the palm or none), either sign of ``t_y`` (the holder's wrist flips half a turn if
+        needed), and the grasp must stay on its faces and clear of the gripper base.
+        """
+        o = self._get_obs()["observation"]
+        return self.executor.translation_feasible(
+            t_in_tcp, float(o[11 if self.first == "left" else 12])
+        )
+
+    def rotation_feasible(self, rotation_rad: float) -> bool:
+        """Whether a rotation action (finger turn, rad) has an arc push point from here.
+
+        Either sign is reachable (the holder's wrist flips half a turn when the top-face
+        push of the current state turns the other way).
+        """
+        return abs(rotation_rad) >= 1e-3 and self.executor.rotation_lever(-rotation_rad) is not None
+
+    def regrasp_feasible(self, regrasp: npt.ArrayLike) -> bool:
+        """Whether a regrasp action (12,) is executable from here (no simulation).
+
+        The second gripper must reach its grasp from above or from its own side, without
+        coming closer than 30 mm to the first gripper's TCP, both now and at the object pose
+        that puts the first gripper's new grasp at the layout's holding pose.
+        """
+        poses = self._regrasp_poses(np.asarray(regrasp, dtype=np.float64).reshape(-1))
+        return poses is not None and self.executor.regrasp_plan(*poses) is not None
 
     def step(  # type: ignore[override]
         self, action: dict[str, Any]
     ) -> tuple[dict[str, FloatArray], float, bool, bool, dict[str, Any]]:
         """Execute one primitive (many physics steps) with the scripted controller."""
         if not isinstance(action, dict) or set(action) != set(self._fields):
-            raise ValueError(
-                f"YumiInHand-v0 actions are dicts with keys {sorted(self._fields)}"
-            )
+            raise ValueError(f"YumiInHand-v0 actions are dicts with keys {sorted(self._fields)}")
         kind = int(np.asarray(action["type"]).reshape(-1)[0])
         fields = {
             k: np.asarray(action[k], dtype=np.float64).reshape(-1)
@@ -161,24 +219,14 @@ class YumiInHandEnv(YumiSceneEnv):
             np.clip(v, sp.low, sp.high, out=v)
         t = fields["translation_m"]
         t *= min(1.0, 0.05 / max(float(np.linalg.norm(t)), 1e-12))
-        h = self.first
         ok = True
         if kind == TRANSLATE:
-            ok = self.executor.translate(h, fields["translation_m"], self.homes[other_side(h)])
+            ok = self.executor.translate(fields["translation_m"])
         elif kind == ROTATE:
-            ok = self.executor.rotate(
-                h, float(fields["rotation_rad"][0]), self.homes[other_side(h)]
-            )
+            ok = self.executor.rotate(float(fields["rotation_rad"][0]))
         else:
-            try:
-                second, first = (
-                    self._grasp_of(fields["regrasp"][:6]),
-                    self._grasp_of(fields["regrasp"][6:]),
-                )
-            except (InfeasibleGrasp, Exception):
-                ok = False
-            else:
-                ok = self.executor.regrasp(h, second, first, self.homes)
+            poses = self._regrasp_poses(fields["regrasp"])
+            ok = poses is not None and self.executor.regrasp(*poses)
         unstable = self.diverged()
         obs = self._get_obs()
         o = obs["observation"]

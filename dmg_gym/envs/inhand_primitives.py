@@ -1,4 +1,4 @@
-"""Execution of one DMG primitive with H4's scripted dual-arm motions (paper section VII)."""
+"""DMG primitives of YumiInHand-v0 with the measured robot-side procedures (paper VII)."""
 
 from __future__ import annotations
 
@@ -6,31 +6,64 @@ import numpy as np
 import numpy.typing as npt
 
 from dmg_gym.envs.object_cache import EnvObject
-from dmg_gym.envs.poses import other_side, pusher_tcp_pose
-from dmg_gym.envs.push_geometry import rotation_push_point, translation_push_point
+from dmg_gym.envs.poses import other_side
+from dmg_gym.envs.push_geometry import contact_stays_on_face, last_exit, rear_clear_after
+from dmg_gym.robot.handover import approach_and_grasp, grasp_state, release_and_retreat
 from dmg_gym.robot.kinematics import Side
 from dmg_gym.robot.motions import DualArmController
-from planners.grasp import Grasp
+from dmg_gym.robot.primitive_execution import execute_rotation, execute_translation
+from dmg_gym.robot.push_points import rotation_push_point
+from dmg_gym.sim.held_scene import FLIP_TURN_SIGN, hold_tcp_pose
+from planners.errors import InvalidParameterError
 
 FloatArray = npt.NDArray[np.float64]
+Pose = tuple[FloatArray, FloatArray]
 
-#: Pre-contact stand-off of approaches and retreats, m.
-STANDOFF_M = 0.04
+#: Approach / retreat distance of grasps and releases, m.
+STANDOFF_M = 0.05
+#: Lever of arc pushes along the finger direction, m (shortened on short objects).
+ARC_LEVER_M = 0.015
+#: Closest allowed distance between the two grippers' TCPs of a handover, m.
+MIN_TCP_GAP_M = 0.03
+#: Farthest translation push point from the grasp centre, m (longer levers tilt the object
+#: in the grasp while the pusher comes in).
+MAX_PUSH_LEVER_M = 0.04
+_DOWN = np.array([0.0, 0.0, -1.0])
+
+
+def _rz(sign: float) -> FloatArray:
+    """Quarter turn about z (sign +-1)."""
+    return np.array([[0.0, -sign, 0.0], [sign, 0.0, 0.0], [0.0, 0.0, 1.0]])
 
 
 class PrimitiveExecutor:
-    """Approach, push and retreat (in-hand primitives) and the regrasp sequence (VII-E).
+    """Translation, rotation and regrasp of the object held by ``holder`` in the side layout.
+
+    The holder sits at :func:`dmg_gym.sim.held_scene.hold_tcp_pose` (grasp plane vertical,
+    base behind the contacts); the other gripper pushes from above / from its own side,
+    tip first (:mod:`dmg_gym.robot.primitive_execution`). Pushes that would need the pusher
+    below the object are made reachable by flipping the holder's wrist half a turn first
+    (:attr:`flipped`); pushes from the holder's side (contacts toward the fingertips,
+    ``t_z < 0``) are infeasible. Regrasps use :mod:`dmg_gym.robot.handover`.
 
     Args:
-        ctl: H4's :class:`DualArmController` bound to the env's model and data.
+        ctl: Controller bound to the env's model and data.
         obj: The env object.
-        push_offset_m: Lateral offset of rotation push points, m.
+        holder: The first (holding) gripper.
     """
 
-    def __init__(self, ctl: DualArmController, obj: EnvObject, push_offset_m: float = 0.02) -> None:
+    def __init__(self, ctl: DualArmController, obj: EnvObject, holder: Side) -> None:
         self.ctl = ctl
         self.obj = obj
-        self.push_offset_m = push_offset_m
+        self.holder: Side = holder
+        self.pusher: Side = other_side(holder)
+        self.flipped = False
+        self.homes: dict[Side, Pose] = {}
+
+    # --- frames --------------------------------------------------------------------------
+    def hold_pose(self, flipped: bool | None = None) -> Pose:
+        """Layout TCP pose of the holder (current flip state by default), world."""
+        return hold_tcp_pose(self.holder, self.flipped if flipped is None else flipped)
 
     def grasp_pose(self, side: Side) -> FloatArray:
         """Current TCP pose of ``side`` in the object frame ``T_O_G`` (4x4)."""
@@ -41,83 +74,174 @@ class PrimitiveExecutor:
         out[:3, 3] = o_mat.T @ (t_pos - o_pos)
         return out
 
-    def _to_world(self, point: FloatArray, normal: FloatArray) -> tuple[FloatArray, FloatArray]:
-        o_pos, o_mat = self.ctl.object_pose()
-        return o_pos + o_mat @ point, o_mat @ normal
+    def _down_in_tcp(self, flipped: bool) -> FloatArray:
+        return self.hold_pose(flipped)[1].T @ _DOWN
 
-    def _approach(
-        self, pusher: Side, point: FloatArray, normal: FloatArray, x_hint: FloatArray
-    ) -> FloatArray:
-        pos, mat = pusher_tcp_pose(point, normal, x_hint, 0.0)
-        self.ctl.tracker.grippers[pusher].close(self.ctl.data, 20.0)
-        self.ctl.move_to(pusher, pos + normal * STANDOFF_M, mat)
-        self.ctl.move_to(pusher, pos, mat, speed=0.03)
-        return pos
+    # --- feasibility ---------------------------------------------------------------------
+    def translation_flip(self, t_in_tcp: FloatArray) -> bool | None:
+        """Flip state in which a contact translation is pushed from above, or ``None``.
 
-    def _leave(self, pusher: Side, normal: FloatArray, home: tuple[FloatArray, FloatArray]) -> None:
-        self.ctl.retreat(pusher, normal, STANDOFF_M)
-        self.ctl.move_to(pusher, *home)
+        The object moves by ``-t``: its world motion must not point up (no pusher below)
+        and ``t_z`` must be >= 0 (no pusher on the holder's side).
+        """
+        if t_in_tcp[2] < -1e-9:
+            return None
+        for f in (self.flipped, not self.flipped):
+            if float(-t_in_tcp @ self._down_in_tcp(f)) >= -1e-9:
+                return f
+        return None
 
-    def translate(
-        self, holder: Side, t_grasp: FloatArray, home: tuple[FloatArray, FloatArray]
-    ) -> bool:
-        """Slide the holder's contact by ``t_grasp`` (grasp-plane part, holder frame, m)."""
-        t = np.array([0.0, t_grasp[1], t_grasp[2]])
-        dist = float(np.linalg.norm(t))
-        if dist < 1e-4:
-            return True
-        hit = translation_push_point(self.obj, self.grasp_pose(holder), t)
-        if hit is None:
+    def translation_feasible(self, t_in_tcp: npt.ArrayLike, opening_m: float) -> bool:
+        """Whether the translation is reachable and keeps the grasp on its faces."""
+        t = np.array([0.0, *np.asarray(t_in_tcp, dtype=np.float64).reshape(-1)[1:3]])
+        if float(np.linalg.norm(t)) < 1e-4 or self.translation_flip(t) is None:
             return False
-        point, normal = self._to_world(*hit)
-        h_mat = self.ctl.tracker.tcp_pose(holder)[1]
-        pusher = other_side(holder)
-        self._approach(pusher, point, normal, h_mat[:, 0])
-        res = self.ctl.push_translation(holder, -(h_mat @ t) / dist, dist)
-        self._leave(pusher, normal, home)
+        pose = self.grasp_pose(self.holder)
+        hit = last_exit(self.obj, pose[:3, 3], pose[:3, :3] @ (t / np.linalg.norm(t)))
+        if hit is None or float(np.linalg.norm(hit[0] - pose[:3, 3])) > MAX_PUSH_LEVER_M:
+            return False
+        return contact_stays_on_face(self.obj, pose, t, opening_m) and rear_clear_after(
+            self.obj, pose, t, 0.0, 0.02
+        )
+
+    def rotation_flip(self, object_angle: float) -> bool:
+        """Flip state in which a top-face arc push turns the object by ``object_angle``."""
+        for f in (self.flipped, not self.flipped):
+            _, mat = self.hold_pose(f)
+            torque = float(np.cross(mat[:, 2], _DOWN) @ mat[:, 0])
+            if torque * object_angle > 0.0:
+                return f
+        return self.flipped
+
+    def rotation_lever(self, object_angle: float) -> float | None:
+        """Longest lever (<= :data:`ARC_LEVER_M`) with an arc push point, or ``None``.
+
+        The line of Fig. 10b, ``d_p`` along the finger, must meet the object on the side
+        that turns it by the sign of ``object_angle`` (shorter levers are tried on short or
+        stepped objects).
+        """
+        pose = self.grasp_pose(self.holder)
+        ahead = float(((self.obj.hull_vertices - pose[:3, 3]) @ pose[:3, 2]).max())
+        r = pose[:3, :3]
+        for frac in (1.0, 0.7, 0.45):
+            d_p = min(ARC_LEVER_M, 0.6 * ahead) * frac
+            try:
+                rotation_push_point(self.obj.mesh, pose[:3, 3], r[:, 0], r[:, 2], object_angle, d_p)
+            except InvalidParameterError:
+                continue
+            return d_p
+        return None
+
+    # --- motions -------------------------------------------------------------------------
+    def set_flip(self, flipped: bool) -> None:
+        """Turn the holder's wrist half a turn (two quarter turns) to the flip state."""
+        if flipped == self.flipped:
+            return
+        pos, mat = self.ctl.tracker.tcp_pose(self.holder)
+        s = FLIP_TURN_SIGN[self.holder] * (1.0 if flipped else -1.0)
+        self.ctl.move_to(self.holder, pos, mat @ _rz(s))
+        self.ctl.move_to(self.holder, pos, mat @ _rz(s) @ _rz(s))
+        self.ctl.wait(0.2)
+        self.flipped = flipped
+
+    def _pusher_home(self) -> None:
+        """Pusher up and clear of the object, then to its home pose."""
+        if self.pusher in self.homes:
+            pos = self.ctl.tracker.pos_des[self.pusher]
+            top = max(float(pos[2]), float(self.homes[self.pusher][0][2])) + 0.05
+            self.ctl.move_to(self.pusher, np.array([pos[0], pos[1], top]))
+            self.ctl.move_to(self.pusher, *self.homes[self.pusher])
+
+    def translate(self, t_in_tcp: FloatArray) -> bool:
+        """Slide the holder's contacts by ``t`` (grasp-plane part, holder TCP frame, m)."""
+        t = np.array([0.0, t_in_tcp[1], t_in_tcp[2]])
+        if float(np.linalg.norm(t)) < 1e-4:
+            return True
+        f = self.translation_flip(t)
+        if f is None:
+            return False
+        self.set_flip(f)
+        try:
+            res = execute_translation(self.ctl, self.holder, self.obj.mesh, t)
+        except InvalidParameterError:
+            return False
+        finally:
+            self._pusher_home()
         return res.success
 
-    def rotate(self, holder: Side, gamma: float, home: tuple[FloatArray, FloatArray]) -> bool:
-        """Turn the finger by ``gamma`` rad on the object (object turns by ``-gamma``)."""
+    def rotate(self, gamma: float) -> bool:
+        """Turn the finger by ``gamma`` rad on the object (the object turns by ``-gamma``)."""
         if abs(gamma) < 1e-3:
             return True
-        hit = rotation_push_point(self.obj, self.grasp_pose(holder), gamma, self.push_offset_m)
-        if hit is None:
+        lever = self.rotation_lever(-gamma)
+        if lever is None:
             return False
-        point, normal = self._to_world(*hit)
-        h_mat = self.ctl.tracker.tcp_pose(holder)[1]
-        pusher = other_side(holder)
-        self._approach(pusher, point, normal, h_mat[:, 0])
-        res = self.ctl.push_rotation(holder, -gamma)
-        self._leave(pusher, normal, home)
+        self.set_flip(self.rotation_flip(-gamma))
+        try:
+            res = execute_rotation(self.ctl, self.holder, self.obj.mesh, -gamma, lever)
+        except InvalidParameterError:
+            return False
+        finally:
+            self._pusher_home()
         return res.success
 
-    def _take(self, side: Side, grasp: Grasp) -> bool:
-        pose = grasp.pose_in_object()
+    # --- regrasp -------------------------------------------------------------------------
+    def _taker_ok(self, pos: FloatArray, mat: FloatArray, hold: Pose) -> bool:
+        """Taker pose reachable without meeting the holder: from above or its own side."""
+        z, z_h = mat[:, 2], hold[1][:, 2]
+        if z[2] > 0.3 or float(z @ z_h) > 0.3:
+            return False
+        if float(np.linalg.norm(pos - hold[0])) < MIN_TCP_GAP_M:
+            return False
+        ik = self.ctl.tracker.ik[self.pusher]
+        for p in (pos, pos - STANDOFF_M * z):
+            res = ik.solve(self.ctl.data, p, mat, pos_tol=1e-4, rot_tol=1e-3, max_iter=200)
+            if not (res.pos_error < 1e-3 and res.rot_error < 0.02):
+                return False
+        return True
+
+    def regrasp_plan(
+        self, second_in_object: FloatArray, first_in_object: FloatArray
+    ) -> tuple[Pose, Pose, bool] | None:
+        """Taker poses (now, at the final object pose) and final flip state, or ``None``.
+
+        Args:
+            second_in_object: (4, 4) ``T_O_G`` of the second gripper's grasp.
+            first_in_object: (4, 4) ``T_O_G`` of the first gripper's new grasp.
+        """
         o_pos, o_mat = self.ctl.object_pose()
-        pos, mat = o_pos + o_mat @ pose[:3, 3], o_mat @ pose[:3, :3]
-        self.ctl.release(side, 0.05)
-        self.ctl.move_to(side, pos - mat[:, 2] * STANDOFF_M, mat)
-        self.ctl.move_to(side, pos, mat, speed=0.03)
-        return self.ctl.grasp(side).success
+        take = (o_pos + o_mat @ second_in_object[:3, 3], o_mat @ second_in_object[:3, :3])
+        if not self._taker_ok(*take, self.hold_pose()):
+            return None
+        for f in (self.flipped, not self.flipped):
+            hold = self.hold_pose(f)
+            r_wo = hold[1] @ first_in_object[:3, :3].T
+            p_wo = hold[0] - r_wo @ first_in_object[:3, 3]
+            give = (p_wo + r_wo @ second_in_object[:3, 3], r_wo @ second_in_object[:3, :3])
+            if self._taker_ok(*give, hold):
+                return take, give, f
+        return None
 
-    def _let_go(self, side: Side) -> None:
-        mat = self.ctl.tracker.tcp_pose(side)[1]
-        self.ctl.release(side, 0.05)
-        self.ctl.retreat(side, -mat[:, 2], STANDOFF_M)
+    def regrasp(self, second_in_object: FloatArray, first_in_object: FloatArray) -> bool:
+        """Handover and back (VII-E): the object ends held by the holder at ``first``.
 
-    def regrasp(
-        self,
-        first: Side,
-        second_grasp: Grasp,
-        first_grasp: Grasp,
-        homes: dict[Side, tuple[FloatArray, FloatArray]],
-    ) -> bool:
-        """Second gripper grasps, first releases and regrasps, second releases (VII-E)."""
-        second = other_side(first)
-        ok = self._take(second, second_grasp)
-        self._let_go(first)
-        ok = self._take(first, first_grasp) and ok
-        self._let_go(second)
-        self.ctl.move_to(second, *homes[second])
-        return ok
+        The second gripper takes the object, the first releases and backs off, the second
+        carries the object so that the first grasp lies at the layout pose, the first
+        grasps it there, the second releases and goes home.
+        """
+        plan = self.regrasp_plan(second_in_object, first_in_object)
+        if plan is None:
+            return False
+        take, give, f = plan
+        ctl, h, p = self.ctl, self.holder, self.pusher
+        ok = approach_and_grasp(ctl, p, *take, approach_distance=STANDOFF_M).success
+        ok = release_and_retreat(ctl, h, STANDOFF_M).success and ok
+        ctl.leave_push(h, STANDOFF_M)
+        ctl.move_to(p, *give)
+        self.set_flip(f)
+        hold = self.hold_pose()
+        ok = approach_and_grasp(ctl, h, *hold, approach_distance=STANDOFF_M).success and ok
+        ok = release_and_retreat(ctl, p, STANDOFF_M).success and ok
+        self._pusher_home()
+        ctl.wait(0.2)
+        return ok and grasp_state(ctl, h).held

@@ -28,6 +28,34 @@ HOLD_TCP_POS = np.array([0.40, -0.04, 0.15])
 #: Holding TCP rotation (columns x closing axis, y, z approach), world.
 HOLD_TCP_MAT = np.column_stack([(1.0, 0.0, 0.0), (0.0, 0.0, -1.0), (0.0, 1.0, 0.0)])
 
+#: Per holding side, the turn (sign of a half turn about the TCP approach axis) that
+#: flips the holder's wrist within the joint-7 limits from the layout pose.
+FLIP_TURN_SIGN = {"right": -1.0, "left": 1.0}
+
+
+def hold_tcp_pose(
+    side: str = "right", flipped: bool = False
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """Holding TCP pose of the layout, world frame: ``(pos (3,) m, mat (3, 3))``.
+
+    ``side="left"`` mirrors the layout through the plane y = 0 (the left arm holds, its
+    approach axis toward the right arm). ``flipped`` turns the holder half a turn about its
+    approach axis (closing axis reversed, TCP y up): the object's part above the contacts
+    and the sense of a top-face push about the grasp axis swap, so the pusher, which works
+    from above and from its own side only, reaches the other direction.
+    """
+    if side not in ("left", "right"):
+        raise InvalidParameterError(f"side must be 'left' or 'right', got {side!r}")
+    pos, mat = HOLD_TCP_POS.copy(), HOLD_TCP_MAT.copy()
+    if side == "left":
+        mirror = np.diag([1.0, -1.0, 1.0])
+        pos = mirror @ pos
+        mat = mirror @ mat @ np.diag([-1.0, 1.0, 1.0])
+    if flipped:
+        mat = mat @ np.diag([-1.0, -1.0, 1.0])
+    return pos, mat
+
+
 #: Grasps per built-in object for this layout: (contact a, contact b, approach) in the
 #: object frame, m; the object's part beyond the fingertips points up / toward +y.
 SIDE_GRASPS: dict[str, tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]] = {

@@ -7,8 +7,6 @@ import numpy as np
 import pytest
 from envs_helpers import checked, flat
 
-from dmg_gym.envs.push_geometry import contact_stays_on_face, rear_clear_after
-
 ENV_ID = "dmg_gym/YumiInHand-v0"
 
 
@@ -51,72 +49,140 @@ def test_non_finite_action_raises_before_touching_sim(env: gym.Env) -> None:
     assert env.unwrapped.data.time == t0
 
 
-def _feasible_translation(e: gym.Env, length: float) -> tuple[dict, np.ndarray]:
-    """Reset seeds until a grasp-plane direction keeps the grasp on its faces, clear of the base."""
-    u = e.unwrapped
-    for seed in range(40):
+#: Grasp-plane directions tried for a 20 mm translation (holder TCP frame, t_z >= 0).
+DIRECTIONS = [np.array([0.0, np.sin(a), np.cos(a)]) for a in np.radians(np.arange(-90, 91, 30))]
+OBJECTS = ["box", "stairs", "two-posts", "cylinder", "mug"]
+SEEDS = range(30)
+
+
+def _first_feasible(e: gym.Env, feasible) -> tuple[dict, object]:
+    """First (seed order) reset whose state admits an action, with that action's parameter."""
+    for seed in SEEDS:
         obs, _ = e.reset(seed=seed)
-        pose = u.executor.grasp_pose(u.first)
-        opening = float(obs["observation"][12 if u.first == "right" else 11])
-        for t in (np.array([0.0, length, 0.0]), np.array([0.0, -length, 0.0])):
-            if contact_stays_on_face(u.env_object, pose, t, opening) and rear_clear_after(
-                u.env_object, pose, t, 0.0, 0.02
-            ):
-                return obs, t
-    raise AssertionError("no feasible 20 mm translation found")
+        for cand in feasible(e.unwrapped):
+            return obs, cand
+    pytest.fail(f"no feasible primitive in seeds {SEEDS} (see the env docstring)")
 
 
-@pytest.mark.xfail(reason="primitive accuracy depends on the push physics; see issue 5 report")
-@pytest.mark.parametrize("obj", ["box", "stairs"])
+def _geometry_xfail(reason: str) -> pytest.MarkDecorator:
+    return pytest.mark.xfail(reason=reason, strict=False)
+
+
+TRANSLATION_CASES = [
+    "box",
+    pytest.param(
+        "stairs",
+        marks=_geometry_xfail(
+            "first feasible task (seed 8, t = -y 20 mm): the principal fingertip moves "
+            "15.0 mm although the TCP moved 20 mm on the object (the grasp tilts on the step)"
+        ),
+    ),
+    pytest.param(
+        "two-posts",
+        marks=_geometry_xfail(
+            "first feasible task (seed 1, t = -y 20 mm): 24.7 mm, the pusher's approach "
+            "shifts the object on the thin post before the P-controlled push starts"
+        ),
+    ),
+    pytest.param(
+        "cylinder",
+        marks=_geometry_xfail(
+            "no sampled DMG grasp of the cylinder keeps both contacts on the curved face "
+            "for a 20 mm slide in a reachable direction (the layout's own side grasp does: "
+            "test_grasp_physics)"
+        ),
+    ),
+    pytest.param(
+        "mug",
+        marks=_geometry_xfail("only 9 mm handle grasps: no 20 mm slide stays on the handle"),
+    ),
+]
+
+
+@pytest.mark.parametrize("obj", TRANSLATION_CASES)
 def test_translation_primitive_moves_contact_20mm(obj: str) -> None:
     e = gym.make(ENV_ID, object=obj)
-    obs, t = _feasible_translation(e, 0.02)
+    obs, t = _first_feasible(
+        e, lambda u: [0.02 * d for d in DIRECTIONS if u.translation_feasible(0.02 * d)]
+    )
     before = obs["achieved_goal"].copy()
     obs, _, term, _, info = e.step(_action(0, t))
     moved = float(np.linalg.norm(obs["achieved_goal"][:3] - before[:3]))
-    assert not term and info["held"]
+    assert not term and info["held"] and info["primitive_ok"]
     assert moved == pytest.approx(0.020, abs=0.002)
     e.close()
 
 
+def test_infeasible_translation_is_refused_without_moving(env: gym.Env) -> None:
+    env.reset(seed=0)
+    u = env.unwrapped
+    assert not u.translation_feasible([0.0, 0.0, -0.02])  # would need a push from the base
+    t0 = u.data.time
+    _, _, _, _, info = env.step(_action(0, (0.0, 0.0, -0.02)))
+    assert not info["primitive_ok"] and u.data.time == t0
+
+
+ROTATION_XFAIL = _geometry_xfail(
+    "two-posts: the arc push on a 10 mm post turns it 95 deg (seed 0) - the push point "
+    "slides off the post's end"
+)
+MUG_ROTATION_XFAIL = _geometry_xfail(
+    "mug held by its 9 mm handle: +30 deg turns it 103 deg, -30 deg loses the grip "
+    "(the heavy body swings about the thin handle once the grip is relaxed for the push)"
+)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
 @pytest.mark.parametrize(
     "obj",
     [
         "box",
-        pytest.param(
-            "stairs",
-            marks=pytest.mark.xfail(
-                reason="primitive accuracy depends on the push physics; see issue 5 report"
-            ),
-        ),
+        "stairs",
+        pytest.param("two-posts", marks=ROTATION_XFAIL),
+        "cylinder",
+        pytest.param("mug", marks=MUG_ROTATION_XFAIL),
     ],
 )
-def test_rotation_primitive_turns_finger_30deg(obj: str) -> None:
+def test_rotation_primitive_turns_finger_30deg(obj: str, sign: float) -> None:
+    gamma = sign * np.radians(30.0)
     e = gym.make(ENV_ID, object=obj)
-    obs, _ = e.reset(seed=1)
+    obs, _ = _first_feasible(e, lambda u: [gamma] if u.rotation_feasible(gamma) else [])
     before = _angle(obs["achieved_goal"])
-    obs, _, term, _, info = e.step(_action(1, gamma=np.radians(30.0)))
+    obs, _, term, _, info = e.step(_action(1, gamma=gamma))
     turned = np.degrees(np.angle(np.exp(1j * (_angle(obs["achieved_goal"]) - before))))
-    assert not term and info["held"]
-    # the DMG component frame's x is the outward normal, the grasp axis points inward
-    assert abs(turned) == pytest.approx(30.0, abs=3.0)
+    assert not term and info["held"] and info["primitive_ok"]
+    # the DMG component frame's x is the outward normal, the grasp axis points inward:
+    # a finger turn of +gamma about the grasp axis reads -gamma there
+    assert turned == pytest.approx(-np.degrees(gamma), abs=3.0)
+    e.close()
 
 
-@pytest.mark.xfail(reason="regrasp sequence not yet reliable in simulation (see issue 5 report)")
-def test_regrasp_ends_held_by_first_gripper_at_planned_grasp(env: gym.Env) -> None:
-    u = env.unwrapped
-    env.reset(seed=2)
-    cands = u.candidates
-    poses = cands.poses_in_object
-    # second gripper: the candidate farthest from the current grasp; first: the goal grasp
-    cur = u.executor.grasp_pose(u.first)[:3, 3]
-    second = int(np.argmax(np.linalg.norm(poses[:, :3, 3] - cur, axis=1)))
-    first = u.goal_index
+def _encode(u, i: int) -> np.ndarray:
+    c = u.candidates
+    p = c.poses_in_object[i]
+    return np.concatenate([p[:3, 3] - 0.5 * c.openings_m[i] * p[:3, 0], -p[:3, 2]])
 
-    def enc(i: int) -> np.ndarray:
-        p = poses[i]
-        return np.concatenate([p[:3, 3] - 0.5 * cands.openings_m[i] * p[:3, 0], -p[:3, 2]])
 
-    _obs, _, term, _, info = env.step(_action(2, regrasp=np.concatenate([enc(second), enc(first)])))
-    assert info["held"] and not term
+@pytest.mark.parametrize("obj", ["box", "cylinder"])
+def test_regrasp_ends_held_by_first_gripper_at_planned_grasp(obj: str) -> None:
+    e = gym.make(ENV_ID, object=obj)
+
+    def feasible(u) -> list[np.ndarray]:
+        # second gripper: far candidates first; first gripper: the episode's goal grasp
+        poses = u.candidates.poses_in_object
+        cur = u.executor.grasp_pose(u.first)[:3, 3]
+        order = np.argsort(-np.linalg.norm(poses[:, :3, 3] - cur, axis=1))
+        for s in order[:200:5]:
+            a = np.concatenate([_encode(u, int(s)), _encode(u, u.goal_index)])
+            if u.regrasp_feasible(a):
+                return [a]
+        return []
+
+    _obs, regrasp = _first_feasible(e, feasible)
+    _obs, _, term, _, info = e.step(_action(2, regrasp=regrasp))
+    assert info["held"] and info["primitive_ok"] and not term
     assert info["contact_error_m"] < 0.005
+    # the second gripper let go: only the first gripper's fingertips press the object
+    o = _obs["observation"]
+    assert o[13] > 10.0 and o[14] > 10.0 and o[15] == 0.0 and o[16] == 0.0
+    e.close()
