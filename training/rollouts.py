@@ -60,7 +60,13 @@ def _env_and_expert(env_id: str, obj: str, task: str) -> tuple[Any, Any]:
 def run_one(config: RolloutConfig, index: int) -> EpisodeRecord:
     """Run episode ``index`` of ``config`` in this process."""
     env, expert = _env_and_expert(config.env_id, config.object, config.task)
-    return run_episode(env, expert, index, config.seed + index)
+    try:
+        return run_episode(env, expert, index, config.seed + index)
+    except RuntimeError as exc:  # the env cannot set up a task of this family
+        raise InvalidParameterError(
+            f"episode {index} (seed {config.seed + index}): the env could not set up a "
+            f"{config.task!r} task on {config.object!r} ({exc}); choose another --task"
+        ) from exc
 
 
 def _run_star(args: tuple[RolloutConfig, int]) -> EpisodeRecord:
