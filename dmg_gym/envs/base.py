@@ -2,28 +2,52 @@
 
 from __future__ import annotations
 
+import os
+import sys
 from typing import Any
 
 import mujoco
 import numpy as np
 import numpy.typing as npt
 from gymnasium.envs.mujoco import MujocoEnv
+from gymnasium.error import DependencyNotInstalled
 from gymnasium.spaces import Space
 
 from dmg_gym.envs.object_cache import EnvObject
 from dmg_gym.robot.model import HOME_KEYFRAME, arm_names, yumi_scene_path
 from dmg_gym.sim.object_body import OBJECT_BODY, ObjectPhysics
 from dmg_gym.sim.scene import scene_spec
+from planners.errors import DmgError
 
 FloatArray = npt.NDArray[np.float64]
 
 RENDER_MODES = ["human", "rgb_array", "depth_array"]
 #: MuJoCo warnings that mean the integration diverged.
 _DIVERGENCE_WARNINGS = (
-    mujoco.mjtWarning.mjWARN_BADQACC,
-    mujoco.mjtWarning.mjWARN_BADQVEL,
-    mujoco.mjtWarning.mjWARN_BADQPOS,
+    int(mujoco.mjtWarning.mjWARN_BADQACC),
+    int(mujoco.mjtWarning.mjWARN_BADQVEL),
+    int(mujoco.mjtWarning.mjWARN_BADQPOS),
 )
+
+
+class NoDisplayError(DmgError, DependencyNotInstalled):
+    """``render_mode="human"`` was asked for but there is no display to open a window on."""
+
+
+def check_display(render_mode: str | None) -> None:
+    """Raise :class:`NoDisplayError` for ``"human"`` rendering without an X/Wayland display.
+
+    GLFW aborts the whole process when it cannot open a window, so this runs before the
+    viewer is created (Linux and other X11 systems; macOS and Windows need no variable).
+    """
+    if render_mode != "human" or sys.platform in ("darwin", "win32"):
+        return
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise NoDisplayError(
+            'render_mode="human" needs a display, but neither DISPLAY nor WAYLAND_DISPLAY '
+            "is set; set DISPLAY (e.g. run under X or xvfb-run) or use "
+            'render_mode="rgb_array" with MUJOCO_GL=egl for off-screen frames'
+        )
 
 
 class YumiSceneEnv(MujocoEnv):
@@ -57,6 +81,7 @@ class YumiSceneEnv(MujocoEnv):
         height: int = 480,
         camera_name: str = "grasp",
     ) -> None:
+        check_display(render_mode)
         self.env_object = obj
         self._physics = physics
         self._frame_skip_init = int(frame_skip)
@@ -135,7 +160,7 @@ class YumiSceneEnv(MujocoEnv):
         the data), non-finite state, or a joint speed over ``max_qvel`` (rad/s or m/s).
         """
         d = self.data
-        if any(d.warning[w].number > 0 for w in _DIVERGENCE_WARNINGS):
+        if d.warning.number[list(_DIVERGENCE_WARNINGS)].any():
             return True
         return not bool(np.isfinite(d.qpos).all() and np.abs(d.qvel).max() < max_qvel)
 

@@ -9,13 +9,13 @@ import numpy as np
 import numpy.typing as npt
 from gymnasium import spaces
 
-from dmg_gym.envs.base import YumiSceneEnv
-from dmg_gym.envs.contacts import HOLD_TIP_PRINCIPAL, HOLD_TIP_SECONDARY, PUSHER, ContactSensor
+from dmg_gym.envs.contacts import ContactSensor
 from dmg_gym.envs.object_cache import env_object
 from dmg_gym.envs.poses import arm_ik, holding_tcp_pose, other_side, pusher_tcp_pose, solve_tcp
 from dmg_gym.envs.push_geometry import grasp_candidates
+from dmg_gym.envs.push_observation import OBS_DIM, PushObservation
 from dmg_gym.envs.push_task import TASKS, PushTask, PushTaskParams, sample_task
-from dmg_gym.envs.randomization import DomainRandomization, ModelRandomizer, noisy_pose
+from dmg_gym.envs.randomization import DomainRandomization, ModelRandomizer
 from dmg_gym.envs.rewards import GOAL_DIM, GoalMetric
 from dmg_gym.envs.twist_control import ArmTwistController
 from dmg_gym.robot.ects import ects_split
@@ -26,12 +26,12 @@ from planners.params import DmgParams
 
 FloatArray = npt.NDArray[np.float64]
 
-#: Length of the ``observation`` vector (layout in :class:`YumiPushEnv`).
-OBS_DIM = 30
+__all__ = ["OBS_DIM", "YumiPushEnv"]
+
 _MAX_TRIES = 64
 
 
-class YumiPushEnv(YumiSceneEnv):
+class YumiPushEnv(PushObservation):
     """Goal-conditioned in-hand pushing with the dual-arm YuMi (MuJoCo, Gymnasium v5 style).
 
     The holding gripper (``holding_side``) grips the object at a grasp drawn from its DMG;
@@ -174,6 +174,8 @@ class YumiPushEnv(YumiSceneEnv):
         self._dr_sample: dict[str, float] = {}
         self._unstable = False
         self._no_grip_steps = 0
+        self.cache_ids()
+        self._hold_act_pair = self.model.actuator_forcerange[self._hold_grip_act]
 
     # ------------------------------------------------------------------ reset
     def reset_model(self) -> dict[str, FloatArray]:  # type: ignore[override]
@@ -186,7 +188,6 @@ class YumiPushEnv(YumiSceneEnv):
         """
         m, d, rng = self.model, self.data, self.np_random
         self._dr_sample = self.randomizer.reset(self.randomization, rng)
-        h, p = self.holding_side, self.pushing_side
         for _ in range(_MAX_TRIES):
             task = sample_task(rng, self.env_object, self.candidates, self.task, self.task_params)
             if task is None:
@@ -202,14 +203,13 @@ class YumiPushEnv(YumiSceneEnv):
         self.hold_ctl.reset(d)
         self.push_ctl.reset(d)
         self._set_grip(self._default_grip())
-        hold_mat = d.site_xmat[self.tcp_site[h]].reshape(3, 3)
+        hold_mat = d.site_xmat[self.tcp_site[self.holding_side]].reshape(3, 3)
         obj_mat = d.xmat[self.object_body].reshape(3, 3)
         self._c0_in_object = obj_mat.T @ (self._principal_contact() - d.xpos[self.object_body])
         self._r_ho0 = hold_mat.T @ obj_mat
         self._last_action[:] = 0.0
         self._unstable = False
         self._no_grip_steps = 0
-        del p
         obs = self._get_obs()
         self._achieved_prev = obs["achieved_goal"].copy()
         self._last_obs = {k: v.copy() for k, v in obs.items()}
@@ -247,7 +247,9 @@ class YumiPushEnv(YumiSceneEnv):
         return True
 
     def _set_grip(self, force: float) -> None:
-        self.model.actuator_forcerange[self.gripper_act[self.holding_side]] = (-force, force)
+        row = self._hold_act_pair  # view of actuator_forcerange[hold gripper]
+        row[0] = -force
+        row[1] = force
 
     # ------------------------------------------------------------------ step
     def step(  # type: ignore[override]
@@ -269,7 +271,7 @@ class YumiPushEnv(YumiSceneEnv):
             )
         np.clip(a, -1.0, 1.0, out=a)
         d = self.data
-        rot = d.site_xmat[self.tcp_site[self.holding_side]].reshape(3, 3)
+        rot = d.site_xmat[self._hold_site].reshape(3, 3)
         tw = a[:6] * self.speed_scale
         x_rel = np.concatenate([rot @ tw[:3], rot @ tw[3:]])
         dt = self.dt
@@ -292,8 +294,7 @@ class YumiPushEnv(YumiSceneEnv):
             assert self._last_obs is not None
             obs = {k: v.copy() for k, v in self._last_obs.items()}
             info = self._info(obs, unstable=True, dropped=False)
-            reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
-            return obs, reward, False, True, info
+            return obs, self._reward_of(info), False, True, info
         obs = self._get_obs()
         forces = obs["observation"][20:23]
         held = forces[0] > 0.0 or forces[1] > 0.0
@@ -301,116 +302,8 @@ class YumiPushEnv(YumiSceneEnv):
         far = float(np.linalg.norm(obs["observation"][0:3])) > 0.15
         dropped = self._no_grip_steps >= 3 or far
         info = self._info(obs, unstable=False, dropped=dropped)
-        reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
+        reward = self._reward_of(info)
         self._last_obs = obs
         if self.render_mode == "human":
             self.render()
         return {k: v.copy() for k, v in obs.items()}, reward, dropped, False, info
-
-    # ------------------------------------------------------------------ observations
-    def _principal_contact(self) -> FloatArray:
-        """World point where the principal holding fingertip touches the object, m."""
-        d = self.data
-        h = self.holding_side
-        x_axis = d.site_xmat[self.tcp_site[h]].reshape(3, 3)[:, 0]
-        return d.geom_xpos[self.fingertip_geoms[h][0]] + self.fingertip_radius * x_axis
-
-    def _achieved(
-        self, hold_mat: FloatArray, obj_pos: FloatArray, obj_mat: FloatArray
-    ) -> FloatArray:
-        c_o = obj_mat.T @ (self._principal_contact() - obj_pos)
-        out = np.empty(GOAL_DIM)
-        out[:3] = self._r_ho0 @ (c_o - self._c0_in_object)
-        rel = (hold_mat.T @ obj_mat) @ self._r_ho0.T  # object rotation in H since reset
-        out[3] = -np.arctan2(rel[2, 1] - rel[1, 2], rel[1, 1] + rel[2, 2])
-        return out
-
-    def _get_obs(self) -> dict[str, FloatArray]:
-        d = self.data
-        h, p = self.holding_side, self.pushing_side
-        hold_pos = d.site_xpos[self.tcp_site[h]]
-        hold_mat = d.site_xmat[self.tcp_site[h]].reshape(3, 3)
-        obj_pos = d.xpos[self.object_body]
-        obj_mat = d.xmat[self.object_body].reshape(3, 3)
-        push_pos = d.site_xpos[self.tcp_site[p]]
-        push_mat = d.site_xmat[self.tcp_site[p]].reshape(3, 3)
-        o = np.empty(OBS_DIM)
-        seen_pos, seen_mat = obj_pos, obj_mat
-        if self.randomization.camera_noise:
-            seen_pos, seen_mat = noisy_pose(obj_pos, obj_mat, self.randomization, self.np_random)
-        o[0:3] = hold_mat.T @ (seen_pos - hold_pos)
-        o[3:9] = (hold_mat.T @ seen_mat[:, :2]).T.reshape(-1)
-        o[9:12] = hold_mat.T @ (push_pos - hold_pos)
-        o[12:18] = (hold_mat.T @ push_mat[:, :2]).T.reshape(-1)
-        o[18] = d.ten_length[self.opening_tendon[h]]
-        o[19] = self.model.actuator_forcerange[self.gripper_act[h], 1] / 20.0
-        f = self.sensor.forces(d)
-        o[20], o[21], o[22] = f[HOLD_TIP_PRINCIPAL], f[HOLD_TIP_SECONDARY], f[PUSHER]
-        o[23:30] = self._last_action
-        return {
-            "observation": o,
-            "achieved_goal": self._achieved(hold_mat, obj_pos, obj_mat),
-            "desired_goal": self._desired.copy(),
-        }
-
-    def _info(self, obs: dict[str, FloatArray], *, unstable: bool, dropped: bool) -> dict[str, Any]:
-        ach, des = obs["achieved_goal"], obs["desired_goal"]
-        pos_err, rot_err = self.metric.errors(ach, des)
-        slip = float(np.linalg.norm(ach[:3] - self._achieved_prev[:3]))
-        self._achieved_prev = ach.copy()
-        d = self.data
-        h = self.holding_side
-        obj_pos = d.xpos[self.object_body]
-        obj_mat = d.xmat[self.object_body].reshape(3, 3)
-        hold_mat = d.site_xmat[self.tcp_site[h]].reshape(3, 3)
-        tips = [d.geom_xpos[g] for g in self.fingertip_geoms[h]]
-        r = self.fingertip_radius
-        c1 = obj_mat.T @ (tips[0] + r * hold_mat[:, 0] - obj_pos)
-        c2 = obj_mat.T @ (tips[1] - r * hold_mat[:, 0] - obj_pos)
-        success = bool(pos_err < self.metric.pos_tol_m and rot_err < self.metric.rot_tol_rad)
-        return {
-            "is_success": success and not unstable,
-            "reward_distance": -float(pos_err + self.metric.rot_scale_m * rot_err),
-            "reward_success": float(success) - 1.0,
-            "pos_error_m": float(pos_err),
-            "rot_error_rad": float(rot_err),
-            "contact_slip_m": slip,
-            "grasp_contact_in_object": c1,
-            "grasp_secondary_contact_in_object": c2,
-            "grasp_finger_direction_in_object": -(obj_mat.T @ hold_mat[:, 2]),
-            "grip_force_n": float(obs["observation"][19] * 20.0),
-            "task_kind": -1 if self.task_sample is None else self.task_sample.kind,
-            "dropped": dropped,
-            "sim_unstable": unstable,
-            **self._dr_sample,
-        }
-
-    def compute_reward(
-        self, achieved_goal: npt.ArrayLike, desired_goal: npt.ArrayLike, info: Any
-    ) -> Any:
-        """Reward of goal batches (HER relabelling): shape ``(B,)`` for ``(B, 4)`` inputs.
-
-        Dense ``-(pos_error_m + 0.05 m/rad * rot_error_rad)`` or, with
-        ``reward_type="sparse"``, ``0`` on success and ``-1`` otherwise. ``info`` is unused.
-        """
-        return self.metric.reward(achieved_goal, desired_goal)
-
-    def compute_terminated(
-        self, achieved_goal: npt.ArrayLike, desired_goal: npt.ArrayLike, info: Any
-    ) -> Any:
-        """Termination of goal batches: only a drop terminates (from ``info["dropped"]``)."""
-        return (
-            np.asarray(info["dropped"])
-            if isinstance(info, dict)
-            else np.array([i["dropped"] for i in info])
-        )
-
-    def compute_truncated(
-        self, achieved_goal: npt.ArrayLike, desired_goal: npt.ArrayLike, info: Any
-    ) -> Any:
-        """Truncation of goal batches: left to ``TimeLimit`` except for sim divergence."""
-        return (
-            np.asarray(info["sim_unstable"])
-            if isinstance(info, dict)
-            else np.array([i["sim_unstable"] for i in info])
-        )

@@ -9,6 +9,7 @@ the change of the finger angle on the object about the grasp axis ``x_H`` (radia
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,6 +63,16 @@ class GoalMetric:
         pos = np.linalg.norm(a[..., :3] - d[..., :3], axis=-1)
         rot = np.abs(np.angle(np.exp(1j * (a[..., 3] - d[..., 3]))))
         return pos, rot
+
+    def errors_one(self, achieved: FloatArray, desired: FloatArray) -> tuple[float, float]:
+        """:meth:`errors` of one (4,) goal pair as Python floats (no array temporaries).
+
+        Same arithmetic as :meth:`errors` (sum of squares left to right, numpy's angle of
+        ``exp(i delta)``), so the values are bit-identical; used for the per-step info.
+        """
+        dx, dy, dz, da = (achieved - desired).tolist()
+        pos = math.sqrt(dx * dx + dy * dy + dz * dz)
+        return pos, abs(float(np.angle(np.exp(1j * da))))
 
     def success(self, achieved: npt.ArrayLike, desired: npt.ArrayLike) -> npt.NDArray[np.bool_]:
         """(...) bool: both errors within tolerance."""

@@ -12,6 +12,21 @@ from dmg_gym.robot.model import arm_names
 FloatArray = npt.NDArray[np.float64]
 
 
+def _numpy_solve(a: FloatArray, b: FloatArray) -> FloatArray:
+    return np.asarray(np.linalg.solve(a, b))
+
+
+try:  # numpy's own LAPACK gufunc behind np.linalg.solve, without its per-call checks
+    from numpy.linalg import _umath_linalg
+
+    def _solve(a: FloatArray, b: FloatArray) -> FloatArray:
+        """``np.linalg.solve(a, b)`` (same LAPACK call and bits), float64 SPD ``a``."""
+        return np.asarray(_umath_linalg.solve1(a, b, signature="dd->d"))
+
+except ImportError:  # pragma: no cover - a numpy without the private module
+    _solve = _numpy_solve
+
+
 class ArmTwistController:
     """Joint targets of one arm's position servos that realise a commanded TCP twist.
 
@@ -85,7 +100,7 @@ class ArmTwistController:
         z = self.nullspace_gain * (self.q_home - q)
         # qdot = J^+ x + (I - J^+ J) z  =  z + J^T (J J^T + l^2 I)^-1 (x - J z)
         rhs = twist * self.weights - jac @ z
-        qdot = z + jac.T @ np.linalg.solve(jac @ jac.T + self.damp_eye, rhs)
+        qdot = z + jac.T @ _solve(jac @ jac.T + self.damp_eye, rhs)
         ratio = float(np.max(np.abs(qdot) * self.inv_speed))
         if ratio > 1.0:
             qdot /= ratio

@@ -61,6 +61,21 @@ def test_offscreen_render_from_grasp_camera(mode: str) -> None:
     e.close()
 
 
+@pytest.mark.parametrize("env_id", [ENV_ID, "dmg_gym/YumiInHand-v0"])
+def test_human_render_without_display_raises_a_clear_error(
+    env_id: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from dmg_gym.envs.base import NoDisplayError
+    from planners.errors import DmgError
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with pytest.raises(NoDisplayError, match=r"DISPLAY.*rgb_array.*MUJOCO_GL=egl") as err:
+        gym.make(env_id, render_mode="human")
+    assert isinstance(err.value, DmgError)
+    assert isinstance(err.value, gym.error.DependencyNotInstalled)
+
+
 @pytest.mark.skipif(not has_display(), reason="human rendering needs a display")
 def test_human_render() -> None:
     e = gym.make(ENV_ID, render_mode="human")
