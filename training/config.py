@@ -17,7 +17,14 @@ ALGOS = ("sac", "ppo")
 VEC_ENVS = ("dummy", "subproc")
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 #: Keys of a YAML entry that configure the run, not the algorithm's constructor.
-RUN_KEYS = ("n_envs", "vec_env", "checkpoint_freq", "env_kwargs", "eval_randomization")
+RUN_KEYS = (
+    "n_envs",
+    "vec_env",
+    "checkpoint_freq",
+    "env_kwargs",
+    "eval_randomization",
+    "drop_penalty",
+)
 #: ``YumiPush-v0`` kwargs of domain randomization (dropped for nominal evaluation).
 DR_KEYS = ("friction_scale_range", "mass_range_kg", "camera_pos_noise_m", "camera_rot_noise_rad")
 
@@ -54,6 +61,8 @@ class RunConfig:
         checkpoint_freq: Env steps between checkpoints (over all envs).
         env_kwargs: Keyword arguments of ``gym.make`` during training.
         eval_randomization: Env kwargs added by ``evaluate-push --randomize``.
+        drop_penalty: Train with :class:`training.wrappers.DropPenalty` (a drop costs the
+            rest of the episode).
         hyperparams: Keyword arguments of the algorithm (YAML values; see
             :func:`training.train.algo_kwargs` for the string-to-class mapping).
         command: The command line that produced the run.
@@ -70,6 +79,7 @@ class RunConfig:
     checkpoint_freq: int = 10_000
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     eval_randomization: dict[str, Any] = field(default_factory=dict)
+    drop_penalty: bool = False
     hyperparams: dict[str, Any] = field(default_factory=dict)
     command: str = ""
     trained_timesteps: int | None = None

@@ -10,6 +10,7 @@ from typing import Any
 from planners.errors import InvalidParameterError
 from training.config import RunConfig, env_kwargs, write_yaml
 from training.deps import algo_class, require
+from training.wrappers import DropPenalty
 
 MODEL_NAME = "model.zip"
 CONFIG_NAME = "config.yml"
@@ -34,7 +35,11 @@ def algo_kwargs(cfg: RunConfig) -> dict[str, Any]:
 
 
 def make_env(cfg: RunConfig, monitor_dir: Path | None) -> Any:
-    """Seeded, monitored vec env of the run (env ``i`` reset with ``seed + i``)."""
+    """Seeded, monitored vec env of the run (env ``i`` reset with ``seed + i``).
+
+    The monitor logs the env's own rewards; :class:`DropPenalty` (``cfg.drop_penalty``)
+    wraps outside it, so only the learner sees the drop cost.
+    """
     env_util = require("stable_baselines3.common.env_util")
     vec = require("stable_baselines3.common.vec_env")
     import dmg_gym  # noqa: F401  (registers the ids)
@@ -47,6 +52,7 @@ def make_env(cfg: RunConfig, monitor_dir: Path | None) -> Any:
         monitor_kwargs={"info_keywords": ("is_success",)},
         env_kwargs={"render_mode": None, **env_kwargs(cfg)},
         vec_env_cls=vec.SubprocVecEnv if cfg.vec_env == "subproc" else vec.DummyVecEnv,
+        wrapper_class=DropPenalty if cfg.drop_penalty else None,
     )
 
 

@@ -136,3 +136,36 @@ def test_adapter_refuses_models_of_other_envs(tiny_model: Path, tmp_path: Path) 
     model.save(tmp_path / "other.zip")
     with pytest.raises(InvalidParameterError, match="not dmg_gym/YumiPush-v0"):
         LearnedPushPrimitive(tmp_path / "other.zip")
+
+
+class _DropAtThree(gym.Env):
+    """Reward -1 per step; the object "drops" at step 3."""
+
+    observation_space = gym.spaces.Box(-1, 1, (1,))
+    action_space = gym.spaces.Box(-1, 1, (1,))
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self.t = 0
+        return np.zeros(1, np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        drop = self.t == 3
+        return np.zeros(1, np.float32), -1.0, drop, False, {"dropped": drop}
+
+
+def test_drop_penalty_charges_the_cut_off_steps() -> None:
+    from gymnasium.envs.registration import EnvSpec
+
+    from training.wrappers import DropPenalty
+
+    inner = _DropAtThree()
+    inner.spec = EnvSpec("Fake-v0", max_episode_steps=10)
+    env = DropPenalty(inner)
+    env.reset(seed=0)
+    rewards = [env.step(np.zeros(1))[1] for _ in range(3)]
+    # dropping at step 3 of 10 earns what 10 failed steps earn
+    assert rewards == [-1.0, -1.0, -8.0] and sum(rewards) == -10.0
+    env.reset()
+    assert env.step(np.zeros(1))[1] == -1.0

@@ -6,6 +6,7 @@ dmg_gym/YumiPush-v0:
   n_envs: 2
   vec_env: dummy
   checkpoint_freq: 20000
+  drop_penalty: true  # a drop costs the rest of the episode (training/wrappers.py)
   env_kwargs:  # trained under the evaluation's randomization (nominal physics is inside it)
     task: translation
     reward_type: sparse

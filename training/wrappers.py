@@ -1,0 +1,47 @@
+"""Training-only env wrapper: a dropped object costs the rest of the episode, not less."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+
+from planners.errors import InvalidParameterError
+
+
+class DropPenalty(gym.Wrapper[Any, Any, Any, Any]):
+    """Charges the reward of a drop step once more for every step the drop cut off.
+
+    ``YumiPush-v0`` terminates when the object is dropped. With a per-step cost (the sparse
+    reward is -1 until success) a short episode then earns *more* than a long failed one,
+    so an agent learns to drop objects it cannot finish. This wrapper makes the drop step's
+    reward ``r * (1 + remaining)`` with ``remaining = max_episode_steps - t``: the return of
+    staying in the dropped state until the time limit. Only the stored transition changes
+    (HER relabels drop steps with the env's ``compute_reward``); evaluation does not use it.
+
+    Args:
+        env: A ``YumiPush-v0`` env with a ``TimeLimit`` (``gym.make`` adds it).
+    """
+
+    def __init__(self, env: gym.Env[Any, Any]) -> None:
+        super().__init__(env)
+        limit = env.spec.max_episode_steps if env.spec is not None else None
+        if limit is None:
+            raise InvalidParameterError("DropPenalty needs an env with max_episode_steps")
+        self.max_steps = int(limit)
+        self.t = 0
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        """Reset the env and the step count."""
+        self.t = 0
+        return self.env.reset(**kwargs)
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        """Step; on a drop, scale the reward by ``1 + remaining`` (``info["drop_repeat"]``)."""
+        obs, reward, term, trunc, info = self.env.step(action)
+        self.t += 1
+        if term and info.get("dropped", False):
+            remaining = max(self.max_steps - self.t, 0)
+            reward = float(reward) * (1 + remaining)
+            info = {**info, "drop_repeat": remaining}
+        return obs, float(reward), term, trunc, info
