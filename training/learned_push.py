@@ -121,7 +121,9 @@ class LearnedPushPrimitive:
         self.stop_on_success = stop_on_success
 
     # ------------------------------------------------------------------ full primitives
-    def translate(self, env: Any, ctl: Any, holder: Side, t_grasp: npt.ArrayLike) -> PushOutcome:
+    def translate(
+        self, env: Any, ctl: Any, holder: Side, t_grasp: npt.ArrayLike, retreat: bool = True
+    ) -> PushOutcome:
         """Approach, push so the holder's contact slides by ``t_grasp`` (``H``, m), retreat.
 
         Args:
@@ -130,23 +132,27 @@ class LearnedPushPrimitive:
             holder: Holding side.
             t_grasp: (3,) contact translation in the holding TCP frame; its grasp-plane part
                 ``(0, y, z)`` is executed.
+            retreat: Back the pusher off along the push normal and return it to its start
+                pose (``False``: the caller moves it, e.g. the executor's own retreat).
         """
         t = np.array([0.0, *np.asarray(t_grasp, dtype=np.float64)[1:3]])
         goal = np.zeros(4)
         goal[:3] = t
         hit = translation_push_point(env.env_object, _grasp_pose(env, holder), t)
-        return self._primitive(env, ctl, holder, goal, hit)
+        return self._primitive(env, ctl, holder, goal, hit, retreat)
 
-    def rotate(self, env: Any, ctl: Any, holder: Side, gamma: float) -> PushOutcome:
+    def rotate(
+        self, env: Any, ctl: Any, holder: Side, gamma: float, retreat: bool = True
+    ) -> PushOutcome:
         """Approach, turn the finger by ``gamma`` rad on the object (about ``x_H``), retreat."""
         goal = np.array([0.0, 0.0, 0.0, float(gamma)])
         hit = rotation_push_point(
             env.env_object, _grasp_pose(env, holder), float(gamma), self.settings.push_offset_m
         )
-        return self._primitive(env, ctl, holder, goal, hit)
+        return self._primitive(env, ctl, holder, goal, hit, retreat)
 
     def _primitive(
-        self, env: Any, ctl: Any, holder: Side, goal: FloatArray, hit: Any
+        self, env: Any, ctl: Any, holder: Side, goal: FloatArray, hit: Any, retreat: bool
     ) -> PushOutcome:
         if hit is None:
             return PushOutcome(False, 0, float(np.linalg.norm(goal[:3])), abs(goal[3]), False)
@@ -164,8 +170,9 @@ class LearnedPushPrimitive:
         out = self.push(env, holder, goal)
         ctl.tracker.grippers[holder].set_force(grip)
         ctl.tracker.sync()
-        ctl.retreat(pusher, normal, STANDOFF_M)
-        ctl.move_to(pusher, *home)
+        if retreat:
+            ctl.retreat(pusher, normal, STANDOFF_M)
+            ctl.move_to(pusher, *home)
         return out
 
     # ------------------------------------------------------------------ the learned push

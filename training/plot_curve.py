@@ -52,7 +52,12 @@ def rolling_mean(x: FloatArray, window: int) -> FloatArray:
 
 
 def plot_learning_curve(
-    folder: Path, out: Path, title: str = "", window: int = 50, baseline: float | None = None
+    folder: Path,
+    out: Path,
+    title: str = "",
+    window: int = 50,
+    baseline: float | None = None,
+    baseline_label: str = "scripted push",
 ) -> Path:
     """Draw the rolling success rate and return of the monitor logs in ``folder`` to ``out``.
 
@@ -62,6 +67,7 @@ def plot_learning_curve(
         title: Figure title.
         window: Episodes of the rolling mean.
         baseline: Optional success rate drawn as a dashed line (e.g. the scripted push).
+        baseline_label: Legend of the baseline line.
 
     Returns:
         ``out``.
@@ -79,7 +85,7 @@ def plot_learning_curve(
             ax1.plot(steps, rolling_mean(np.nan_to_num(ep[:, 3]), window), color="tab:blue")
         ax2.plot(steps, rolling_mean(ep[:, 1], window), color="tab:orange")
     if baseline is not None:
-        ax1.axhline(baseline, ls="--", color="gray", label="scripted push")
+        ax1.axhline(baseline, ls="--", color="gray", label=baseline_label)
         ax1.legend(loc="lower right")
     ax1.set(xlabel="env steps", ylabel=f"success rate (last {window} episodes)", ylim=(0, 1))
     ax2.set(xlabel="env steps", ylabel=f"episode return (last {window})")
@@ -103,15 +109,16 @@ def plot_learning_curve(
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m training.plot_curve RUN_DIR/monitor OUT.png [--baseline 0.78]``."""
+    """``python -m training.plot_curve RUN_DIR/monitor OUT.png [--baseline 0.46]``."""
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("monitor_dir", type=Path)
     p.add_argument("out", type=Path)
     p.add_argument("--title", default="")
     p.add_argument("--window", type=int, default=50)
     p.add_argument("--baseline", type=float, default=None)
+    p.add_argument("--baseline-label", default="scripted push")
     a = p.parse_args(argv)
-    plot_learning_curve(a.monitor_dir, a.out, a.title, a.window, a.baseline)
+    plot_learning_curve(a.monitor_dir, a.out, a.title, a.window, a.baseline, a.baseline_label)
     return 0
 
 
