@@ -13,8 +13,14 @@ import numpy.typing as npt
 from planners.context import PlannerContext
 from planners.errors import PlanningError
 from planners.expert_cache import load_or_build_graph
-from planners.expert_grasp import grasp_drift, map_vector, vector_errors
-from planners.expert_steps import Step, noop_action, plan_steps
+from planners.expert_feasible import (
+    alternatives,
+    executable_regrasps,
+    expert_cost,
+    step_feasible,
+)
+from planners.expert_grasp import map_vector, vector_errors, vector_grasp
+from planners.expert_steps import REGRASP, Step, noop_action, plan_steps
 from planners.grasp_map import InfeasibleGrasp
 from planners.plan import plan
 from planners.plan_types import Plan
@@ -42,6 +48,8 @@ class EpisodeState:
     first_plan: Plan | None = None
     plans: int = 0
     reason: str = ""
+    executed: int = 0
+    refused: str = ""
 
 
 def _unmoved(before: Any, after: Any) -> bool:
@@ -53,24 +61,30 @@ def _unmoved(before: Any, after: Any) -> bool:
 class DmgExpertPolicy:
     """The DMG planner as a stable-baselines3-style policy for ``dmg_gym/YumiInHand-v0``.
 
-    It plans from the observed grasp (``achieved_goal``) to ``desired_goal``, issues the
-    plan's primitives one per step, and replans when the observed grasp drifts from the
-    grasp expected after the last step by more than ``contact_tol_m`` or ``angle_tol_rad``,
-    and once the plan is done if the goal is not met within those tolerances (the final
-    correction of the paper's Fig. 12f), at most ``max_plans`` plans per episode.
+    It plans from the observed grasp (``achieved_goal``) to ``desired_goal`` and issues the
+    plan's first primitive; after every executed primitive it replans from the newly
+    observed grasp (the final correction of the paper's Fig. 12f included), at most
+    ``max_plans`` plans per episode. The plan's primitives are the env's actions
+    (``rotation_rad`` = the plan's ``gamma``, ``translation_m`` = the plan's ``t`` in the
+    holding TCP frame). Pull translations cost :data:`~planners.expert_feasible.
+    PULL_PENALTY` times more (the env cannot execute them), and before a step is sent the
+    env's ``translation_feasible`` / ``rotation_feasible`` / ``regrasp_feasible`` are asked;
+    a refused step is replaced by an alternative (the other way round, a shorter slide) or,
+    if none is accepted, the episode stops (:attr:`EpisodeState.refused`).
 
-    Giving up: on an infeasible plan, a drop, or no plan budget left, the episode's status
-    (the returned ``state``) becomes :data:`INFEASIBLE` or :data:`GAVE_UP` and every later
-    action is the no-op (:func:`planners.expert_steps.noop_action`, a zero translation that
-    the env executes without any motion). The env does not end on a no-op; the rollout loop
-    (:mod:`training.rollouts`) ends the episode when the status is not :data:`RUNNING`,
-    while SB3's ``evaluate_policy`` simply runs the cheap no-ops to the time limit.
+    Giving up: on an infeasible plan, a drop, a refused step, a primitive that did not move
+    the grasp, or no plan budget left, the episode's status (the returned ``state``) becomes
+    :data:`INFEASIBLE` or :data:`GAVE_UP` and every later action is the no-op
+    (:func:`planners.expert_steps.noop_action`, a zero translation that the env executes
+    without any motion). The rollout loop (:mod:`training.rollouts`) ends the episode when
+    the status is not :data:`RUNNING`; SB3's ``evaluate_policy`` runs the no-ops.
 
     Args:
-        env: A YumiInHand-v0 env (``env.unwrapped.env_object`` gives mesh, graph, params).
+        env: A YumiInHand-v0 env (``env.unwrapped.env_object`` gives mesh, graph, params;
+            its feasibility checks are used when present).
         angles: Planner angle strategy.
-        contact_tol_m: Replanning threshold on the principal contact, m.
-        angle_tol_rad: Replanning threshold on the finger direction, rad.
+        contact_tol_m: Goal tolerance on the principal contact, m.
+        angle_tol_rad: Goal tolerance on the finger angle, rad.
         max_plans: Plans allowed per episode (the first included).
     """
 
@@ -78,11 +92,13 @@ class DmgExpertPolicy:
         self,
         env: Any,
         angles: str = "fewest-rotations",
-        contact_tol_m: float = 0.002,
-        angle_tol_rad: float = math.radians(3.0),
-        max_plans: int = 5,
+        contact_tol_m: float = 0.0025,
+        angle_tol_rad: float = math.radians(4.0),
+        max_plans: int = 20,
     ) -> None:
         obj = env.unwrapped.env_object
+        self.env = env.unwrapped if hasattr(env.unwrapped, "rotation_feasible") else None
+        self.cost = expert_cost()
         graph, self.graph_path = load_or_build_graph(
             obj.mesh, obj.graph.params, obj.name, prebuilt=obj.graph
         )
@@ -152,37 +168,61 @@ class DmgExpertPolicy:
             return noop_action()
         if ep.plans and (o[13] <= 0.0 or o[14] <= 0.0):
             return self._stop(ep, GAVE_UP, "the object is not held")
-        if ep.plans == 0:
-            self._replan(ep, achieved)
-        elif not ep.steps:
-            pos, ang = vector_errors(achieved, ep.desired)
-            if pos <= self.contact_tol_m and ang <= self.angle_tol_rad:
-                return self._stop(ep, REACHED, "goal reached")
-            self._replan(ep, achieved)
-        elif ep.last is not None and self._drifted(achieved, ep.last):
-            if ep.before is not None and _unmoved(ep.before, achieved):
-                return self._stop(ep, GAVE_UP, "a primitive failed without moving the grasp")
-            self._replan(ep, achieved)
+        if ep.before is not None and _unmoved(ep.before, achieved):
+            return self._stop(ep, GAVE_UP, "a primitive failed without moving the grasp")
+        pos, ang = vector_errors(achieved, ep.desired)
+        if ep.plans and pos <= self.contact_tol_m and ang <= self.angle_tol_rad:
+            return self._stop(ep, REACHED, "goal reached")
+        self._replan(ep, achieved)
         if ep.status != RUNNING:
             return noop_action()
         if not ep.steps:
             return self._stop(ep, GAVE_UP, "the new plan has no step that reduces the error")
-        ep.last = ep.steps.pop(0)
+        step = ep.steps.pop(0)
+        action = step.action(o)
+        if not step_feasible(self.env, step, action):
+            for alt in [*alternatives(step), *self._regrasp_alternatives(step, ep)]:
+                if step_feasible(self.env, alt[0], alt[0].action(o)):
+                    step, action = alt[0], alt[0].action(o)
+                    ep.steps = alt[1:] + ep.steps
+                    break
+            else:
+                ep.refused = ["translation", "rotation", "regrasp"][step.kind]
+                return self._stop(
+                    ep, GAVE_UP, f"the env refuses the plan's next {ep.refused} (no alternative)"
+                )
+        ep.last = step
+        ep.executed += 1
         ep.before = np.array(achieved, dtype=np.float64)
-        return ep.last.action(o)
+        return action
+
+    def _regrasp_alternatives(self, step: Step, ep: EpisodeState) -> list[list[Step]]:
+        """An executable regrasp for a refused one: straight to the goal, else the plan's.
+
+        The first gripper's new grasp is the goal grasp (then no ``S1`` is needed) or the
+        plan's ``grasp_first``; the second gripper's grasp is an env grasp candidate
+        (:func:`planners.expert_feasible.executable_regrasps`).
+        """
+        if self.env is None or step.kind != REGRASP:
+            return []
+        g = vector_grasp(self.ctx, ep.desired)
+        goal6 = np.concatenate([g.contact_in_object, g.finger_direction_in_object])
+        for a in executable_regrasps(self.env, [goal6, step.regrasp[6:12].copy()]):
+            direct = bool(np.allclose(a[6:12], goal6))
+            c, d = (
+                (g.contact_in_object, g.finger_direction_in_object)
+                if direct
+                else (
+                    step.expected_contact,
+                    step.expected_direction,
+                )
+            )
+            return [[Step(REGRASP, np.array(c), np.array(d), regrasp=a)]]
+        return []
 
     def _stop(self, ep: EpisodeState, status: int, reason: str) -> dict[str, Any]:
         ep.status, ep.reason, ep.steps = status, reason, []
         return noop_action()
-
-    def _drifted(self, achieved: Any, step: Step) -> bool:
-        try:
-            pos, ang = grasp_drift(
-                self.ctx, achieved, step.expected_contact, step.expected_direction
-            )
-        except PlanningError:
-            return True
-        return pos > self.contact_tol_m or ang > self.angle_tol_rad
 
     def _replan(self, ep: EpisodeState, achieved: Any) -> None:
         if ep.plans >= self.max_plans:
@@ -202,7 +242,13 @@ class DmgExpertPolicy:
             return
         # plan() resolves a MappedGrasp as it is (exact grasp and state)
         result = plan(
-            self.ctx.graph, None, cast(Any, start), cast(Any, goal), self.angles, context=self.ctx
+            self.ctx.graph,
+            None,
+            cast(Any, start),
+            cast(Any, goal),
+            self.angles,
+            cost=self.cost,
+            context=self.ctx,
         )
         if first:
             ep.first_kind, ep.first_plan = result.kind, result
@@ -222,4 +268,6 @@ class DmgExpertPolicy:
             "first_plan": ep.first_kind,
             "plans": ep.plans,
             "reason": ep.reason,
+            "executed": ep.executed,
+            "refused": ep.refused,
         }

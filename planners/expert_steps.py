@@ -17,12 +17,15 @@ FloatArray = npt.NDArray[np.float64]
 
 #: Action types of YumiInHand-v0.
 TRANSLATE, ROTATE, REGRASP = 0, 1, 2
-#: Longest translation and rotation of one step (the env clips at 0.05 m and 1 rad).
-MAX_TRANSLATION_M = 0.045
-MAX_ROTATION_RAD = 0.9
-#: Shorter primitives are no-ops in the env (it skips < 1e-4 m and < 1e-3 rad): not issued.
-MIN_TRANSLATION_M = 2e-4
-MIN_ROTATION_RAD = math.radians(0.1)
+#: Longest translation and rotation of one step (the env clips at 0.05 m and 1 rad; its
+#: primitives are measured accurate for 20 mm slides and ~30 deg turns).
+MAX_TRANSLATION_M = 0.025
+MAX_ROTATION_RAD = math.radians(35.0)
+#: Shorter primitives are not issued: the env skips < 1e-4 m, and an arc push turns the
+#: object by several degrees at least (approach and relaxed grip), so turns below 3 deg
+#: would overshoot; they stay within the expert's angle tolerance instead.
+MIN_TRANSLATION_M = 1e-3
+MIN_ROTATION_RAD = math.radians(3.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,10 +52,10 @@ class Step:
     def action(self, observation: FloatArray) -> dict[str, FloatArray | int]:
         """The env action of this step given the current (17,) ``observation`` vector.
 
-        Translations are expressed in the holding TCP frame with the object rotation read
-        from the observation (columns x, y of ``R_TCP_object`` at indices 3..8). The env
-        turns the finger about its closing axis, which points into the object, opposite to
-        the DMG component frame's ``x`` (the outward normal): hence the sign flip.
+        The env's actions are the plan's primitives (see ``YumiInHandEnv``): a rotation is
+        the plan's ``gamma`` as it is; a translation's object-frame vector is expressed in
+        the holding TCP frame with the object rotation read from the observation (columns
+        x, y of ``R_TCP_object`` at indices 3..8).
         """
         out = noop_action()
         out["type"] = self.kind
@@ -61,7 +64,7 @@ class Step:
             r_to = np.stack([x, y, np.cross(x, y)], axis=1)
             out["translation_m"] = r_to @ self.translation_in_object
         elif self.kind == ROTATE:
-            out["rotation_rad"] = np.array([-self.rotation_rad])
+            out["rotation_rad"] = np.array([self.rotation_rad])
         else:
             out["regrasp"] = self.regrasp.copy()
         return out

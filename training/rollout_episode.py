@@ -69,11 +69,22 @@ def _reset_info(obs: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def classify(status: str, success: bool, terminated: bool, unstable: bool, timed_out: bool) -> str:
-    """Failure class of an episode, ``""`` for a success (see :data:`FAILURE_CLASSES`)."""
+def classify(
+    status: str,
+    success: bool,
+    terminated: bool,
+    unstable: bool,
+    timed_out: bool,
+    refused_at_start: bool = False,
+) -> str:
+    """Failure class of an episode, ``""`` for a success (see :data:`FAILURE_CLASSES`).
+
+    ``planner_infeasible``: the planner found no plan, or the env refused the first plan's
+    first primitive and every alternative before any motion (no executable plan).
+    """
     if success:
         return ""
-    if status == "infeasible":
+    if status == "infeasible" or refused_at_start:
         return "planner_infeasible"
     if terminated or unstable:
         return "drop"
@@ -99,6 +110,7 @@ def run_episode(env: Any, expert: DmgExpertPolicy, index: int, seed: int) -> Epi
     truncs: list[bool] = []
     infos = [{**_reset_info(obs), "expert_status": RUNNING}]
     status = RUNNING
+    env_failures: list[str] = []
     while True:
         action, st = expert.predict(obs)
         status = int(st[0])
@@ -111,6 +123,7 @@ def run_episode(env: Any, expert: DmgExpertPolicy, index: int, seed: int) -> Epi
         terms.append(bool(term))
         truncs.append(bool(trunc))
         infos.append({**{k: info[k] for k in INFO_KEYS[:-1]}, "expert_status": status})
+        env_failures.append(str(info.get("failure", "")))
         if term or trunc:
             break
     if status != RUNNING:
@@ -133,10 +146,15 @@ def run_episode(env: Any, expert: DmgExpertPolicy, index: int, seed: int) -> Epi
         "index": index,
         "seed": seed,
         "success": success,
-        "infeasible": status == INFEASIBLE,
         "failure": classify(
-            summ["status"], success, terms[-1], bool(last["sim_unstable"]), timed_out
+            summ["status"],
+            success,
+            terms[-1],
+            bool(last["sim_unstable"]),
+            timed_out,
+            refused_at_start=bool(summ.get("refused")) and summ.get("executed") == 0,
         ),
+        "env_failures": [f for f in env_failures if f],
         "held": bool(last["held"]),
         "final_contact_error_mm": float(last["contact_error_m"]) * 1e3,
         "final_angle_error_deg": math.degrees(float(last["angle_error_rad"])),
@@ -144,6 +162,7 @@ def run_episode(env: Any, expert: DmgExpertPolicy, index: int, seed: int) -> Epi
         "seconds": time.perf_counter() - t0,
         **{f"expert_{k}": v for k, v in summ.items()},
     }
+    summary["infeasible"] = status == INFEASIBLE or summary["failure"] == "planner_infeasible"
     return EpisodeRecord(
         index=index,
         seed=seed,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import collections
 import functools
 import math
 import multiprocessing as mp
@@ -187,6 +188,15 @@ def summarize(records: list[EpisodeRecord], seconds: float) -> dict[str, Any]:
             k: sum(x["expert_first_plan"] == k for x in s) for k in ("in-hand", "regrasp", "")
         },
         "failures": {c: len(v) for c, v in failures.items()},
+        "env_failures": dict(
+            sorted(collections.Counter(f for x in s for f in x.get("env_failures", [])).items())
+        ),
+        "solved_within_3mm_5deg": sum(
+            bool(x["success"])
+            and x["final_contact_error_mm"] <= 3.0
+            and x["final_angle_error_deg"] <= 5.0
+            for x in s
+        ),
         "failed_episodes": failures,
         "seconds": seconds,
         "episode_seconds_total": work_s,

@@ -34,6 +34,10 @@ from planners.params import DmgParams
 FloatArray = npt.NDArray[np.float64]
 OBS_DIM = 17
 TRANSLATE, ROTATE, REGRASP = 0, 1, 2
+#: ``info["failure"]`` values: the primitive was refused before any motion (unreachable
+#: direction, no push point, no handover poses), it ran but failed (``execution``), the
+#: object was dropped, or the simulation diverged.
+FAILURES = ("unreachable", "no_push_point", "no_handover", "execution", "drop", "sim_unstable")
 #: Narrowest grasp opening of objects without a candidate of 10 mm or more, m.
 MIN_THIN_OPENING_M = 0.008
 
@@ -42,10 +46,15 @@ class YumiInHandEnv(YumiSceneEnv):
     """Primitive-level grasp reconfiguration of an object held by the first gripper.
 
     Action ``Dict``: ``type`` ``Discrete(3)`` (0 translation, 1 rotation, 2 regrasp);
-    ``translation_m`` ``Box(-1, 1, (3,))`` contact translation in the holding TCP frame, m
-    (its grasp-plane part ``y, z`` is executed, at most 0.05 m long); ``rotation_rad``
-    ``Box(-1, 1, (1,))`` finger rotation about the grasp axis, rad (larger turns take
-    several primitives); ``regrasp`` ``Box(-1, 1, (12,))``: second
+    ``translation_m`` ``Box(-1, 1, (3,))``: the plan's translation ``t`` of the principal
+    contact on the object, expressed in the holding TCP frame, m (its grasp-plane part
+    ``y, z`` is executed, at most 0.05 m long; ``R_object_TCP t`` is the change of
+    ``achieved_goal[:3]``); ``rotation_rad`` ``Box(-1, 1, (1,))``: the plan's rotation
+    ``gamma = phi_next - phi`` of the finger angle ``phi`` in the principal node's DMG
+    component frame (paper V-D), rad, i.e. the change of the angle in ``achieved_goal``
+    (the finger turns by ``-gamma`` about the TCP closing axis, which points into the
+    object, opposite to the contact's outward normal; larger turns take several
+    primitives); ``regrasp`` ``Box(-1, 1, (12,))``: second
     gripper grasp (principal contact (3) m, finger direction (3)) then the first gripper's
     regrasp (contact (3), direction (3)), object frame. Only the field of ``type`` is used.
 
@@ -75,6 +84,11 @@ class YumiInHandEnv(YumiSceneEnv):
     infeasible primitive returns ``info["primitive_ok"] = False`` and leaves the grasp.
     Objects without two grasp candidates of 10 mm or more (the mug: its 9 mm handle) use
     candidates down to 8 mm.
+
+    ``info``: ``is_success``, ``contact_error_m``, ``angle_error_rad``, ``primitive_ok``,
+    ``held``, ``sim_unstable``, ``sim_time_s``, ``failure`` (``""`` when the primitive ran
+    and the object is held, else one of :data:`FAILURES`), ``goal_node`` (the desired
+    grasp's principal DMG node) and ``goal_component`` (its DMG component).
     """
 
     def __init__(
@@ -160,6 +174,14 @@ class YumiInHandEnv(YumiSceneEnv):
         self.executor.homes = self.homes
         return self._get_obs()
 
+    def _get_reset_info(self) -> dict[str, Any]:
+        """Reset info: the goal's principal DMG node and component."""
+        node = int(self.candidates.states[self.goal_index, 1])
+        return {
+            "goal_node": node,
+            "goal_component": int(self.env_object.graph.node_component[node]),
+        }
+
     def _regrasp_poses(self, regrasp: FloatArray) -> tuple[FloatArray, FloatArray] | None:
         """``T_O_G`` (4x4) of the second and first grippers' grasps of a regrasp action."""
         ctx = self.env_object.ctx
@@ -184,12 +206,12 @@ class YumiInHandEnv(YumiSceneEnv):
         )
 
     def rotation_feasible(self, rotation_rad: float) -> bool:
-        """Whether a rotation action (finger turn, rad) has an arc push point from here.
+        """Whether a rotation action (``gamma``, rad) has an arc push point from here.
 
         Either sign is reachable (the holder's wrist flips half a turn when the top-face
         push of the current state turns the other way).
         """
-        return abs(rotation_rad) >= 1e-3 and self.executor.rotation_lever(-rotation_rad) is not None
+        return abs(rotation_rad) >= 1e-3 and self.executor.rotation_lever(rotation_rad) is not None
 
     def regrasp_feasible(self, regrasp: npt.ArrayLike) -> bool:
         """Whether a regrasp action (12,) is executable from here (no simulation).
@@ -220,19 +242,31 @@ class YumiInHandEnv(YumiSceneEnv):
         t = fields["translation_m"]
         t *= min(1.0, 0.05 / max(float(np.linalg.norm(t)), 1e-12))
         ok = True
+        self.executor.failure = ""
         if kind == TRANSLATE:
             ok = self.executor.translate(fields["translation_m"])
         elif kind == ROTATE:
-            ok = self.executor.rotate(float(fields["rotation_rad"][0]))
+            ok = self.executor.rotate(-float(fields["rotation_rad"][0]))
         else:
             poses = self._regrasp_poses(fields["regrasp"])
             ok = poses is not None and self.executor.regrasp(*poses)
+            if poses is None:
+                self.executor.failure = "no_handover"
         unstable = self.diverged()
         obs = self._get_obs()
         o = obs["observation"]
         held = o[13] > 0.0 and o[14] > 0.0
         dropped = not held and not unstable
         info = self._info(obs, ok, held, unstable)
+        info["failure"] = (
+            "sim_unstable"
+            if unstable
+            else "drop"
+            if dropped
+            else ""
+            if ok
+            else (self.executor.failure or "execution")
+        )
         reward = float(info["is_success"]) - 1.0
         return obs, reward, dropped, unstable, info
 
@@ -289,6 +323,8 @@ class YumiInHandEnv(YumiSceneEnv):
             "held": bool(held),
             "sim_unstable": bool(unstable),
             "sim_time_s": float(self.data.time),
+            "failure": "",
+            **self._get_reset_info(),
         }
 
     def compute_reward(

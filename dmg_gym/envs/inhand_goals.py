@@ -15,6 +15,8 @@ FloatArray = npt.NDArray[np.float64]
 #: Length of the grasp goal vector.
 GRASP_GOAL_DIM = 8
 FAMILIES = ("in-hand", "regrasp", "any")
+#: Smallest goal turn of an in-hand task on a single-node component, rad.
+MIN_INHAND_TURN_RAD = np.radians(20.0)
 
 
 def grasp_vector(
@@ -56,14 +58,24 @@ def sample_start_goal(
 ) -> tuple[int, int]:
     """Indices of a start and a goal candidate of the task family.
 
-    ``in-hand``: the goal's principal node is in the start's DMG component (another node);
+    ``in-hand``: the goal's principal node is in the start's DMG component (another node;
+    on objects where no component has candidates at two nodes, e.g. the mug's handle, the
+    same node at an angle bin at least :data:`MIN_INHAND_TURN_RAD` away: a pure rotation);
     ``regrasp``: in another component; ``any``: unconstrained (distinct candidates).
     """
-    comp = obj.graph.node_component[cands.states[:, 1]]
+    st = cands.states
+    comp = obj.graph.node_component[st[:, 1]]
+    k = obj.graph.params.n_angles
+    min_bins = int(np.ceil(MIN_INHAND_TURN_RAD / (2 * np.pi / k)))
+    multi = any(len(set(st[comp == c, 1].tolist())) > 1 for c in set(comp.tolist()))
     for _ in range(256):
         s = int(rng.integers(len(comp)))
-        if family == "in-hand":
-            pool = np.flatnonzero((comp == comp[s]) & (cands.states[:, 1] != cands.states[s, 1]))
+        if family == "in-hand" and not multi:
+            d = np.abs(st[:, 3] - st[s, 3]) % k
+            turn = np.minimum(d, k - d) >= min_bins
+            pool = np.flatnonzero((st[:, 1] == st[s, 1]) & (st[:, 0] == st[s, 0]) & turn)
+        elif family == "in-hand":
+            pool = np.flatnonzero((comp == comp[s]) & (st[:, 1] != st[s, 1]))
         elif family == "regrasp":
             pool = np.flatnonzero(comp != comp[s])
         else:

@@ -23,6 +23,8 @@ Pose = tuple[FloatArray, FloatArray]
 STANDOFF_M = 0.05
 #: Lever of arc pushes along the finger direction, m (shortened on short objects).
 ARC_LEVER_M = 0.015
+#: Levers tried when the default ones find no push point (the issue's 20, 12, 6 mm), m.
+FALLBACK_LEVERS_M = (0.02, 0.012, 0.006)
 #: Closest allowed distance between the two grippers' TCPs of a handover, m.
 MIN_TCP_GAP_M = 0.03
 #: Farthest translation push point from the grasp centre, m (longer levers tilt the object
@@ -59,6 +61,9 @@ class PrimitiveExecutor:
         self.pusher: Side = other_side(holder)
         self.flipped = False
         self.homes: dict[Side, Pose] = {}
+        #: Why the last primitive was refused or failed ("" if it ran): see
+        #: :data:`dmg_gym.envs.inhand_env.FAILURES`.
+        self.failure = ""
 
     # --- frames --------------------------------------------------------------------------
     def hold_pose(self, flipped: bool | None = None) -> Pose:
@@ -118,13 +123,14 @@ class PrimitiveExecutor:
 
         The line of Fig. 10b, ``d_p`` along the finger, must meet the object on the side
         that turns it by the sign of ``object_angle`` (shorter levers are tried on short or
-        stepped objects).
+        stepped objects, then :data:`FALLBACK_LEVERS_M` up to 80 % of the object's length
+        beyond the grasp centre).
         """
         pose = self.grasp_pose(self.holder)
         ahead = float(((self.obj.hull_vertices - pose[:3, 3]) @ pose[:3, 2]).max())
         r = pose[:3, :3]
-        for frac in (1.0, 0.7, 0.45):
-            d_p = min(ARC_LEVER_M, 0.6 * ahead) * frac
+        first = [min(ARC_LEVER_M, 0.6 * ahead) * f for f in (1.0, 0.7, 0.45)]
+        for d_p in first + [x for x in FALLBACK_LEVERS_M if x <= 0.8 * ahead]:
             try:
                 rotation_push_point(self.obj.mesh, pose[:3, 3], r[:, 0], r[:, 2], object_angle, d_p)
             except InvalidParameterError:
@@ -159,11 +165,13 @@ class PrimitiveExecutor:
             return True
         f = self.translation_flip(t)
         if f is None:
+            self.failure = "unreachable"
             return False
         self.set_flip(f)
         try:
             res = execute_translation(self.ctl, self.holder, self.obj.mesh, t)
         except InvalidParameterError:
+            self.failure = "no_push_point"
             return False
         finally:
             self._pusher_home()
@@ -175,11 +183,13 @@ class PrimitiveExecutor:
             return True
         lever = self.rotation_lever(-gamma)
         if lever is None:
+            self.failure = "no_push_point"
             return False
         self.set_flip(self.rotation_flip(-gamma))
         try:
             res = execute_rotation(self.ctl, self.holder, self.obj.mesh, -gamma, lever)
         except InvalidParameterError:
+            self.failure = "no_push_point"
             return False
         finally:
             self._pusher_home()
@@ -231,6 +241,7 @@ class PrimitiveExecutor:
         """
         plan = self.regrasp_plan(second_in_object, first_in_object)
         if plan is None:
+            self.failure = "no_handover"
             return False
         take, give, f = plan
         ctl, h, p = self.ctl, self.holder, self.pusher

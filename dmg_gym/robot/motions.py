@@ -281,7 +281,11 @@ class DualArmController:
         self.tracker.grippers[holder].set_force(p.push_force)
         turned, t, err = 0.0, 0.0, 0.0
         while t < timeout:
-            done_angle = abs(self._rotation_about_x(holder, r0)) if feedback else turned
+            # signed progress: a turn the wrong way (the object swinging under gravity
+            # once the grip is relaxed) is not counted as done
+            done_angle = (
+                float(np.sign(angle)) * self._rotation_about_x(holder, r0) if feedback else turned
+            )
             remaining = abs(angle) - done_angle
             if remaining < 2e-3:
                 break

@@ -1,0 +1,91 @@
+"""Executable alternatives of an expert step: the env's feasibility checks, no simulation."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from planners.expert_steps import MAX_ROTATION_RAD, MIN_TRANSLATION_M, ROTATE, TRANSLATE, Step
+from planners.inhand import CostModel
+
+#: Cost factor of "pull" translations (fingertip toward the gripper base): YumiInHand-v0
+#: refuses them (no push from the holder's side), so the planner avoids them.
+PULL_PENALTY = 20.0
+
+
+def expert_cost() -> CostModel:
+    """The in-hand cost model of the expert: pulls cost :data:`PULL_PENALTY` times more."""
+    return CostModel(pull_penalty=PULL_PENALTY)
+
+
+def step_feasible(env: Any, step: Step, action: dict[str, Any]) -> bool:
+    """Whether the env reports the step's action executable from its current state.
+
+    Args:
+        env: The unwrapped YumiInHand-v0 env (``translation_feasible`` etc.), or None
+            (then every step counts as feasible).
+        step: The expert step.
+        action: Its env action (translation already in the holding TCP frame).
+    """
+    if env is None:
+        return True
+    if step.kind == TRANSLATE:
+        return bool(env.translation_feasible(action["translation_m"]))
+    if step.kind == ROTATE:
+        return bool(env.rotation_feasible(float(np.asarray(action["rotation_rad"])[0])))
+    return bool(env.regrasp_feasible(action["regrasp"]))
+
+
+def alternatives(step: Step) -> Iterator[list[Step]]:
+    """Other step lists reaching (nearly) the same grasp, tried when ``step`` is refused.
+
+    Rotations: the other way round (``gamma - 2 pi sign gamma``, split into turns of at
+    most :data:`MAX_ROTATION_RAD`). Translations: the first half, then the first quarter
+    (a push point nearer the grasp centre, and shorter slides stay on their face).
+    """
+    if step.kind == ROTATE:
+        total = step.rotation_rad - math.copysign(2.0 * math.pi, step.rotation_rad)
+        n = max(1, math.ceil(abs(total) / MAX_ROTATION_RAD))
+        yield [replace(step, rotation_rad=total / n) for _ in range(n)]
+    elif step.kind == TRANSLATE:
+        for frac in (0.5, 0.25):
+            v = step.translation_in_object * frac
+            if float(np.linalg.norm(v)) >= MIN_TRANSLATION_M:
+                c = step.expected_contact - step.translation_in_object + v
+                yield [replace(step, translation_in_object=v, expected_contact=c)]
+
+
+#: Second-gripper candidates tried for an executable regrasp (nearest to the object's
+#: centre of mass first, ``REGRASP_TRIES`` of them spread evenly over that order).
+REGRASP_TRIES = 120
+
+
+def candidate_grasp6(env: Any, i: int) -> np.ndarray:
+    """(6,) principal contact (m) and finger direction of the env's grasp candidate ``i``."""
+    c = env.candidates
+    p = c.poses_in_object[i]
+    return np.concatenate([p[:3, 3] - 0.5 * c.openings_m[i] * p[:3, 0], -p[:3, 2]])
+
+
+def executable_regrasps(env: Any, firsts: list[np.ndarray]) -> Iterator[np.ndarray]:
+    """(12,) regrasp actions the env accepts: a candidate second grasp, then a first grasp.
+
+    The second gripper's grasp is one of the env's DMG grasp candidates (antipodal, free
+    angle bin, clear of the gripper base), nearest to the object's centre of mass first
+    (the object hangs still while it changes hands); for each
+    first-gripper grasp of ``firsts`` ((6,) contact + direction, in order of preference)
+    the candidates are tried until ``regrasp_feasible`` accepts one.
+    """
+    poses = env.candidates.poses_in_object
+    com = np.asarray(env.env_object.mesh.center_mass, dtype=np.float64)
+    order = np.argsort(np.linalg.norm(poses[:, :3, 3] - com, axis=1), kind="stable")
+    tried = order[:: max(1, -(-len(order) // REGRASP_TRIES))].tolist()
+    for first in firsts:
+        for s in tried:
+            a = np.concatenate([candidate_grasp6(env, int(s)), first])
+            if env.regrasp_feasible(a):
+                yield a
