@@ -10,9 +10,12 @@ import pytest
 import trimesh
 
 from planners.angles import circular_runs
+from planners.dmg import component_frames
 from planners.finger import COLLISION_SPACING_PER_RADIUS, free_angle_masks, tangent_basis
+from planners.objects import load_builtin
 from planners.params import DmgParams
 from planners.sampling import sample_surface
+from planners.segmentation import segment_surface
 
 PARAMS = DmgParams()  # 40 mm finger, 3 mm radius, 0.5 mm tolerance, 72 bins
 R = PARAMS.finger_radius_m - PARAMS.collision_tolerance_m
@@ -140,29 +143,62 @@ def test_two_posts_gap_keeps_only_the_gap_directions() -> None:
 
 
 def test_random_points_match_brute_force_distance() -> None:
-    # single points on small triangles: the blocked set equals {phi : dist(point, axis) < R}
+    # single points: the blocked set equals {phi : dist(point, axis) < R}
     rng = np.random.default_rng(0)
-    from planners.finger import _blocked_half_width, _intervals
+    from planners._kernels_bins import blocked_half_width, mark_point
 
     length = PARAMS.finger_length_m
     res = PARAMS.angle_res_rad
     pts = rng.uniform([-0.05, -0.05, -0.001], [0.05, 0.05, 0.004], size=(400, 3))
     # contact at origin with normal +z: tip centre at (0, 0, r); heights relative to it
     rel = pts - np.array([0, 0, PARAMS.finger_radius_m])
-    pa, first, span = _intervals(
-        np.arange(len(pts)), rel[:, 0], rel[:, 1], R**2 - rel[:, 2] ** 2, length, res, 72
-    )
     got = np.zeros((len(pts), 72), dtype=bool)
-    for a, f, s in zip(pa, first, span, strict=True):
-        got[a, (f + np.arange(s)) % 72] = True
+    for i, (x, y, w) in enumerate(rel):
+        words = np.array([2**64 - 1, 2**8 - 1], dtype=np.uint64)  # bins 0..71 free
+        mark_point(words, x, y, w, R**2, length, res, 72)
+        bits = np.unpackbits(words.view(np.uint8), bitorder="little")[:72]
+        got[i] = bits == 0
     phi = np.arange(72) * res
     d = np.stack([np.cos(phi), np.sin(phi), np.zeros(72)], 1)
     t = np.clip(rel @ d.T, 0.0, length)  # (P, K)
     dist = np.linalg.norm(rel[:, None, :] - t[..., None] * d[None], axis=2)
     expected = dist < R
     near = np.abs(dist - R) < 1e-9
+    assert expected[~near].any() and not expected[~near].all()
     assert np.array_equal(got[~near], expected[~near])
-    assert _blocked_half_width(np.array([1.0]), np.array([0.0]), length)[0] == -1.0
+    assert blocked_half_width(1.0, 0.0, length) == -1.0
+
+
+def test_wrap_around_run_in_the_bit_set() -> None:
+    # a run across bin 0 and across the 64-bit word boundary clears exactly those bins
+    from planners._kernels_bins import any_in_arc, clear_arc
+
+    words = np.array([2**64 - 1, 2**8 - 1], dtype=np.uint64)
+    clear_arc(words, 60, 20, 72)  # bins 60..71 and 0..7
+    bits = np.unpackbits(words.view(np.uint8), bitorder="little")[:72].astype(bool)
+    expected = np.ones(72, dtype=bool)
+    expected[60:] = False
+    expected[:8] = False
+    np.testing.assert_array_equal(bits, expected)
+    assert not any_in_arc(words, 62, 18, 72)
+    assert any_in_arc(words, 62, 19, 72)  # reaches bin 8
+    assert any_in_arc(words, 59, 1, 72) and not any_in_arc(words, 60, 1, 72)
+
+
+def test_masks_do_not_depend_on_the_thread_split(monkeypatch: pytest.MonkeyPatch) -> None:
+    import planners.finger as finger
+
+    mesh = load_builtin("mug")
+    s = sample_surface(mesh, 0.004)
+    seg = segment_surface(s, 0.02)
+    frames = component_frames(seg.normals)
+    args = (seg.contacts, seg.normals, frames, s, (seg.order, seg.ptr), PARAMS)
+    monkeypatch.setattr(finger, "_PARALLEL_MIN_CONTACTS", 10**9)
+    serial = finger.free_angle_masks(*args)
+    monkeypatch.setattr(finger, "_PARALLEL_MIN_CONTACTS", 1)
+    threaded = finger.free_angle_masks(*args)
+    assert 0 < serial.sum() < serial.size
+    np.testing.assert_array_equal(serial, threaded)
 
 
 def test_tangent_basis_is_the_frame_when_normal_is_x() -> None:
