@@ -197,26 +197,24 @@ class DmgExpertPolicy:
         return action
 
     def _regrasp_alternatives(self, step: Step, ep: EpisodeState) -> list[list[Step]]:
-        """An executable regrasp for a refused one: straight to the goal, else the plan's.
+        """An executable regrasp for a refused step: straight to the goal, else the plan's.
 
-        The first gripper's new grasp is the goal grasp (then no ``S1`` is needed) or the
-        plan's ``grasp_first``; the second gripper's grasp is an env grasp candidate
-        (:func:`planners.expert_feasible.executable_regrasps`).
+        The first gripper's new grasp is the goal grasp (then no ``S1`` is needed) or, for
+        a refused regrasp, the plan's ``grasp_first``; the second gripper's grasp is an env
+        grasp candidate (:func:`planners.expert_feasible.executable_regrasps`). A refused
+        in-hand primitive is thus replaced by a regrasp to the goal (the paper's fallback
+        when the in-hand path cannot be executed).
         """
-        if self.env is None or step.kind != REGRASP:
+        if self.env is None:
             return []
         g = vector_grasp(self.ctx, ep.desired)
         goal6 = np.concatenate([g.contact_in_object, g.finger_direction_in_object])
-        for a in executable_regrasps(self.env, [goal6, step.regrasp[6:12].copy()]):
-            direct = bool(np.allclose(a[6:12], goal6))
-            c, d = (
-                (g.contact_in_object, g.finger_direction_in_object)
-                if direct
-                else (
-                    step.expected_contact,
-                    step.expected_direction,
-                )
-            )
+        firsts = [goal6, step.regrasp[6:12].copy()] if step.kind == REGRASP else [goal6]
+        for a in executable_regrasps(self.env, firsts):
+            if np.allclose(a[6:12], goal6):
+                c, d = g.contact_in_object, g.finger_direction_in_object
+            else:
+                c, d = step.expected_contact, step.expected_direction
             return [[Step(REGRASP, np.array(c), np.array(d), regrasp=a)]]
         return []
 
