@@ -53,6 +53,7 @@ def make_env(cfg: RunConfig, monitor_dir: Path | None) -> Any:
         env_kwargs={"render_mode": None, **env_kwargs(cfg)},
         vec_env_cls=vec.SubprocVecEnv if cfg.vec_env == "subproc" else vec.DummyVecEnv,
         wrapper_class=DropPenalty if cfg.drop_penalty else None,
+        wrapper_kwargs={"gamma": float(cfg.hyperparams.get("gamma", 0.99))},
     )
 
 

@@ -10,21 +10,28 @@ from planners.errors import InvalidParameterError
 
 
 class DropPenalty(gym.Wrapper[Any, Any, Any, Any]):
-    """Charges the reward of a drop step once more for every step the drop cut off.
+    """Charges the reward of a drop step again for every step the drop cut off, discounted.
 
     ``YumiPush-v0`` terminates when the object is dropped. With a per-step cost (the sparse
     reward is -1 until success) a short episode then earns *more* than a long failed one,
     so an agent learns to drop objects it cannot finish. This wrapper makes the drop step's
-    reward ``r * (1 + remaining)`` with ``remaining = max_episode_steps - t``: the return of
-    staying in the dropped state until the time limit. Only the stored transition changes
-    (HER relabels drop steps with the env's ``compute_reward``); evaluation does not use it.
+    reward ``r * (1 - gamma**(1 + remaining)) / (1 - gamma)`` with
+    ``remaining = max_episode_steps - t``: the discounted return of staying in the dropped
+    state until the time limit (at most ``r / (1 - gamma)``, the learner's own value
+    scale; the undiscounted sum would swamp the critic). Only the stored transition
+    changes (HER relabels drop steps with the env's ``compute_reward``); evaluation does
+    not use the wrapper.
 
     Args:
         env: A ``YumiPush-v0`` env with a ``TimeLimit`` (``gym.make`` adds it).
+        gamma: The learner's discount factor, in (0, 1].
     """
 
-    def __init__(self, env: gym.Env[Any, Any]) -> None:
+    def __init__(self, env: gym.Env[Any, Any], gamma: float = 0.99) -> None:
         super().__init__(env)
+        if not 0.0 < gamma <= 1.0:
+            raise InvalidParameterError(f"gamma must be in (0, 1], got {gamma}")
+        self.gamma = float(gamma)
         limit = env.spec.max_episode_steps if env.spec is not None else None
         if limit is None:
             raise InvalidParameterError("DropPenalty needs an env with max_episode_steps")
@@ -37,11 +44,13 @@ class DropPenalty(gym.Wrapper[Any, Any, Any, Any]):
         return self.env.reset(**kwargs)
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-        """Step; on a drop, scale the reward by ``1 + remaining`` (``info["drop_repeat"]``)."""
+        """Step; on a drop, charge the cut-off steps (``info["drop_repeat"]`` of them)."""
         obs, reward, term, trunc, info = self.env.step(action)
         self.t += 1
         if term and info.get("dropped", False):
             remaining = max(self.max_steps - self.t, 0)
-            reward = float(reward) * (1 + remaining)
+            n = 1 + remaining
+            g = self.gamma
+            reward = float(reward) * (n if g == 1.0 else (1.0 - g**n) / (1.0 - g))
             info = {**info, "drop_repeat": remaining}
         return obs, float(reward), term, trunc, info

@@ -162,10 +162,17 @@ def test_drop_penalty_charges_the_cut_off_steps() -> None:
 
     inner = _DropAtThree()
     inner.spec = EnvSpec("Fake-v0", max_episode_steps=10)
-    env = DropPenalty(inner)
+    env = DropPenalty(inner, gamma=1.0)
     env.reset(seed=0)
     rewards = [env.step(np.zeros(1))[1] for _ in range(3)]
     # dropping at step 3 of 10 earns what 10 failed steps earn
     assert rewards == [-1.0, -1.0, -8.0] and sum(rewards) == -10.0
     env.reset()
     assert env.step(np.zeros(1))[1] == -1.0
+    # discounted: the drop step is worth the discounted sum of its 8 cut-off -1 rewards
+    env = DropPenalty(inner, gamma=0.5)
+    env.reset(seed=0)
+    rewards = [env.step(np.zeros(1))[1] for _ in range(3)]
+    assert rewards[2] == pytest.approx(-sum(0.5**k for k in range(8)))
+    with pytest.raises(InvalidParameterError, match="gamma"):
+        DropPenalty(inner, gamma=0.0)
