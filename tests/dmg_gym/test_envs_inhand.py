@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -151,9 +153,9 @@ def test_rotation_primitive_turns_finger_30deg(obj: str, sign: float) -> None:
     obs, _, term, _, info = e.step(_action(1, gamma=gamma))
     turned = np.degrees(np.angle(np.exp(1j * (_angle(obs["achieved_goal"]) - before))))
     assert not term and info["held"] and info["primitive_ok"]
-    # the DMG component frame's x is the outward normal, the grasp axis points inward:
-    # a finger turn of +gamma about the grasp axis reads -gamma there
-    assert turned == pytest.approx(-np.degrees(gamma), abs=3.0)
+    # the action is the plan's gamma: the change of the angle in achieved_goal
+    assert turned == pytest.approx(np.degrees(gamma), abs=3.0)
+    assert info["failure"] == ""
     e.close()
 
 
@@ -186,3 +188,73 @@ def test_regrasp_ends_held_by_first_gripper_at_planned_grasp(obj: str) -> None:
     o = _obs["observation"]
     assert o[13] > 10.0 and o[14] > 10.0 and o[15] == 0.0 and o[16] == 0.0
     e.close()
+
+
+def test_plan_primitives_change_achieved_goal_by_the_primitive() -> None:
+    """A DMG plan's translation / rotation, as the expert sends them, move achieved_goal so.
+
+    Box, first seeds with a feasible in-hand first primitive: the contact moves by the
+    plan's object-frame vector (within 2 mm) and the angle by the plan's gamma (within 3
+    deg). The expert sends ``rotation_rad = gamma`` and ``translation_m = R_TCP_O t``.
+    """
+    from planners.expert import DmgExpertPolicy
+    from planners.expert_steps import ROTATE, TRANSLATE
+
+    e = gym.make(ENV_ID, object="box", task="in-hand")
+    u: Any = e.unwrapped
+    ex = DmgExpertPolicy(e)
+    seen: set[int] = set()
+    for seed in range(40):
+        obs, _ = e.reset(seed=seed)
+        ex.reset()
+        action, _ = ex.predict(obs)
+        step = ex.episodes[0].last
+        if step is None or step.kind in seen or step.kind not in (TRANSLATE, ROTATE):
+            continue
+        if step.kind == ROTATE and not (
+            abs(step.rotation_rad) > np.radians(8) and u.rotation_feasible(step.rotation_rad)
+        ):
+            continue
+        if step.kind == TRANSLATE and not (
+            np.linalg.norm(step.translation_in_object) > 0.008
+            and u.translation_feasible(action["translation_m"])
+        ):
+            continue
+        before = obs["achieved_goal"].copy()
+        obs, _, _, _, info = e.step(action)
+        if not (info["primitive_ok"] and info["held"]):
+            continue  # an execution failure (drop, slip), not the convention under test
+        after = obs["achieved_goal"]
+        if step.kind == ROTATE:
+            turned = np.angle(np.exp(1j * (_angle(after) - _angle(before))))
+            assert np.degrees(turned) == pytest.approx(np.degrees(step.rotation_rad), abs=3.0)
+        else:
+            moved = after[:3] - before[:3]
+            assert np.linalg.norm(moved - step.translation_in_object) < 0.002
+        seen.add(step.kind)
+        if seen == {TRANSLATE, ROTATE}:
+            break
+    e.close()
+    assert seen == {TRANSLATE, ROTATE}, f"only primitive kinds {seen} were tried in 40 seeds"
+
+
+def test_mug_in_hand_tasks_turn_at_the_start_node() -> None:
+    """The mug's candidates sit at one node per component: in-hand goals are pure turns."""
+    e = gym.make(ENV_ID, object="mug", task="in-hand")
+    u: Any = e.unwrapped
+    for seed in range(3):
+        obs, info = e.reset(seed=seed)
+        st = u.candidates.states
+        assert st[u.goal_index, 1] == st[u.start_index, 1] == info["goal_node"]
+        turn = np.angle(np.exp(1j * (_angle(obs["desired_goal"]) - _angle(obs["achieved_goal"]))))
+        assert abs(np.degrees(turn)) >= 15.0  # >= 20 deg between bins, minus the settling
+    e.close()
+
+
+def test_refused_primitive_reports_its_failure(env: gym.Env) -> None:
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(_action(0, (0.0, 0.0, -0.02)))
+    assert info["failure"] == "unreachable" and not info["primitive_ok"]
+    _, _, _, _, info = env.step(_action(2, regrasp=np.full(12, 0.9)))
+    assert info["failure"] == "no_handover"
+    assert info["goal_node"] == env.unwrapped.candidates.states[env.unwrapped.goal_index, 1]

@@ -75,7 +75,7 @@ def test_step_actions_in_the_holding_frame() -> None:
     t = Step(TRANSLATE, c, d, translation_in_object=np.array([0.01, 0.0, 0.02])).action(obs)
     assert t["type"] == TRANSLATE and np.allclose(t["translation_m"], [0.0, 0.01, 0.02])
     r = Step(ROTATE, c, d, rotation_rad=0.3).action(obs)
-    assert r["type"] == ROTATE and np.allclose(r["rotation_rad"], [-0.3])
+    assert r["type"] == ROTATE and np.allclose(r["rotation_rad"], [0.3])
     g = Step(REGRASP, c, d, regrasp=np.arange(12) / 100).action(obs)
     assert g["type"] == REGRASP and np.allclose(g["regrasp"], np.arange(12) / 100)
     n = noop_action()
@@ -121,40 +121,72 @@ def _solve(env: gym.Env, expert: DmgExpertPolicy, seed: int) -> tuple[dict, int]
     return info, int(expert.predict(obs)[1][0])
 
 
-#: Seeds tried per task family and how many of them the expert must solve (the env's
-#: primitive physics is still being tuned, see docs/expert.md; these are lower bounds).
-TRIED, MIN_SOLVED = range(6), {"in-hand": 1, "regrasp": 1}
+#: Seeded stairs tasks the expert solves (from ``dmg-gym rollouts --object stairs --task
+#: in-hand|regrasp --episodes 20 --seed 0 --json``, see docs/expert.md): in-hand seeds
+#: 0 and 3 (a rotation / slide), regrasp seeds 2 and 4 (one handover straight to the goal).
+SOLVED_SEEDS = {"in-hand": (0, 3), "regrasp": (2, 4)}
 
 
-@pytest.mark.parametrize(
-    "task",
-    [
-        "in-hand",
-        pytest.param(
-            "regrasp",
-            marks=pytest.mark.xfail(
-                reason="the env's regrasp execution drops or misplaces the object "
-                "(tests/dmg_gym/test_envs_inhand.py xfails it too); see docs/expert.md",
-                strict=False,
-            ),
-        ),
-    ],
-)
+@pytest.mark.parametrize("task", ["in-hand", "regrasp"])
 def test_expert_solves_seeded_tasks_within_tolerance(task: str) -> None:
     e = gym.make(ENV_ID, object="stairs", task=task)
     ex = DmgExpertPolicy(e)
-    solved = 0
-    for seed in TRIED:
+    for seed in SOLVED_SEEDS[task]:
         info, status = _solve(e, ex, seed)
-        if status == REACHED:  # the expert only claims success within its tolerances
-            assert info["is_success"] and info["held"]
-            assert info["contact_error_m"] <= 0.002 + 1e-9
-            assert info["angle_error_rad"] <= math.radians(3.0) + 1e-9
-            solved += 1
-        else:
-            assert status in (GAVE_UP, INFEASIBLE, RUNNING)
-    assert solved >= MIN_SOLVED[task]
+        assert status == REACHED, (seed, ex.episode_summary())
+        assert info["is_success"] and info["held"]
+        # the issue's tolerances (the expert stops within 2.5 mm and 4 deg)
+        assert info["contact_error_m"] <= 0.003
+        assert info["angle_error_rad"] <= math.radians(5.0)
     e.close()
+
+
+class _RefusingEnv:
+    """Stand-in for the unwrapped env: refuses every primitive (no push point anywhere)."""
+
+    def __init__(self, inner) -> None:
+        self._inner = inner
+        self.candidates = inner.candidates
+        self.env_object = inner.env_object
+
+    def translation_feasible(self, t) -> bool:
+        return False
+
+    def rotation_feasible(self, r) -> bool:
+        return False
+
+    def regrasp_feasible(self, a) -> bool:
+        return False
+
+
+def test_refused_first_step_gives_up_before_any_motion(env: gym.Env) -> None:
+    from training.rollout_episode import classify
+
+    ex = DmgExpertPolicy(env)
+    ex.env = _RefusingEnv(env.unwrapped)
+    obs, _ = env.reset(seed=0)
+    action, status = ex.predict(obs, episode_start=np.array([True]))
+    summ = ex.episode_summary()
+    assert status.tolist() == [GAVE_UP] and summ["executed"] == 0 and summ["refused"]
+    assert action["type"] == TRANSLATE and not np.any(action["translation_m"])
+    assert classify(summ["status"], False, False, False, False, refused_at_start=True) == (
+        "planner_infeasible"
+    )
+    assert classify("gave-up", False, False, False, False) == "execution_slip"
+
+
+def test_refused_rotation_alternative_goes_the_other_way_round() -> None:
+    from planners.expert_feasible import alternatives
+    from planners.expert_steps import MAX_ROTATION_RAD
+
+    c, d = np.zeros(3), np.array([0.0, 0.0, 1.0])
+    (alt,) = list(alternatives(Step(ROTATE, c, d, rotation_rad=0.5)))
+    total = sum(s.rotation_rad for s in alt)
+    assert total == pytest.approx(0.5 - 2 * math.pi)
+    assert all(abs(s.rotation_rad) <= MAX_ROTATION_RAD + 1e-12 for s in alt)
+    halves = list(alternatives(Step(TRANSLATE, c, d, translation_in_object=np.array([0.02, 0, 0]))))
+    assert [h[0].translation_in_object[0] for h in halves] == pytest.approx([0.01, 0.005])
+    assert halves[0][0].expected_contact[0] == pytest.approx(-0.01)
 
 
 def test_evaluate_policy_runs_the_expert(env: gym.Env, expert) -> None:
