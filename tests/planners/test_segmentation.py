@@ -65,3 +65,23 @@ def test_deterministic() -> None:
     s = sample_surface(load_builtin("stairs"), default_spacing_m(0.01))
     a, b = segment_surface(s, 0.01), segment_surface(s, 0.01)
     assert np.array_equal(a.labels, b.labels) and np.array_equal(a.edges, b.edges)
+
+
+@pytest.mark.parametrize("name", ["stairs", "mug"])
+def test_adjacency_matches_brute_force_pairs(name: str) -> None:
+    # independent answer: every sample pair within 1.5 h (KD tree), different areas,
+    # normals less than 120 deg apart
+    from scipy.spatial import cKDTree
+
+    from planners.segmentation import ADJACENCY_RADIUS_H
+
+    r = 0.015
+    s = sample_surface(load_builtin(name), default_spacing_m(r))
+    seg = segment_surface(s, r)
+    pairs = cKDTree(s.points).query_pairs(ADJACENCY_RADIUS_H * s.spacing_m, output_type="ndarray")
+    la, lb = seg.labels[pairs[:, 0]], seg.labels[pairs[:, 1]]
+    dots = (s.normals[pairs[:, 0]] * s.normals[pairs[:, 1]]).sum(axis=1)
+    ok = (la != lb) & (dots > ADJACENCY_MIN_NORMAL_DOT)
+    expected = np.unique(np.stack([np.minimum(la, lb), np.maximum(la, lb)], 1)[ok], axis=0)
+    assert len(expected) > seg.n_areas
+    np.testing.assert_array_equal(seg.edges, expected)
