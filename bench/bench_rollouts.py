@@ -39,6 +39,7 @@ def bench_cell(obj: str, task: str, episodes: int, seed: int, workers: int) -> d
         "solved": rep["solved"],
         "infeasible": rep["infeasible"],
         "failures": rep["failures"],
+        "env_failures": rep["env_failures"],
     }
 
 

@@ -13,6 +13,14 @@ import numpy as np
 FRAME_EVERY = 40
 #: Frames per second of the video.
 FPS = 20
+#: Regrasp-task seed per object that the expert solves (``dmg-gym rollouts --object NAME
+#: --task regrasp --episodes 20 --seed 0 --json``, see docs/expert.md); other objects: 0.
+DEMO_SEEDS = {"two-posts": 1, "stairs": 2, "box": 1}
+
+
+def demo_seed(name: str, seed: int | None) -> int:
+    """The demo's task seed: ``seed`` if given, else the object's solved seed."""
+    return seed if seed is not None else DEMO_SEEDS.get(name, 0)
 
 
 def _record_frames(env: Any, frames: list[Any], max_frames: int) -> None:
@@ -49,13 +57,14 @@ def write_video(frames: list[Any], path: Path) -> Path:
         return gif
 
 
-def simulate(name: str, out_dir: Path, seed: int, max_frames: int = 900) -> list[str]:
+def simulate(name: str, out_dir: Path, seed: int | None, max_frames: int = 900) -> list[str]:
     """Execute a seeded regrasp task of ``name`` with the DMG expert; report lines.
 
     Writes ``<name>-expert.mp4`` (or .gif) and ``<name>-expert-plan.png`` (the expert's
     first plan) into ``out_dir``.
     """
     os.environ.setdefault("MUJOCO_GL", "egl")
+    seed = demo_seed(name, seed)
     import gymnasium as gym
 
     import dmg_gym  # noqa: F401

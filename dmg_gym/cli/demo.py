@@ -38,8 +38,9 @@ def register(subparsers: Any) -> None:
     parser.add_argument(
         "--seed",
         type=int,
-        default=0,
-        help="seed of the simulated regrasp task (default %(default)s)",
+        default=None,
+        help="seed of the simulated regrasp task (default: a seed the expert solves for "
+        "the object, see docs/expert.md)",
     )
     parser.add_argument(
         "--no-sim",
