@@ -9,6 +9,7 @@ import numpy as np
 import numpy.typing as npt
 import trimesh
 
+from planners import _kernels_sampling as _ks
 from planners.errors import MeshError
 from planners.params import MAX_OBJECT_SIZE_M
 
@@ -153,7 +154,8 @@ def check_mesh(mesh: trimesh.Trimesh) -> tuple[npt.NDArray[np.float64], npt.NDAr
 def sample_surface(mesh: trimesh.Trimesh, spacing_m: float) -> SurfaceSamples:
     """Sample a mesh surface densely and deterministically (no randomness).
 
-    Thin triangles are first cut into well-shaped ones (see :func:`_split_slivers`; longest
+    Thin triangles are first cut into well-shaped ones (see
+    :func:`planners._kernels_sampling.split_slivers`; longest
     edge ``L``, area ``A``). Triangle ``t`` is then subdivided ``n_t = round(sqrt(A_t)/h)``
     times per edge into similar sub-triangles, each giving one sample at its centroid with the
     face's normal. Triangles with ``n_t = 0`` (area under about ``h**2/4``) get 0 or 1 sample
@@ -187,65 +189,23 @@ def sample_surface(mesh: trimesh.Trimesh, spacing_m: float) -> SurfaceSamples:
     estimate = total_area / spacing_m**2
     if estimate > MAX_SAMPLES:
         raise MeshError(_too_many(total_area, spacing_m, int(estimate)))
-    tri, owner = _split_slivers(tri[good], spacing_m)
-    e1 = tri[:, 1] - tri[:, 0]
-    e2 = tri[:, 2] - tri[:, 0]
-    cr = np.cross(e1, e2)
-    dbl_area = np.sqrt(np.einsum("ij,ij->i", cr, cr))
-    area = 0.5 * dbl_area
-    expected = area / spacing_m**2
-    n = np.where(expected < 1.0, 0, np.rint(np.sqrt(expected))).astype(np.int64)
-    # Triangles smaller than about h^2 get 0 or 1 sample by error diffusion along the
-    # (spatially coherent) triangle order; a kept one stands for the area since the last.
-    tiny = np.flatnonzero(n == 0)
-    tri_w = area / np.maximum(n, 1) ** 2
-    if len(tiny):
-        acc = np.floor(np.cumsum(expected[tiny]) + 0.5).astype(np.int64)
-        keep = np.diff(np.concatenate([[0], acc])) > 0
-        if not keep.any():
-            keep[-1] = True
-        group = np.maximum(np.cumsum(keep) - 1, 0)
-        kept = tiny[keep]
-        tri_w[tiny] = 0.0
-        tri_w[kept] = np.bincount(group, weights=area[tiny], minlength=len(kept))
-        n[kept] = 1
+    tri, owner = _ks.split_slivers(np.ascontiguousarray(tri[good]), float(spacing_m))
+    e1, e2, n, tri_w, tri_cover = _ks.subdivide(tri, float(spacing_m))
     counts = n * n
     total = int(counts.sum())
     if total > MAX_SAMPLES:
         raise MeshError(_too_many(total_area, spacing_m, total))
-    centroid = (tri[:, 0] + tri[:, 1] + tri[:, 2]) / 3.0
-    vd2 = [np.einsum("ij,ij->i", tri[:, k] - centroid, tri[:, k] - centroid) for k in range(3)]
-    vdist = np.sqrt(np.maximum(np.maximum(vd2[0], vd2[1]), vd2[2]))
-    tri_cover = vdist / np.maximum(n, 1)
     covering = float(tri_cover[n > 0].max())
 
-    # group triangles by subdivision count: one broadcast per group
-    order = np.argsort(n, kind="stable")
-    n_sorted = n[order]
-    cuts = np.flatnonzero(np.diff(n_sorted)) + 1
-    groups = np.split(order, cuts)
-    pts, scl, tid = [], [], []
-    for g in groups:
-        if n[g[0]] == 0:
-            continue
-        m = int(n[g[0]])
-        uv, up = centroid_pattern(m)  # (m^2, 2), (m^2,)
-        p = (
-            tri[g, 0][:, None, :]
-            + uv[None, :, 0, None] * e1[g][:, None, :]
-            + uv[None, :, 1, None] * e2[g][:, None, :]
-        )
-        pts.append(p.reshape(-1, 3))
-        scl.append(np.tile(np.where(up, 1.0, -1.0) / m, len(g)))
-        tid.append(np.repeat(g, m * m))
-    t = np.concatenate(tid)
+    # triangles by subdivision count, each giving its sub-triangle centroids
+    points, scale, t = _ks.emit_samples(tri, e1, e2, n)
     return SurfaceSamples(
-        points=np.concatenate(pts),
+        points=points,
         normals=np.take(normals_f[owner], t, axis=0),
         weights=tri_w[t],
         triangle=face_ids[owner][t],
         sub_triangle=t,
-        sub_scale=np.concatenate(scl),
+        sub_scale=scale,
         tri_edge1=e1,
         tri_edge2=e2,
         cover=tri_cover[t],
@@ -260,75 +220,6 @@ def _too_many(area_m2: float, spacing_m: float, count: int) -> str:
         f"needs about {count:,} samples (limit {MAX_SAMPLES:,}); use a coarser area "
         "resolution or a larger sample_spacing_m"
     )
-
-
-def _split_slivers(
-    tri: npt.NDArray[np.float64], spacing_m: float
-) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]:
-    """Cut thin triangles into well-shaped ones, keeping orientation.
-
-    Caps (an angle over 120 deg) are first split at the foot of their altitude; slivers
-    (``L**2 > 3 * 2A`` and ``L > 2h``) are then cut into strips by lines parallel to their
-    shortest edge, ``k = ceil(long side / max(short edge, 2h))`` strips.
-
-    Returns:
-        (T', 3, 3) triangles and (T',) int64 index of the input triangle each came from.
-    """
-    owner = np.arange(len(tri), dtype=np.int64)
-    # --- caps: split at the altitude foot of the obtuse vertex
-    lens = _edge_lengths_sq(tri)  # edge k is opposite vertex k
-    k = lens.argmax(axis=1)
-    rolled = _roll(tri, k)  # v0 opposite the longest edge
-    d1, d2 = rolled[:, 1] - rolled[:, 0], rolled[:, 2] - rolled[:, 0]
-    cosang = (d1 * d2).sum(1) / np.sqrt((d1**2).sum(1) * (d2**2).sum(1))
-    cap = cosang < -0.5
-    if cap.any():
-        v0, v1, v2 = rolled[cap, 0], rolled[cap, 1], rolled[cap, 2]
-        e = v2 - v1
-        s = ((v0 - v1) * e).sum(1) / (e**2).sum(1)
-        foot = v1 + s[:, None] * e
-        tri = np.concatenate([tri[~cap], np.stack([v0, v1, foot], 1), np.stack([v0, foot, v2], 1)])
-        owner = np.concatenate([owner[~cap], owner[cap], owner[cap]])
-    # --- slivers: strips parallel to the shortest edge
-    lens = _edge_lengths_sq(tri)
-    l2 = lens.max(axis=1)
-    dbl = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-    thin = (l2 > 3.0 * dbl) & (l2 > 4.0 * spacing_m**2)
-    if not thin.any():
-        return tri, owner
-    ts = _roll(tri[thin], lens[thin].argmin(axis=1))  # v0: the sharpest vertex
-    a, b, c = ts[:, 0], ts[:, 1], ts[:, 2]
-    short = np.sqrt(((c - b) ** 2).sum(1))
-    long_ = np.sqrt(np.maximum(((b - a) ** 2).sum(1), ((c - a) ** 2).sum(1)))
-    ks = np.clip(np.ceil(long_ / np.maximum(short, 2.0 * spacing_m)), 1, 100_000).astype(np.int64)
-    cnt = 2 * ks - 1
-    rep = np.repeat(np.arange(len(ts)), cnt)
-    j = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-    q = (j + 1) // 2  # strip index: points P_q, Q_q at fraction q/k from the apex
-    kk = ks[rep].astype(np.float64)
-    t0, t1 = q / kk, (q + 1 - (j == 0)) / kk
-    t1 = np.where(j == 0, 1.0 / kk, t1)
-    ar, br, cr = a[rep], b[rep], c[rep]
-    p0, p1 = ar + t0[:, None] * (br - ar), ar + t1[:, None] * (br - ar)
-    q0, q1 = ar + t0[:, None] * (cr - ar), ar + t1[:, None] * (cr - ar)
-    odd = (j % 2 == 1)[:, None]
-    first = p0  # apex (j == 0: t0 = 0, p0 = a), or P_q
-    second = np.where(odd | (j == 0)[:, None], p1, q1)
-    third = np.where(odd | (j == 0)[:, None], q1, q0)
-    pieces = np.stack([first, second, third], 1)
-    return np.concatenate([tri[~thin], pieces]), np.concatenate([owner[~thin], owner[thin][rep]])
-
-
-def _edge_lengths_sq(tri: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-    """(T, 3) squared edge lengths; edge k is opposite vertex k."""
-    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
-    return np.stack([((c - b) ** 2).sum(1), ((a - c) ** 2).sum(1), ((b - a) ** 2).sum(1)], 1)
-
-
-def _roll(tri: npt.NDArray[np.float64], first: npt.NDArray[np.int64]) -> npt.NDArray[np.float64]:
-    """Cyclically reorder each triangle's vertices to start at ``first`` (keeps winding)."""
-    rows = np.arange(len(tri))[:, None]
-    return tri[rows, (first[:, None] + np.arange(3)[None, :]) % 3]
 
 
 def centroid_pattern(m: int) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
