@@ -7,13 +7,9 @@ dmg_gym/YumiPush-v0:
   vec_env: dummy
   checkpoint_freq: 20000
   drop_penalty: true  # a drop costs the rest of the episode (training/wrappers.py)
-  env_kwargs:  # trained under the evaluation's randomization (nominal physics is inside it)
+  env_kwargs:  # nominal physics (training under eval_randomization: 0 % success at 45k steps)
     task: translation
     reward_type: sparse
-    friction_scale_range: [0.7, 1.3]
-    mass_range_kg: [0.05, 0.2]
-    camera_pos_noise_m: 0.002
-    camera_rot_noise_rad: 0.02
   eval_randomization:
     friction_scale_range: [0.7, 1.3]
     mass_range_kg: [0.05, 0.2]
