@@ -163,3 +163,29 @@ def may_block_free(
         return False
     first, span = arc(math.atan2(y, x), blocked_half_width(rho2, rp2, length), res, k_bins)
     return span > 0 and any_in_arc(words, first, span, k_bins)
+
+
+@_jit
+def subtree_radius(rho: float, target: float) -> float:
+    """Radius about a sub-triangle's centroid holding every point refined below it.
+
+    A sub-triangle of cover ``rho`` (centroid-to-vertex) is cut into 4 halves while its
+    cover exceeds ``target``, ``L`` times; all the centroids made below it lie in the
+    triangle scaled by ``1 - 2^-L`` about its centroid, so within ``rho (1 - 2^-L)`` of it
+    (0 when ``rho <= target``: it is not refined).
+    """
+    shrink = 1.0
+    level_rho = rho
+    while level_rho > target:
+        level_rho *= 0.5
+        shrink *= 0.5
+    return rho * (1.0 - shrink)
+
+
+@_jit
+def subtree_radii(cover: npt.NDArray[np.float64], target: float) -> npt.NDArray[np.float64]:
+    """:func:`subtree_radius` of every sample (N,), metres."""
+    out = np.empty_like(cover)
+    for i in range(len(cover)):
+        out[i] = subtree_radius(cover[i], target)
+    return out

@@ -13,7 +13,7 @@ import numba
 import numpy as np
 import numpy.typing as npt
 
-from planners._kernels_bins import mark_point, may_block_free
+from planners._kernels_bins import mark_point, may_block_free, subtree_radius
 from planners._kernels_groups import broad_phase
 
 _jit = numba.njit(cache=True, nogil=True)
@@ -144,17 +144,20 @@ def _free_row(
                 rx, ry, rz = pts[s, 0] - tx, pts[s, 1] - ty, pts[s, 2] - tz
                 wn = rx * n[0] + ry * n[1] + rz * n[2]
                 rho = cover[s]
+                spread = subtree_radius(rho, target)
                 cs = nrm[s, 0] * n[0] + nrm[s, 1] * n[1] + nrm[s, 2] * n[2]
                 sin_t = math.sqrt(max(1.0 - cs * cs, 0.0))
-                far = length + big_r + rho
-                if not (abs(wn) < big_r + rho * sin_t and rx * rx + ry * ry + rz * rz < far * far):
+                far = length + big_r + spread
+                if not (
+                    abs(wn) < big_r + spread * sin_t and rx * rx + ry * ry + rz * rz < far * far
+                ):
                     continue
                 x = rx * ua[0] + ry * ua[1] + rz * ua[2]
                 y = rx * va[0] + ry * va[1] + rz * va[2]
                 if not mark_point(words, x, y, wn, big_r2, length, res, k_bins):
                     row[:] = False
                     return
-                if rho <= target or abs(wn) - rho * sin_t >= big_r:
+                if rho <= target or abs(wn) - spread * sin_t >= big_r:
                     continue
                 if n_cur == len(cur):
                     cur = _grow(cur)
@@ -194,13 +197,14 @@ def _refine_level(
 ) -> tuple[npt.NDArray[np.float64], int]:
     """Refine the sub-triangles ``cur[:n_cur]`` (rows as level 0) that may block a free bin.
 
-    A point of a sub-triangle (within ``rho`` of its centroid, in a plane at angle ``t`` to
-    the tangent plane) has height ``>= |wn| - rho sin t`` and in-plane distance to the axis
-    ``>=`` the centroid's minus ``rho``; it is also within ``R`` of the axis only if the
-    centroid is within ``R + rho``. So it can only block inside the interval for the
-    in-plane radius ``min(sqrt(R^2 - (|wn| - rho sin t)_+^2) + rho, sqrt((R + rho)^2 -
-    wn^2))``. When that has a free bin, the 4 children (half the cover) that reach the band
-    mark exactly; those still coarser than ``target`` and in the band make the next level.
+    Every point the refinement will ever make below a sub-triangle of cover ``rho`` lies
+    within ``s = subtree_radius(rho, target)`` of its centroid, in a plane at angle ``t`` to
+    the tangent plane: it has height ``>= |wn| - s sin t`` and in-plane distance to the
+    axis ``>=`` the centroid's minus ``s``; it is also within ``R`` of the axis only if the
+    centroid is within ``R + s``. So it can only block inside the interval for the in-plane
+    radius ``min(sqrt(R^2 - (|wn| - s sin t)_+^2) + s, sqrt((R + s)^2 - wn^2))``. When that
+    has a free bin, the 4 children (half the cover) that reach the band mark exactly; those
+    still coarser than ``target`` and in the band make the next level.
 
     Returns:
         The next level's rows and their count (0 once every bin is blocked).
@@ -218,10 +222,11 @@ def _refine_level(
             cur[i, 7],
             cur[i, 8],
         )
-        low = max(abs(wn) - rho * sin_t, 0.0)
+        spread = subtree_radius(rho, target)
+        low = max(abs(wn) - spread * sin_t, 0.0)
         r_in = min(
-            math.sqrt(big_r2 - low * low) + rho,
-            math.sqrt(max((big_r + rho) ** 2 - wn * wn, 0.0)),
+            math.sqrt(big_r2 - low * low) + spread,
+            math.sqrt(max((big_r + spread) ** 2 - wn * wn, 0.0)),
         )
         if not may_block_free(words, x, y, r_in * r_in, length, res, k_bins):
             continue
@@ -229,16 +234,17 @@ def _refine_level(
         oy = y - (e1y + e2y) / 3.0
         oz = wn - (e1z + e2z) / 3.0
         half_rho = rho / 2
+        half_spread = subtree_radius(half_rho, target)
         for k in range(4):
             cu, cv, sc = child[3 * k], child[3 * k + 1], child[3 * k + 2]
             cz = oz + cu * e1z + cv * e2z
-            if not abs(cz) < big_r + half_rho * sin_t:
+            if not abs(cz) < big_r + half_spread * sin_t:
                 continue
             cx = ox + cu * e1x + cv * e2x
             cy = oy + cu * e1y + cv * e2y
             if not mark_point(words, cx, cy, cz, big_r2, length, res, k_bins):
                 return nxt, 0
-            if half_rho <= target or abs(cz) - half_rho * sin_t >= big_r:
+            if half_rho <= target or abs(cz) - half_spread * sin_t >= big_r:
                 continue
             nxt[n_nxt, 0], nxt[n_nxt, 1], nxt[n_nxt, 2] = cx, cy, cz
             nxt[n_nxt, 3], nxt[n_nxt, 4], nxt[n_nxt, 5] = e1x * sc, e1y * sc, e1z * sc

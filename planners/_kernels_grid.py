@@ -51,6 +51,33 @@ def table_of(keys: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
 
 
 @_jit
+def index_keys(
+    keys: npt.NDArray[np.int64],
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], int]:
+    """Dense ids of non-negative ``keys`` in first-seen order, without sorting.
+
+    Returns:
+        The hash table (as :func:`table_of`, mapping a key to its id), ``ids`` (N,) and the
+        number of distinct keys.
+    """
+    size = 16
+    while size < 2 * len(keys):
+        size *= 2
+    table = np.full((2, size), -1, dtype=np.int64)
+    ids = np.empty(len(keys), dtype=np.int64)
+    n_ids = 0
+    for i in range(len(keys)):
+        h = _hash(keys[i], size)
+        while table[0, h] != -1 and table[0, h] != keys[i]:
+            h = (h + 1) & (size - 1)
+        if table[0, h] == -1:
+            table[0, h], table[1, h] = keys[i], n_ids
+            n_ids += 1
+        ids[i] = table[1, h]
+    return table, ids, n_ids
+
+
+@_jit
 def find(table: npt.NDArray[np.int64], key: int) -> int:
     """Index of ``key`` in the table's keys, or -1."""
     size = table.shape[1]
@@ -88,45 +115,53 @@ def adjacency_keys(
             math.floor((pts[i, 1] - origin[1]) / radius),
             math.floor((pts[i, 2] - origin[2]) / radius),
         )
-    srt = np.argsort(ckey, kind="mergesort")
-    starts = np.empty(n + 1, dtype=np.int64)
-    ukeys = np.empty(n, dtype=np.int64)
-    n_cells = 0
-    for t in range(n):
-        if t == 0 or ckey[srt[t]] != ckey[srt[t - 1]]:
-            ukeys[n_cells] = ckey[srt[t]]
-            starts[n_cells] = t
-            n_cells += 1
-    starts[n_cells] = n
-    table = table_of(ukeys[:n_cells])
+    table, cell_of, n_cells = index_keys(ckey)
+    # points grouped by cell (counting sort, index order within a cell)
+    starts = np.zeros(n_cells + 1, dtype=np.int64)
+    for i in range(n):
+        starts[cell_of[i] + 1] += 1
+    for c in range(n_cells):
+        starts[c + 1] += starts[c]
+    fill = starts[:-1].copy()
+    sp = np.empty((n, 6))  # points and normals in cell order
+    sl = np.empty(n, dtype=np.int64)
+    lab_lo = np.full(n_cells, n_areas, dtype=np.int64)
+    lab_hi = np.full(n_cells, -1, dtype=np.int64)
+    for i in range(n):
+        c = cell_of[i]
+        t = fill[c]
+        fill[c] += 1
+        sp[t, 0:3], sp[t, 3:6], sl[t] = pts[i], nrm[i], label[i]
+        lab_lo[c], lab_hi[c] = min(lab_lo[c], label[i]), max(lab_hi[c], label[i])
     out = np.empty(1024, dtype=np.int64)
     m = 0
     r2 = radius * radius
     for cell in range(n_cells):
-        i0 = srt[starts[cell]]
-        c0 = math.floor((pts[i0, 0] - origin[0]) / radius)
-        c1 = math.floor((pts[i0, 1] - origin[1]) / radius)
-        c2 = math.floor((pts[i0, 2] - origin[2]) / radius)
-        for nb in range(27):
+        t0 = starts[cell]
+        c0 = math.floor((sp[t0, 0] - origin[0]) / radius)
+        c1 = math.floor((sp[t0, 1] - origin[1]) / radius)
+        c2 = math.floor((sp[t0, 2] - origin[2]) / radius)
+        for nb in range(13, 27):  # itself and the 13 neighbours after it: each pair once
             other = find(table, pack(c0 + nb // 9 - 1, c1 + (nb // 3) % 3 - 1, c2 + nb % 3 - 1))
-            if other < cell:  # each pair of cells once (and none when empty)
+            if other < 0:
                 continue
-            for ta in range(starts[cell], starts[cell + 1]):
-                i = srt[ta]
+            lo, hi = lab_lo[cell], lab_hi[cell]
+            if lo == hi and lab_lo[other] == lo and lab_hi[other] == lo:
+                continue  # one area only
+            for ta in range(t0, starts[cell + 1]):
                 tb0 = ta + 1 if other == cell else starts[other]
                 for tb in range(tb0, starts[other + 1]):
-                    j = srt[tb]
-                    if label[j] == label[i]:
+                    if sl[tb] == sl[ta]:
                         continue
-                    d2 = (pts[i, 0] - pts[j, 0]) ** 2 + (pts[i, 1] - pts[j, 1]) ** 2
-                    d2 += (pts[i, 2] - pts[j, 2]) ** 2
+                    d2 = (sp[ta, 0] - sp[tb, 0]) ** 2 + (sp[ta, 1] - sp[tb, 1]) ** 2
+                    d2 += (sp[ta, 2] - sp[tb, 2]) ** 2
                     if d2 > r2:
                         continue
-                    dot = nrm[i, 0] * nrm[j, 0] + nrm[i, 1] * nrm[j, 1] + nrm[i, 2] * nrm[j, 2]
+                    dot = sp[ta, 3] * sp[tb, 3] + sp[ta, 4] * sp[tb, 4] + sp[ta, 5] * sp[tb, 5]
                     if not dot > min_dot:
                         continue
                     if m == len(out):
                         out = np.concatenate((out, out))
-                    out[m] = min(label[i], label[j]) * n_areas + max(label[i], label[j])
+                    out[m] = min(sl[ta], sl[tb]) * n_areas + max(sl[ta], sl[tb])
                     m += 1
     return out[:m]

@@ -20,13 +20,14 @@ def group_bounds(
 ) -> npt.NDArray[np.float64]:
     """Bounds of each group's samples and of every point of their sub-triangles.
 
-    A sample's sub-triangle lies within ``cover`` of it, in the plane of normal ``n_s``,
-    so it deviates from the sample by at most ``cover * sqrt(1 - (e . n_s)^2)`` along a
-    unit ``e``.
+    Every point the refinement makes from a sample lies within ``cover`` of it (see
+    :func:`planners._kernels_bins.subtree_radius`), in the plane of normal ``n_s``, so it
+    deviates from the sample by at most ``cover * sqrt(1 - (e . n_s)^2)`` along a unit
+    ``e``.
 
     Args:
         pts: (N, 3) samples in group order, metres.
-        cover: (N,) covering radius of each sample's sub-triangle, metres.
+        cover: (N,) radius about each sample holding the points refined from it, metres.
         nrm: (N, 3) unit normals of the samples.
         ptr: (G + 1,) group ``b`` owns rows ``ptr[b]:ptr[b+1]`` (non-empty groups).
 

@@ -12,7 +12,7 @@ import numba
 import numpy as np
 import numpy.typing as npt
 
-from planners._kernels_grid import find, pack, table_of
+from planners._kernels_grid import find, index_keys, pack, table_of
 
 _jit = numba.njit(cache=True, nogil=True)
 
@@ -41,29 +41,24 @@ def seed_candidates(
     origin = np.empty(3)
     for k in range(3):
         origin[k] = pts[:, k].min() - 1e-6 * r
-    cell = np.empty((n, 3), dtype=np.int64)
     key = np.empty(n, dtype=np.int64)
     d2 = np.empty(n)
+    cell = np.empty(3, dtype=np.int64)
     for i in range(n):
         dd = 0.0
         for k in range(3):
             f = (pts[i, k] - origin[k]) / r
-            c = math.floor(f)
-            cell[i, k] = c
-            dd += (f - (c + 0.5)) ** 2
+            cell[k] = math.floor(f)
+            dd += (f - (cell[k] + 0.5)) ** 2
         d2[i] = dd
-        key[i] = pack(cell[i, 0], cell[i, 1], cell[i, 2]) * 6 + cls[i]
-    srt = np.argsort(key, kind="mergesort")
-    seeds_buf = np.empty(n, dtype=np.int64)
-    n_seeds = 0
-    for t in range(n):
-        i = srt[t]
-        if t == 0 or key[i] != key[srt[t - 1]]:
-            seeds_buf[n_seeds] = i
-            n_seeds += 1
-        elif d2[i] < d2[seeds_buf[n_seeds - 1]]:
-            seeds_buf[n_seeds - 1] = i
-    seeds = seeds_buf[:n_seeds].copy()
+        key[i] = pack(cell[0], cell[1], cell[2]) * 6 + cls[i]
+    _, key_id, n_seeds = index_keys(key)
+    best = np.full(n_seeds, -1, dtype=np.int64)
+    for i in range(n):
+        b = best[key_id[i]]
+        if b < 0 or d2[i] < d2[b]:
+            best[key_id[i]] = i
+    seeds = best[np.argsort(key[best], kind="mergesort")]
     # cells with seeds: their run of seeds (seeds of a cell are consecutive)
     cell_keys = np.empty(n_seeds, dtype=np.int64)
     run = np.zeros((n_seeds, 2), dtype=np.int64)
@@ -76,7 +71,7 @@ def seed_candidates(
             n_cells += 1
         run[n_cells - 1, 1] = s + 1
     table = table_of(cell_keys[:n_cells])
-    # candidates per block (the 2 x 2 x 2 cells around a sample): samples sorted by block
+    # candidates per block (the 2 x 2 x 2 cells around a sample), made at its first sample
     bkey = np.empty(n, dtype=np.int64)
     for i in range(n):
         bkey[i] = pack(
@@ -84,45 +79,44 @@ def seed_candidates(
             math.floor((pts[i, 1] - origin[1]) / r - 0.5),
             math.floor((pts[i, 2] - origin[2]) / r - 0.5),
         )
-    by_block = np.argsort(bkey, kind="mergesort")
+    _, block_of, n_blocks = index_keys(bkey)
+    block_seeds = np.empty((n_blocks, 8 * 6), dtype=np.int64)
+    block_count = np.full(n_blocks, -1, dtype=np.int64)
     cand = np.full((n, neighbours), n_seeds, dtype=np.int64)
     static = np.full((n, neighbours), 1e30)
-    block_seeds = np.empty(8 * 6, dtype=np.int64)
     cost = np.empty(8 * 6)
     face = np.empty(8 * 6)
     taken = np.empty(8 * 6, dtype=np.bool_)
-    t = 0
-    while t < n:
-        i0 = by_block[t]
-        b0 = math.floor((pts[i0, 0] - origin[0]) / r - 0.5)
-        b1 = math.floor((pts[i0, 1] - origin[1]) / r - 0.5)
-        b2 = math.floor((pts[i0, 2] - origin[2]) / r - 0.5)
-        m = 0
-        for corner in range(8):
-            j = find(table, pack(b0 + (corner >> 2), b1 + ((corner >> 1) & 1), b2 + (corner & 1)))
-            if j >= 0:
-                for q in range(run[j, 0], run[j, 1]):
-                    block_seeds[m] = q
-                    m += 1
-        t_end = t
-        while t_end < n and bkey[by_block[t_end]] == bkey[i0]:
-            t_end += 1
-        for tt in range(t, t_end):
-            i = by_block[tt]
-            for c in range(m):
-                q = seeds[block_seeds[c]]
-                dist2 = (pts[i, 0] - pts[q, 0]) ** 2 + (pts[i, 1] - pts[q, 1]) ** 2
-                dist2 += (pts[i, 2] - pts[q, 2]) ** 2
-                dot = nrm[i, 0] * nrm[q, 0] + nrm[i, 1] * nrm[q, 1] + nrm[i, 2] * nrm[q, 2]
-                face[c] = 100.0 if dot <= 0.0 else 0.0
-                cost[c] = dist2 / r**2 - 2.0 * dot + face[c]
-            _best(cost, m, neighbours, taken)
-            slot = 0
-            for c in range(m):
-                if taken[c]:
-                    cand[i, slot], static[i, slot] = block_seeds[c], face[c]
-                    slot += 1
-        t = t_end
+    for i in range(n):
+        blk = block_of[i]
+        if block_count[blk] < 0:
+            b0 = math.floor((pts[i, 0] - origin[0]) / r - 0.5)
+            b1 = math.floor((pts[i, 1] - origin[1]) / r - 0.5)
+            b2 = math.floor((pts[i, 2] - origin[2]) / r - 0.5)
+            m = 0
+            for corner in range(8):
+                j = find(
+                    table, pack(b0 + (corner >> 2), b1 + ((corner >> 1) & 1), b2 + (corner & 1))
+                )
+                if j >= 0:
+                    for q in range(run[j, 0], run[j, 1]):
+                        block_seeds[blk, m] = q
+                        m += 1
+            block_count[blk] = m
+        m = block_count[blk]
+        for c in range(m):
+            q = seeds[block_seeds[blk, c]]
+            dist2 = (pts[i, 0] - pts[q, 0]) ** 2 + (pts[i, 1] - pts[q, 1]) ** 2
+            dist2 += (pts[i, 2] - pts[q, 2]) ** 2
+            dot = nrm[i, 0] * nrm[q, 0] + nrm[i, 1] * nrm[q, 1] + nrm[i, 2] * nrm[q, 2]
+            face[c] = 100.0 if dot <= 0.0 else 0.0
+            cost[c] = dist2 / r**2 - 2.0 * dot + face[c]
+        _best(cost, m, neighbours, taken)
+        slot = 0
+        for c in range(m):
+            if taken[c]:
+                cand[i, slot], static[i, slot] = block_seeds[blk, c], face[c]
+                slot += 1
     return seeds, cand, static
 
 

@@ -28,6 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from planners import _kernels_finger as _kf
+from planners._kernels_bins import subtree_radii
 from planners._kernels_groups import group_bounds
 from planners.params import DmgParams
 from planners.sampling import SurfaceSamples, centroid_pattern
@@ -135,7 +136,9 @@ def free_angle_masks(
         [np.take(samples.tri_edge1, tri, axis=0), np.take(samples.tri_edge2, tri, axis=0)], 1
     )
     edges *= scale[:, :, None]
-    bounds = np.ascontiguousarray(group_bounds(pts, cover, nrm, ptr).T)
+    target = params.finger_radius_m * COLLISION_SPACING_PER_RADIUS
+    spread = subtree_radii(cover, target)
+    bounds = np.ascontiguousarray(group_bounds(pts, spread, nrm, ptr).T)
     u, v = tangent_basis(normals, frames)
     local = np.ascontiguousarray(np.stack([u, v, normals], axis=1), dtype=np.float64)
     contacts = np.ascontiguousarray(contacts, dtype=np.float64)
@@ -145,7 +148,7 @@ def free_angle_masks(
             params.finger_radius_m,
             params.collision_tolerance_m,
             params.finger_length_m,
-            params.finger_radius_m * COLLISION_SPACING_PER_RADIUS,
+            target,
         ]
     )
     child = np.concatenate([uv, np.where(up, 0.5, -0.5)[:, None]], axis=1).ravel()
