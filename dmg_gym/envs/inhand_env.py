@@ -15,6 +15,7 @@ from dmg_gym.envs.inhand_goals import (
     FAMILIES,
     GRASP_GOAL_DIM,
     candidate_vector,
+    goal_errors,
     grasp_vector,
     sample_start_goal,
 )
@@ -258,15 +259,12 @@ class YumiInHandEnv(YumiSceneEnv):
         held = o[13] > 0.0 and o[14] > 0.0
         dropped = not held and not unstable
         info = self._info(obs, ok, held, unstable)
-        info["failure"] = (
-            "sim_unstable"
-            if unstable
-            else "drop"
-            if dropped
-            else ""
-            if ok
-            else (self.executor.failure or "execution")
-        )
+        if unstable or dropped or not ok:
+            info["failure"] = (
+                ("sim_unstable" if unstable else "drop" if dropped else "")
+                or self.executor.failure
+                or "execution"
+            )
         reward = float(info["is_success"]) - 1.0
         return obs, reward, dropped, unstable, info
 
@@ -309,10 +307,8 @@ class YumiInHandEnv(YumiSceneEnv):
     def _info(
         self, obs: dict[str, FloatArray], ok: bool, held: bool, unstable: bool
     ) -> dict[str, Any]:
-        a, g = obs["achieved_goal"], obs["desired_goal"]
-        pos_err = float(np.linalg.norm(a[:3] - g[:3]))
-        ang_err = float(
-            abs(np.angle(np.exp(1j * (np.arctan2(a[6], a[7]) - np.arctan2(g[6], g[7])))))
+        pos_err, ang_err = (
+            float(e) for e in goal_errors(obs["achieved_goal"], obs["desired_goal"])
         )
         success = pos_err < 0.005 and ang_err < np.radians(10.0) and held and not unstable
         return {
@@ -331,14 +327,5 @@ class YumiInHandEnv(YumiSceneEnv):
         self, achieved_goal: npt.ArrayLike, desired_goal: npt.ArrayLike, info: Any
     ) -> Any:
         """Sparse reward of goal batches: 0 within 5 mm and 10 deg, else -1 (``(B,)``)."""
-        a, g = (
-            np.asarray(achieved_goal, dtype=np.float64),
-            np.asarray(desired_goal, dtype=np.float64),
-        )
-        pos = np.linalg.norm(a[..., :3] - g[..., :3], axis=-1)
-        ang = np.abs(
-            np.angle(
-                np.exp(1j * (np.arctan2(a[..., 6], a[..., 7]) - np.arctan2(g[..., 6], g[..., 7])))
-            )
-        )
+        pos, ang = goal_errors(achieved_goal, desired_goal)
         return ((pos < 0.005) & (ang < np.radians(10.0))).astype(np.float64) - 1.0

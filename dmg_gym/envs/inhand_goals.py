@@ -46,6 +46,17 @@ def grasp_vector(
     return out
 
 
+def goal_errors(
+    achieved_goal: npt.ArrayLike, desired_goal: npt.ArrayLike
+) -> tuple[FloatArray, FloatArray]:
+    """Principal-contact distance (m) and wrapped angle error (rad) of goal vectors (..., 8)."""
+    a = np.asarray(achieved_goal, dtype=np.float64)
+    g = np.asarray(desired_goal, dtype=np.float64)
+    pos = np.linalg.norm(a[..., :3] - g[..., :3], axis=-1)
+    d = np.arctan2(a[..., 6], a[..., 7]) - np.arctan2(g[..., 6], g[..., 7])
+    return pos, np.abs(np.angle(np.exp(1j * d)))
+
+
 def candidate_vector(obj: EnvObject, cands: GraspCandidates, i: int) -> FloatArray:
     """Goal vector of grasp candidate ``i``."""
     pose = cands.poses_in_object[i]
