@@ -1,6 +1,10 @@
 """DMG build time vs. Table I of the paper, cell by cell; prints one JSON report.
 
-Run: ``python bench/bench_dmg_build.py [--repeats N]``.
+Run: ``python bench/bench_dmg_build.py [--repeats N] [--first-compile]``.
+
+Warm: medians over N builds after one warm-up build in this process. Cold: a fresh
+interpreter that imports the package and builds once (numba loads its cached kernels from
+disk); with ``--first-compile`` also one with an empty numba cache (the very first compile).
 """
 
 from __future__ import annotations
@@ -9,7 +13,9 @@ import argparse
 import json
 import os
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -25,6 +31,7 @@ OBJECTS = {"stairs": "stairs", "two-posts": "two-posts", "mug": "ycb-mug"}
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--first-compile", action="store_true", help="also time an empty cache")
     args = ap.parse_args()
     if not TABLE.is_file():
         print(f"error: paper table {TABLE} not found (expected shared/reference/)", file=sys.stderr)
@@ -32,6 +39,7 @@ def main() -> int:
     table = json.loads(TABLE.read_text())
     rows = {(r["object"], int(r["area_res"])): r for r in table["rows"]}
     cells: list[dict[str, Any]] = []
+    load_start = round(os.getloadavg()[0], 2)
     for ours, theirs in OBJECTS.items():
         mesh = load_builtin(ours)
         for res_mm in (10, 15, 20):
@@ -78,16 +86,22 @@ def main() -> int:
                         "components": g.n_components,
                     }
                 )
+    cold = [_cold(name, res, False) for name, res in (("stairs", 10), ("mug", 10))]
+    if args.first_compile:
+        cold.append(_cold("mug", 10, True))
     report = {
         "benchmark": "dmg_build",
         "repeats": args.repeats,
         "cpus": os.cpu_count(),
         "load_average_1min_at_end": round(os.getloadavg()[0], 2),
         "note": "ours: median wall time (sampling + segmentation + refinement) from the "
-        "trimesh mesh; our 'segmentation' speedup counts sampling + segmentation; "
-        "ours_total_cpu_s is the process CPU time (less sensitive to other load, but "
-        "counts both threads when the finger test runs on 2 cores)",
+        "trimesh mesh, after one warm-up build; our 'segmentation' speedup counts sampling + "
+        "segmentation; ours_total_cpu_s is the process CPU time (less sensitive to other "
+        "load, but counts both threads when the finger test runs on 2 cores); "
+        "cold_fresh_process: a new interpreter's import and first build",
+        "load_average_1min_at_start": load_start,
         "cells": cells,
+        "cold_fresh_process": cold,
         "min_speedup_total": min(c["speedup_total"] for c in cells),
         "cells_at_least_100x": sum(c["speedup_total"] >= 100 for c in cells),
         "n_cells": len(cells),
@@ -95,6 +109,51 @@ def main() -> int:
     }
     print(json.dumps(report, indent=1))
     return 0
+
+
+_COLD = """
+import json, sys, time
+t0, c0 = time.perf_counter(), time.process_time()
+from planners.dmg import build_dmg
+from planners.objects import load_builtin
+from planners.params import DmgParams
+t1 = time.perf_counter()
+mesh = load_builtin(sys.argv[1])
+params = DmgParams.from_edge_units(area_res_mm=float(sys.argv[2]), angle_res_deg=5)
+t2, c2 = time.perf_counter(), time.process_time()
+g = build_dmg(mesh, params, sys.argv[1])
+t3, c3 = time.perf_counter(), time.process_time()
+print(json.dumps({"import_s": t1 - t0, "first_build_wall_s": t3 - t2,
+                  "first_build_cpu_s": c3 - c2, "first_build_timings_s": g.timings_s,
+                  "second_build_total_s": build_dmg(mesh, params, sys.argv[1]).timings_s["total"]}))
+"""
+
+
+def _cold(name: str, res_mm: int, empty_cache: bool) -> dict[str, Any]:
+    """One build in a fresh interpreter (numba's cache on disk, or an empty one)."""
+    env = dict(os.environ)
+    with tempfile.TemporaryDirectory() as tmp:
+        if empty_cache:
+            env["NUMBA_CACHE_DIR"] = tmp
+        out = subprocess.run(
+            [sys.executable, "-c", _COLD, name, str(res_mm)],
+            capture_output=True,
+            text=True,
+            check=True,
+            env=env,
+        ).stdout
+    row = json.loads(out)
+    rounded = {k: round(v, 4) if isinstance(v, float) else v for k, v in row.items()}
+    rounded["first_build_timings_s"] = {
+        k: round(v, 4) for k, v in row["first_build_timings_s"].items()
+    }
+    return {
+        "object": name,
+        "area_res_mm": res_mm,
+        "angle_res_deg": 5,
+        "numba_cache": "empty (first compile)" if empty_cache else "on disk",
+        **rounded,
+    }
 
 
 if __name__ == "__main__":

@@ -13,7 +13,7 @@ import numba
 import numpy as np
 import numpy.typing as npt
 
-from planners._kernels_bins import mark_point, may_block_free, subtree_radius
+from planners._kernels_bins import mark_point, may_block_free, subtree_radii, subtree_radius
 from planners._kernels_groups import broad_phase
 
 _jit = numba.njit(cache=True, nogil=True)
@@ -56,12 +56,13 @@ def free_bins(
     n_groups = len(ptr) - 1
     flags = np.empty(n_groups, dtype=np.bool_)
     band = np.empty((3, n_groups))
+    spread = subtree_radii(cover, geometry[3])
     for i in range(len(rows)):
         a = rows[i]
         broad_phase(contacts[a], frames[a, 2], bounds, geometry, flags, band)
         _free_row(
-            contacts[a], frames[a], pts, cover, nrm, edges, ptr, bounds, child, geometry,
-            flags, band, free[a],
+            contacts[a], frames[a], pts, cover, spread, nrm, edges, ptr, bounds, child,
+            geometry, flags, band, free[a],
         )  # fmt: skip
 
 
@@ -71,6 +72,7 @@ def _free_row(
     frame: npt.NDArray[np.float64],
     pts: npt.NDArray[np.float64],
     cover: npt.NDArray[np.float64],
+    spread: npt.NDArray[np.float64],
     nrm: npt.NDArray[np.float64],
     edges: npt.NDArray[np.float64],
     ptr: npt.NDArray[np.int64],
@@ -143,21 +145,21 @@ def _free_row(
             for s in range(ptr[cand[i]], ptr[cand[i] + 1]):
                 rx, ry, rz = pts[s, 0] - tx, pts[s, 1] - ty, pts[s, 2] - tz
                 wn = rx * n[0] + ry * n[1] + rz * n[2]
-                rho = cover[s]
-                spread = subtree_radius(rho, target)
+                sp = spread[s]
+                if not abs(wn) < big_r + sp:  # (sin t <= 1) cheap reject first
+                    continue
                 cs = nrm[s, 0] * n[0] + nrm[s, 1] * n[1] + nrm[s, 2] * n[2]
                 sin_t = math.sqrt(max(1.0 - cs * cs, 0.0))
-                far = length + big_r + spread
-                if not (
-                    abs(wn) < big_r + spread * sin_t and rx * rx + ry * ry + rz * rz < far * far
-                ):
+                far = length + big_r + sp
+                if not (abs(wn) < big_r + sp * sin_t and rx * rx + ry * ry + rz * rz < far * far):
                     continue
                 x = rx * ua[0] + ry * ua[1] + rz * ua[2]
                 y = rx * va[0] + ry * va[1] + rz * va[2]
                 if not mark_point(words, x, y, wn, big_r2, length, res, k_bins):
                     row[:] = False
                     return
-                if rho <= target or abs(wn) - spread * sin_t >= big_r:
+                rho = cover[s]
+                if rho <= target or abs(wn) - sp * sin_t >= big_r:
                     continue
                 if n_cur == len(cur):
                     cur = _grow(cur)

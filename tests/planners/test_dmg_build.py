@@ -165,3 +165,37 @@ def test_mesh_in_millimetres_is_refused() -> None:
 
     with pytest.raises(MeshError, match="millimetres"):
         build_dmg(trimesh.creation.box(extents=[60, 40, 30]))
+
+
+_DIGEST_CODE = """
+import hashlib, sys
+from planners.dmg import build_dmg
+from planners.objects import load_builtin
+from planners.params import DmgParams
+g = build_dmg(load_builtin("mug"), DmgParams.from_edge_units(area_res_mm=20), "mug")
+h = hashlib.sha256()
+for name in ("area_contacts_in_object", "area_normals_in_object", "area_diameters_m",
+             "node_area", "node_angles", "node_component", "indptr", "indices",
+             "component_frames"):
+    h.update(getattr(g, name).tobytes())
+print(h.hexdigest())
+"""
+
+
+def test_bitwise_same_graph_in_another_process() -> None:
+    # the compiled kernels and the 2-thread finger test (312 areas) give the same bits in a
+    # fresh interpreter as here
+    import subprocess
+    import sys
+
+    namespace: dict[str, object] = {}
+    out = subprocess.run(
+        [sys.executable, "-c", _DIGEST_CODE], capture_output=True, text=True, check=True
+    ).stdout.strip()
+    import contextlib
+    import io
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        exec(_DIGEST_CODE, namespace)
+    assert len(out) == 64 and out == buf.getvalue().strip()
