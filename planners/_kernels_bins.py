@@ -115,11 +115,13 @@ def mark_point(
     length: float,
     res: float,
     k_bins: int,
+    alpha: float,
 ) -> bool:
     """Clear the bins that a surface point blocks; whether some bin is still free.
 
-    The point is at ``(x, y)`` in the axis plane and ``wn`` above it; ``big_r2 = R^2``.
-    Points that block nothing are left early, without the trigonometry.
+    The point is at ``(x, y)`` in the axis plane and ``wn`` above it; ``big_r2 = R^2``;
+    ``alpha`` its azimuth ``atan2(y, x)`` when known, else NaN. Points that block nothing
+    are left early, without the trigonometry.
     """
     rp2 = big_r2 - wn * wn
     if rp2 <= 0.0:
@@ -131,7 +133,9 @@ def mark_point(
     lim = length + math.sqrt(rp2)
     if rho2 > lim * lim * (1.0 + 1e-9):
         return True
-    first, span = arc(math.atan2(y, x), blocked_half_width(rho2, rp2, length), res, k_bins)
+    if alpha != alpha:  # NaN: not given
+        alpha = math.atan2(y, x)
+    first, span = arc(alpha, blocked_half_width(rho2, rp2, length), res, k_bins)
     if span > 0:
         clear_arc(words, first, span, k_bins)
         return any_set(words)
@@ -147,8 +151,11 @@ def may_block_free(
     length: float,
     res: float,
     k_bins: int,
+    alpha: float,
 ) -> bool:
     """Whether a point ``(x, y)`` for ``R'^2 = rp2`` blocks a bin that is still free.
+
+    ``alpha`` is its azimuth when known, else NaN.
 
     Used with a conservative ``R'`` (a bound for a whole set of points about ``(x, y)``):
     False means no point of the set can block a free bin.
@@ -161,7 +168,9 @@ def may_block_free(
     lim = length + math.sqrt(rp2)
     if rho2 > lim * lim * (1.0 + 1e-9):
         return False
-    first, span = arc(math.atan2(y, x), blocked_half_width(rho2, rp2, length), res, k_bins)
+    if alpha != alpha:  # NaN: not given
+        alpha = math.atan2(y, x)
+    first, span = arc(alpha, blocked_half_width(rho2, rp2, length), res, k_bins)
     return span > 0 and any_in_arc(words, first, span, k_bins)
 
 

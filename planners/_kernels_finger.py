@@ -115,9 +115,6 @@ def _free_row(
         ga = rx * ua[0] + ry * ua[1] + rz * ua[2]
         gb = rx * va[0] + ry * va[1] + rz * va[2]
         gw = rx * n[0] + ry * n[1] + rz * n[2]
-        if not mark_point(words, ga, gb, gw, big_r2, length, res, k_bins):
-            row[:] = False
-            return
         # every point x of the group: |x - first| <= bounds[14] (so within R of the axis
         # only if the first is within R + bounds[14]), height above the axis plane within
         # [h_lo - r, h_hi - r]
@@ -126,20 +123,20 @@ def _free_row(
             math.sqrt(max(big_r2 - low * low, 0.0)) + bounds[14, b],
             math.sqrt(max((big_r + bounds[14, b]) ** 2 - gw * gw, 0.0)),
         )
-        if may_block_free(words, ga, gb, r_in * r_in, length, res, k_bins):
+        if r_in > 0.0:
             cand[n_cand] = b
             reach[n_cand, 0], reach[n_cand, 1], reach[n_cand, 2] = ga, gb, r_in * r_in
             close[n_cand] = band[2, b] < near2
             n_cand += 1
-    # level 0: the samples in the band (x, y, height, e1, e2, rho, sin t per row)
-    cur = np.empty((64, 11))
+    # level 0: the samples in the band (x, y, height, e1, e2, rho, sin t, azimuth per row)
+    cur = np.empty((64, 12))
     n_cur = 0
     for near_pass in (True, False):
         for i in range(n_cand):
             if close[i] != near_pass:
                 continue
             if not may_block_free(
-                words, reach[i, 0], reach[i, 1], reach[i, 2], length, res, k_bins
+                words, reach[i, 0], reach[i, 1], reach[i, 2], length, res, k_bins, math.nan
             ):
                 continue
             for s in range(ptr[cand[i]], ptr[cand[i] + 1]):
@@ -155,11 +152,13 @@ def _free_row(
                     continue
                 x = rx * ua[0] + ry * ua[1] + rz * ua[2]
                 y = rx * va[0] + ry * va[1] + rz * va[2]
-                if not mark_point(words, x, y, wn, big_r2, length, res, k_bins):
+                rho = cover[s]
+                refine = rho > target and abs(wn) - sp * sin_t < big_r
+                alpha = math.atan2(y, x) if refine else math.nan
+                if not mark_point(words, x, y, wn, big_r2, length, res, k_bins, alpha):
                     row[:] = False
                     return
-                rho = cover[s]
-                if rho <= target or abs(wn) - sp * sin_t >= big_r:
+                if not refine:
                     continue
                 if n_cur == len(cur):
                     cur = _grow(cur)
@@ -169,7 +168,7 @@ def _free_row(
                     cur[n_cur, 3 + 3 * k] = ex * ua[0] + ey * ua[1] + ez * ua[2]
                     cur[n_cur, 4 + 3 * k] = ex * va[0] + ey * va[1] + ez * va[2]
                     cur[n_cur, 5 + 3 * k] = ex * n[0] + ey * n[1] + ez * n[2]
-                cur[n_cur, 9], cur[n_cur, 10] = rho, sin_t
+                cur[n_cur, 9], cur[n_cur, 10], cur[n_cur, 11] = rho, sin_t, alpha
                 n_cur += 1
     while n_cur > 0:
         cur, n_cur = _refine_level(words, cur, n_cur, child, big_r, length, target, res, k_bins)
@@ -212,7 +211,7 @@ def _refine_level(
         The next level's rows and their count (0 once every bin is blocked).
     """
     big_r2 = big_r * big_r
-    nxt = np.empty((4 * n_cur, 11))
+    nxt = np.empty((4 * n_cur, 12))
     n_nxt = 0
     for i in range(n_cur):
         x, y, wn, rho, sin_t = cur[i, 0], cur[i, 1], cur[i, 2], cur[i, 9], cur[i, 10]
@@ -230,7 +229,7 @@ def _refine_level(
             math.sqrt(big_r2 - low * low) + spread,
             math.sqrt(max((big_r + spread) ** 2 - wn * wn, 0.0)),
         )
-        if not may_block_free(words, x, y, r_in * r_in, length, res, k_bins):
+        if not may_block_free(words, x, y, r_in * r_in, length, res, k_bins, cur[i, 11]):
             continue
         ox = x - (e1x + e2x) / 3.0
         oy = y - (e1y + e2y) / 3.0
@@ -244,13 +243,15 @@ def _refine_level(
                 continue
             cx = ox + cu * e1x + cv * e2x
             cy = oy + cu * e1y + cv * e2y
-            if not mark_point(words, cx, cy, cz, big_r2, length, res, k_bins):
+            refine = half_rho > target and abs(cz) - half_spread * sin_t < big_r
+            alpha = math.atan2(cy, cx) if refine else math.nan
+            if not mark_point(words, cx, cy, cz, big_r2, length, res, k_bins, alpha):
                 return nxt, 0
-            if half_rho <= target or abs(cz) - half_spread * sin_t >= big_r:
+            if not refine:
                 continue
             nxt[n_nxt, 0], nxt[n_nxt, 1], nxt[n_nxt, 2] = cx, cy, cz
             nxt[n_nxt, 3], nxt[n_nxt, 4], nxt[n_nxt, 5] = e1x * sc, e1y * sc, e1z * sc
             nxt[n_nxt, 6], nxt[n_nxt, 7], nxt[n_nxt, 8] = e2x * sc, e2y * sc, e2z * sc
-            nxt[n_nxt, 9], nxt[n_nxt, 10] = half_rho, sin_t
+            nxt[n_nxt, 9], nxt[n_nxt, 10], nxt[n_nxt, 11] = half_rho, sin_t, alpha
             n_nxt += 1
     return nxt, n_nxt

@@ -98,7 +98,7 @@ def adjacency_keys(
     min_dot: float,
     n_areas: int,
 ) -> npt.NDArray[np.int64]:
-    """Keys ``i * A + j`` (``i < j``, repeats kept) of adjacent areas ``i``, ``j``.
+    """Distinct keys ``i * A + j`` (``i < j``, unsorted) of adjacent areas ``i``, ``j``.
 
     Two areas are adjacent when some of their samples are at most ``radius`` apart and
     their normals have a dot product over ``min_dot``. Samples are binned on a grid of
@@ -164,4 +164,8 @@ def adjacency_keys(
                         out = np.concatenate((out, out))
                     out[m] = min(sl[ta], sl[tb]) * n_areas + max(sl[ta], sl[tb])
                     m += 1
-    return out[:m]
+    _, first, n_keys = index_keys(out[:m])
+    distinct = np.empty(n_keys, dtype=np.int64)
+    for t in range(m):
+        distinct[first[t]] = out[t]
+    return distinct

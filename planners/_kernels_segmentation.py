@@ -205,3 +205,40 @@ def assign_rounds(
             if it < iterations - 1:
                 penalty[s] = 1e6 if (s < n_seeds and counts[s] < min_count) else 0.0
     return label, state[:n_seeds]
+
+
+@_jit
+def area_order(
+    pts: npt.NDArray[np.float64],
+    w: npt.NDArray[np.float64],
+    label: npt.NDArray[np.int64],
+    g: npt.NDArray[np.float64],
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.float64]]:
+    """Samples grouped by area, nearest the area's centroid first, and the RMS radii.
+
+    Returns:
+        ``order`` (N,) by (area, squared distance to the centroid, index); ``ptr`` (A + 1,)
+        offsets of the areas in it; ``rms2`` (A,) weighted mean squared distance, m^2.
+    """
+    n, n_areas = len(pts), len(g)
+    d2 = np.empty(n)
+    ptr = np.zeros(n_areas + 1, dtype=np.int64)
+    wsum = np.zeros(n_areas)
+    wd2 = np.zeros(n_areas)
+    for i in range(n):
+        a = label[i]
+        d2[i] = (pts[i, 0] - g[a, 0]) ** 2 + (pts[i, 1] - g[a, 1]) ** 2 + (pts[i, 2] - g[a, 2]) ** 2
+        ptr[a + 1] += 1
+        wsum[a] += w[i]
+        wd2[a] += w[i] * d2[i]
+    for a in range(n_areas):
+        ptr[a + 1] += ptr[a]
+    fill = ptr[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        order[fill[label[i]]] = i
+        fill[label[i]] += 1
+    for a in range(n_areas):
+        seg = order[ptr[a] : ptr[a + 1]]
+        order[ptr[a] : ptr[a + 1]] = seg[np.argsort(d2[seg], kind="mergesort")]
+    return order, ptr, wd2 / wsum

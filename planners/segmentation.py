@@ -123,19 +123,14 @@ def _finish(
 ) -> Segmentation:
     pts, nrm, w = samples.points, samples.normals, samples.weights
     n_areas = len(g)
-    d2 = ((pts - g[label]) ** 2).sum(axis=1)
-    order = np.lexsort((d2, label))
-    counts = np.bincount(label, minlength=n_areas)
-    ptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    order, ptr, rms2 = _ks.area_order(pts, w, label, g)
     contacts = pts[order[ptr[:-1]]]
-    wsum = np.bincount(label, weights=w, minlength=n_areas)
-    rms2 = np.bincount(label, weights=w * d2, minlength=n_areas) / wsum
     diameters = 2.0 * math.sqrt(2.0) * np.sqrt(rms2)
     # adjacency: neighbouring samples of different areas with compatible normals
     keys = adjacency_keys(
         pts, nrm, label, ADJACENCY_RADIUS_H * samples.spacing_m, ADJACENCY_MIN_NORMAL_DOT, n_areas
     )
-    ekey = np.unique(keys)
+    ekey = np.unique(keys)  # (few: the keys come deduplicated)
     edges = np.stack([ekey // n_areas, ekey % n_areas], axis=1).astype(np.int64)
     return Segmentation(
         labels=label.astype(np.int64),

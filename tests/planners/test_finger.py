@@ -155,7 +155,7 @@ def test_random_points_match_brute_force_distance() -> None:
     got = np.zeros((len(pts), 72), dtype=bool)
     for i, (x, y, w) in enumerate(rel):
         words = np.array([2**64 - 1, 2**8 - 1], dtype=np.uint64)  # bins 0..71 free
-        mark_point(words, x, y, w, R**2, length, res, 72)
+        mark_point(words, x, y, w, R**2, length, res, 72, math.nan)
         bits = np.unpackbits(words.view(np.uint8), bitorder="little")[:72]
         got[i] = bits == 0
     phi = np.arange(72) * res
