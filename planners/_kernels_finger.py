@@ -3,6 +3,10 @@
 Pure functions on plain float64/int64/bool arrays, no Python objects. Every contact is
 computed on its own (its row of the result depends on nothing else), so splitting the
 contacts over threads gives the same bits as one serial run.
+
+Compiled on first use and cached on disk by numba (``cache=True``: ``__pycache__`` beside
+the module, or ``NUMBA_CACHE_DIR``); the very first compile of all the DMG kernels takes
+tens of seconds, a fresh process then loads them in a fraction of a second.
 """
 
 from __future__ import annotations
