@@ -61,12 +61,14 @@ def free_bins(
     flags = np.empty(n_groups, dtype=np.bool_)
     band = np.empty((3, n_groups))
     spread = subtree_radii(cover, geometry[3])
+    # work space reused by every contact: candidates (G,) x 5, two levels of nodes
+    work = (np.empty((n_groups, 5)), np.empty((256, 12)), np.empty((256, 12)))
     for i in range(len(rows)):
         a = rows[i]
         broad_phase(contacts[a], frames[a, 2], bounds, geometry, flags, band)
-        _free_row(
+        work = _free_row(
             contacts[a], frames[a], pts, cover, spread, nrm, edges, ptr, bounds, child,
-            geometry, flags, band, free[a],
+            geometry, flags, band, free[a], work,
         )  # fmt: skip
 
 
@@ -86,7 +88,8 @@ def _free_row(
     flags: npt.NDArray[np.bool_],
     band: npt.NDArray[np.float64],
     row: npt.NDArray[np.bool_],
-) -> None:
+    work: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]],
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """One contact of :func:`free_bins`: clear the blocked bins of ``row`` (K,).
 
     Group level: each candidate group's first sample (a surface point) blocks exactly, and
@@ -106,9 +109,8 @@ def _free_row(
     ua, va, n = frame[0], frame[1], frame[2]
     tx, ty, tz = contact[0] + r * n[0], contact[1] + r * n[1], contact[2] + r * n[2]
     n_groups = len(flags)
-    cand = np.empty(n_groups, dtype=np.int64)
-    reach = np.empty((n_groups, 3))  # first sample's (x, y) and conservative R'^2
-    close = np.empty(n_groups, dtype=np.bool_)
+    # candidate groups: first sample's (x, y), conservative R'^2, group, near (0/1)
+    reach, cur, nxt = work
     n_cand = 0
     near2 = (0.5 * (length + big_r)) ** 2
     for b in range(n_groups):
@@ -128,22 +130,22 @@ def _free_row(
             math.sqrt(max((big_r + bounds[14, b]) ** 2 - gw * gw, 0.0)),
         )
         if r_in > 0.0:
-            cand[n_cand] = b
             reach[n_cand, 0], reach[n_cand, 1], reach[n_cand, 2] = ga, gb, r_in * r_in
-            close[n_cand] = band[2, b] < near2
+            reach[n_cand, 3] = b
+            reach[n_cand, 4] = 1.0 if band[2, b] < near2 else 0.0
             n_cand += 1
     # level 0: the samples in the band (x, y, height, e1, e2, rho, sin t, azimuth per row)
-    cur = np.empty((64, 12))
     n_cur = 0
     for near_pass in (True, False):
         for i in range(n_cand):
-            if close[i] != near_pass:
+            if (reach[i, 4] == 1.0) != near_pass:
                 continue
             if not may_block_free(
                 words, reach[i, 0], reach[i, 1], reach[i, 2], length, res, k_bins, math.nan
             ):
                 continue
-            for s in range(ptr[cand[i]], ptr[cand[i] + 1]):
+            b = int(reach[i, 3])
+            for s in range(ptr[b], ptr[b + 1]):
                 rx, ry, rz = pts[s, 0] - tx, pts[s, 1] - ty, pts[s, 2] - tz
                 wn = rx * n[0] + ry * n[1] + rz * n[2]
                 sp = spread[s]
@@ -161,7 +163,7 @@ def _free_row(
                 alpha = math.atan2(y, x) if refine else math.nan
                 if not mark_point(words, x, y, wn, big_r2, length, res, k_bins, alpha):
                     row[:] = False
-                    return
+                    return reach, cur, nxt
                 if not refine:
                     continue
                 if n_cur == len(cur):
@@ -175,9 +177,13 @@ def _free_row(
                 cur[n_cur, 9], cur[n_cur, 10], cur[n_cur, 11] = rho, sin_t, alpha
                 n_cur += 1
     while n_cur > 0:
-        cur, n_cur = _refine_level(words, cur, n_cur, child, big_r, length, target, res, k_bins)
+        if len(nxt) < 4 * n_cur:
+            nxt = np.empty((4 * n_cur, 12))
+        n_cur = _refine_level(words, cur, n_cur, nxt, child, big_r, length, target, res, k_bins)
+        cur, nxt = nxt, cur
     for k in range(k_bins):
         row[k] = (words[k >> 6] >> np.uint64(k & 63)) & np.uint64(1) != 0
+    return reach, cur, nxt
 
 
 @_jit
@@ -193,13 +199,14 @@ def _refine_level(
     words: npt.NDArray[np.uint64],
     cur: npt.NDArray[np.float64],
     n_cur: int,
+    nxt: npt.NDArray[np.float64],
     child: npt.NDArray[np.float64],
     big_r: float,
     length: float,
     target: float,
     res: float,
     k_bins: int,
-) -> tuple[npt.NDArray[np.float64], int]:
+) -> int:
     """Refine the sub-triangles ``cur[:n_cur]`` (rows as level 0) that may block a free bin.
 
     Every point the refinement will ever make below a sub-triangle of cover ``rho`` lies
@@ -212,10 +219,10 @@ def _refine_level(
     still coarser than ``target`` and in the band make the next level.
 
     Returns:
-        The next level's rows and their count (0 once every bin is blocked).
+        The count of the next level's rows, written to ``nxt`` (room for ``4 n_cur``); 0
+        once every bin is blocked.
     """
     big_r2 = big_r * big_r
-    nxt = np.empty((4 * n_cur, 12))
     n_nxt = 0
     for i in range(n_cur):
         x, y, wn, rho, sin_t = cur[i, 0], cur[i, 1], cur[i, 2], cur[i, 9], cur[i, 10]
@@ -249,8 +256,9 @@ def _refine_level(
             cy = oy + cu * e1y + cv * e2y
             refine = half_rho > target and abs(cz) - half_spread * sin_t < big_r
             alpha = math.atan2(cy, cx) if refine else math.nan
-            if not mark_point(words, cx, cy, cz, big_r2, length, res, k_bins, alpha):
-                return nxt, 0
+            # the middle (reflected) child's centroid is the parent's, marked already
+            if sc > 0.0 and not mark_point(words, cx, cy, cz, big_r2, length, res, k_bins, alpha):
+                return 0
             if not refine:
                 continue
             nxt[n_nxt, 0], nxt[n_nxt, 1], nxt[n_nxt, 2] = cx, cy, cz
@@ -258,4 +266,4 @@ def _refine_level(
             nxt[n_nxt, 6], nxt[n_nxt, 7], nxt[n_nxt, 8] = e2x * sc, e2y * sc, e2z * sc
             nxt[n_nxt, 9], nxt[n_nxt, 10], nxt[n_nxt, 11] = half_rho, sin_t, alpha
             n_nxt += 1
-    return nxt, n_nxt
+    return n_nxt
