@@ -92,11 +92,11 @@ def _free_row(
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """One contact of :func:`free_bins`: clear the blocked bins of ``row`` (K,).
 
-    Group level: each candidate group's first sample (a surface point) blocks exactly, and
-    bounds the bins any of its points could block; a group that could only block bins
-    blocked already is skipped (near groups first, so that they block most). Then the
-    samples (level 0) and, level by level, the children of every sub-triangle that could
-    still block a free bin (:func:`_refine_level`); every point marks exactly when made.
+    Group level: each candidate group's first sample bounds the bins any of its points
+    could block; groups are taken nearest first (they block most), and one that could only
+    block bins blocked already is skipped. Its samples (level 0) and, level by level, the
+    children of every sub-triangle that could still block a free bin
+    (:func:`_refine_level`) mark exactly when made.
     """
     r, tol, length, target = geometry[0], geometry[1], geometry[2], geometry[3]
     k_bins = row.shape[0]
@@ -109,10 +109,9 @@ def _free_row(
     ua, va, n = frame[0], frame[1], frame[2]
     tx, ty, tz = contact[0] + r * n[0], contact[1] + r * n[1], contact[2] + r * n[2]
     n_groups = len(flags)
-    # candidate groups: first sample's (x, y), conservative R'^2, group, near (0/1)
+    # candidate groups: first sample's (x, y), conservative R'^2, group, squared distance
     reach, cur, nxt = work
     n_cand = 0
-    near2 = (0.5 * (length + big_r)) ** 2
     for b in range(n_groups):
         if not flags[b]:
             continue
@@ -132,50 +131,49 @@ def _free_row(
         if r_in > 0.0:
             reach[n_cand, 0], reach[n_cand, 1], reach[n_cand, 2] = ga, gb, r_in * r_in
             reach[n_cand, 3] = b
-            reach[n_cand, 4] = 1.0 if band[2, b] < near2 else 0.0
+            reach[n_cand, 4] = band[2, b]
             n_cand += 1
-    # level 0: the samples in the band (x, y, height, e1, e2, rho, sin t, azimuth per row)
+    # level 0, nearest groups first (they block most, so farther ones are often skipped):
+    # the samples in the band (x, y, height, e1, e2, rho, sin t, azimuth per row)
     n_cur = 0
-    for near_pass in (True, False):
-        for i in range(n_cand):
-            if (reach[i, 4] == 1.0) != near_pass:
+    by_distance = np.argsort(reach[:n_cand, 4])
+    for i in by_distance:
+        if not may_block_free(
+            words, reach[i, 0], reach[i, 1], reach[i, 2], length, res, k_bins, math.nan
+        ):
+            continue
+        b = int(reach[i, 3])
+        for s in range(ptr[b], ptr[b + 1]):
+            rx, ry, rz = pts[s, 0] - tx, pts[s, 1] - ty, pts[s, 2] - tz
+            wn = rx * n[0] + ry * n[1] + rz * n[2]
+            sp = spread[s]
+            if not abs(wn) < big_r + sp:  # (sin t <= 1) cheap reject first
                 continue
-            if not may_block_free(
-                words, reach[i, 0], reach[i, 1], reach[i, 2], length, res, k_bins, math.nan
-            ):
+            cs = nrm[s, 0] * n[0] + nrm[s, 1] * n[1] + nrm[s, 2] * n[2]
+            sin_t = math.sqrt(max(1.0 - cs * cs, 0.0))
+            far = length + big_r + sp
+            if not (abs(wn) < big_r + sp * sin_t and rx * rx + ry * ry + rz * rz < far * far):
                 continue
-            b = int(reach[i, 3])
-            for s in range(ptr[b], ptr[b + 1]):
-                rx, ry, rz = pts[s, 0] - tx, pts[s, 1] - ty, pts[s, 2] - tz
-                wn = rx * n[0] + ry * n[1] + rz * n[2]
-                sp = spread[s]
-                if not abs(wn) < big_r + sp:  # (sin t <= 1) cheap reject first
-                    continue
-                cs = nrm[s, 0] * n[0] + nrm[s, 1] * n[1] + nrm[s, 2] * n[2]
-                sin_t = math.sqrt(max(1.0 - cs * cs, 0.0))
-                far = length + big_r + sp
-                if not (abs(wn) < big_r + sp * sin_t and rx * rx + ry * ry + rz * rz < far * far):
-                    continue
-                x = rx * ua[0] + ry * ua[1] + rz * ua[2]
-                y = rx * va[0] + ry * va[1] + rz * va[2]
-                rho = cover[s]
-                refine = rho > target and abs(wn) - sp * sin_t < big_r
-                alpha = math.atan2(y, x) if refine else math.nan
-                if not mark_point(words, x, y, wn, big_r2, length, res, k_bins, alpha):
-                    row[:] = False
-                    return reach, cur, nxt
-                if not refine:
-                    continue
-                if n_cur == len(cur):
-                    cur = _grow(cur)
-                cur[n_cur, 0], cur[n_cur, 1], cur[n_cur, 2] = x, y, wn
-                for k in range(2):
-                    ex, ey, ez = edges[s, k, 0], edges[s, k, 1], edges[s, k, 2]
-                    cur[n_cur, 3 + 3 * k] = ex * ua[0] + ey * ua[1] + ez * ua[2]
-                    cur[n_cur, 4 + 3 * k] = ex * va[0] + ey * va[1] + ez * va[2]
-                    cur[n_cur, 5 + 3 * k] = ex * n[0] + ey * n[1] + ez * n[2]
-                cur[n_cur, 9], cur[n_cur, 10], cur[n_cur, 11] = rho, sin_t, alpha
-                n_cur += 1
+            x = rx * ua[0] + ry * ua[1] + rz * ua[2]
+            y = rx * va[0] + ry * va[1] + rz * va[2]
+            rho = cover[s]
+            refine = rho > target and abs(wn) - sp * sin_t < big_r
+            alpha = math.atan2(y, x) if refine else math.nan
+            if not mark_point(words, x, y, wn, big_r2, length, res, k_bins, alpha):
+                row[:] = False
+                return reach, cur, nxt
+            if not refine:
+                continue
+            if n_cur == len(cur):
+                cur = _grow(cur)
+            cur[n_cur, 0], cur[n_cur, 1], cur[n_cur, 2] = x, y, wn
+            for k in range(2):
+                ex, ey, ez = edges[s, k, 0], edges[s, k, 1], edges[s, k, 2]
+                cur[n_cur, 3 + 3 * k] = ex * ua[0] + ey * ua[1] + ez * ua[2]
+                cur[n_cur, 4 + 3 * k] = ex * va[0] + ey * va[1] + ez * va[2]
+                cur[n_cur, 5 + 3 * k] = ex * n[0] + ey * n[1] + ez * n[2]
+            cur[n_cur, 9], cur[n_cur, 10], cur[n_cur, 11] = rho, sin_t, alpha
+            n_cur += 1
     while n_cur > 0:
         if len(nxt) < 4 * n_cur:
             nxt = np.empty((4 * n_cur, 12))
