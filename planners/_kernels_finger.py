@@ -50,7 +50,7 @@ def free_bins(
         nrm: (N, 3) unit normals of the samples.
         edges: (N, 2, 3) edge vectors of each sample's sub-triangle, metres.
         ptr: (G + 1,) group ``b`` owns rows ``ptr[b]:ptr[b+1]`` (non-empty groups).
-        bounds: (15, G) :func:`group_bounds` of the groups, transposed.
+        bounds: (15, G) :func:`planners._kernels_groups.group_bounds` of the groups.
         child: (12,) barycentric centroid ``(u, v)`` and edge scale (+-1/2) of each of the
             4 children of a sub-triangle (3 entries per child).
         geometry: (4,) finger radius ``r``, tolerance ``tol``, length ``l`` and the target

@@ -32,18 +32,22 @@ def group_bounds(
         ptr: (G + 1,) group ``b`` owns rows ``ptr[b]:ptr[b+1]`` (non-empty groups).
 
     Returns:
-        (G, 15) float64 columns: centre (0:3, mean of the samples), unit mean normal (3:6),
+        (15, G) float64 rows: centre (0:3, mean of the samples), unit mean normal (3:6),
         radius about the centre (6), thickness along the mean normal (7), box centre
         (8:11) and box half-size (11:14) per world axis, radius about the first sample (14).
     """
     n_groups = len(ptr) - 1
-    out = np.zeros((n_groups, 15))
+    out = np.zeros((15, n_groups))
+    c = np.empty(3)  # work space for one group: centre, mean normal, box
+    m = np.empty(3)
+    lo = np.empty(3)
+    hi = np.empty(3)
     for b in range(n_groups):
         s0, s1 = ptr[b], ptr[b + 1]
-        c = np.zeros(3)
-        m = np.zeros(3)
-        lo = np.full(3, np.inf)
-        hi = np.full(3, -np.inf)
+        c[:] = 0.0
+        m[:] = 0.0
+        lo[:] = np.inf
+        hi[:] = -np.inf
         for s in range(s0, s1):
             for k in range(3):
                 c[k] += pts[s, k]
@@ -51,28 +55,28 @@ def group_bounds(
                 infl = cover[s] * math.sqrt(max(1.0 - nrm[s, k] ** 2, 0.0))
                 lo[k] = min(lo[k], pts[s, k] - infl)
                 hi[k] = max(hi[k], pts[s, k] + infl)
-        c /= s1 - s0
         mn = max(math.sqrt(m[0] ** 2 + m[1] ** 2 + m[2] ** 2), 1e-300)
-        m /= mn
+        for k in range(3):
+            c[k] /= s1 - s0
+            m[k] /= mn
         radius = 0.0
         thick = 0.0
         rep_radius = 0.0
         for s in range(s0, s1):
-            d = pts[s] - c
-            e = pts[s] - pts[s0]
-            dn = d[0] * m[0] + d[1] * m[1] + d[2] * m[2]
+            dx, dy, dz = pts[s, 0] - c[0], pts[s, 1] - c[1], pts[s, 2] - c[2]
+            ex, ey, ez = pts[s, 0] - pts[s0, 0], pts[s, 1] - pts[s0, 1], pts[s, 2] - pts[s0, 2]
+            dn = dx * m[0] + dy * m[1] + dz * m[2]
             cs = nrm[s, 0] * m[0] + nrm[s, 1] * m[1] + nrm[s, 2] * m[2]
             sin_g = math.sqrt(max(1.0 - cs * cs, 0.0))
-            radius = max(radius, math.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2) + cover[s])
+            radius = max(radius, math.sqrt(dx * dx + dy * dy + dz * dz) + cover[s])
             thick = max(thick, abs(dn) + cover[s] * sin_g)
-            rep_radius = max(rep_radius, math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2) + cover[s])
-        out[b, 0:3] = c
-        out[b, 3:6] = m
-        out[b, 6] = radius
-        out[b, 7] = thick
-        out[b, 8:11] = 0.5 * (lo + hi)
-        out[b, 11:14] = 0.5 * (hi - lo)
-        out[b, 14] = rep_radius
+            rep_radius = max(rep_radius, math.sqrt(ex * ex + ey * ey + ez * ez) + cover[s])
+        for k in range(3):
+            out[k, b] = c[k]
+            out[3 + k, b] = m[k]
+            out[8 + k, b] = 0.5 * (lo[k] + hi[k])
+            out[11 + k, b] = 0.5 * (hi[k] - lo[k])
+        out[6, b], out[7, b], out[14, b] = radius, thick, rep_radius
     return out
 
 

@@ -8,9 +8,8 @@ import time
 import numpy as np
 import numpy.typing as npt
 import trimesh
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
 
+from planners._kernels_graph import components, split_runs
 from planners.finger import free_angle_masks
 from planners.graph import DexterousManipulationGraph
 from planners.params import DmgParams
@@ -154,7 +153,7 @@ def build_dmg(
 def split_nodes(
     masks: npt.NDArray[np.bool_],
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.bool_]]:
-    """Split every area's free-angle mask into circular runs (Algorithm 5), vectorized.
+    """Split every area's free-angle mask into circular runs (Algorithm 5), compiled.
 
     Bin ``K-1`` and bin ``0`` are neighbours, so a run crossing 0 is one node. Nodes are
     ordered by area, then by the run's first bin (as :func:`planners.angles.circular_runs`);
@@ -166,39 +165,15 @@ def split_nodes(
     Returns:
         ``node_area`` (N,) int64 and ``node_angles`` (N, K) bool.
     """
-    n_areas, k = masks.shape
-    prev = np.roll(masks, 1, axis=1)
-    starts = masks & ~prev
-    full = masks.all(axis=1)
-    starts[full, 0] = True
-    runs_per_area = starts.sum(axis=1)
-    node_area = np.repeat(np.arange(n_areas, dtype=np.int64), runs_per_area)
-    node_start = np.concatenate([[0], np.cumsum(runs_per_area)])
-    # run index of each bin: starts seen so far in the row; bins before the first start
-    # belong to the run that wraps around, the row's last run
-    idx = np.cumsum(starts, axis=1) - 1
-    idx = np.where(idx < 0, runs_per_area[:, None] - 1, idx)
-    rows, cols = np.nonzero(masks)
-    node_of_bin = node_start[rows] + idx[rows, cols]
-    node_angles = np.zeros((len(node_area), k), dtype=bool)
-    node_angles[node_of_bin, cols] = True
-    return node_area, node_angles
+    return split_runs(np.ascontiguousarray(masks, dtype=bool))
 
 
 def _components(
     n: int, u: npt.NDArray[np.int64], v: npt.NDArray[np.int64]
 ) -> tuple[int, npt.NDArray[np.int64]]:
-    """Connected components of the undirected graph with edges (u, v) (weak components)."""
-    if n == 0:
-        return 0, np.zeros(0, dtype=np.int64)
-    order = np.argsort(u, kind="stable")
-    indptr = np.zeros(n + 1, dtype=np.int32)
-    np.cumsum(np.bincount(u, minlength=n), out=indptr[1:])
-    adj = csr_matrix(
-        (np.ones(len(u), dtype=np.int8), v[order].astype(np.int32), indptr), shape=(n, n)
-    )
-    n_comp, labels = connected_components(adj, directed=True, connection="weak")
-    return int(n_comp), labels.astype(np.int64)
+    """Connected components of the undirected graph with edges (u, v), numbered by smallest node."""
+    n_comp, labels = components(n, np.asarray(u, dtype=np.int64), np.asarray(v, dtype=np.int64))
+    return int(n_comp), labels
 
 
 def _csr(

@@ -138,7 +138,7 @@ def free_angle_masks(
     edges *= scale[:, :, None]
     target = params.finger_radius_m * COLLISION_SPACING_PER_RADIUS
     spread = subtree_radii(cover, target)
-    bounds = np.ascontiguousarray(group_bounds(pts, spread, nrm, ptr).T)
+    bounds = group_bounds(pts, spread, nrm, ptr)
     u, v = tangent_basis(normals, frames)
     local = np.ascontiguousarray(np.stack([u, v, normals], axis=1), dtype=np.float64)
     contacts = np.ascontiguousarray(contacts, dtype=np.float64)

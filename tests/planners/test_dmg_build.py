@@ -199,3 +199,18 @@ def test_bitwise_same_graph_in_another_process() -> None:
     with contextlib.redirect_stdout(buf):
         exec(_DIGEST_CODE, namespace)
     assert len(out) == 64 and out == buf.getvalue().strip()
+
+
+def test_components_match_scipy_numbered_by_smallest_node() -> None:
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    from planners._kernels_graph import components
+
+    rng = np.random.default_rng(3)
+    for n, m in [(1, 0), (10, 3), (200, 150), (500, 900)]:
+        u, v = rng.integers(0, n, m), rng.integers(0, n, m)
+        k, labels = components(n, u.astype(np.int64), v.astype(np.int64))
+        k_ref, ref = connected_components(coo_matrix((np.ones(m), (u, v)), shape=(n, n)))
+        assert k == k_ref
+        np.testing.assert_array_equal(labels, ref)  # scipy numbers them by smallest node too
