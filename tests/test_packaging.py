@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import shutil
@@ -16,7 +15,6 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("planners", "dmg_gym", "training")
-HAVE_DMG = importlib.util.find_spec("planners.dmg") is not None
 _PIP_WHEEL = (sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q")
 _IGNORE = shutil.ignore_patterns(
     ".git", "__pycache__", "*.pyc", "build", "dist", "*.egg-info", ".*_cache", "runs", "out"
@@ -61,7 +59,6 @@ def test_wheel_contents(wheel: Path) -> None:
     assert "[console_scripts]" in text and "dmg-gym = dmg_gym.cli:main" in text
 
 
-@pytest.mark.skipif(not HAVE_DMG, reason="planners.dmg (build_dmg) not available yet")
 def test_installed_wheel_runs_outside_the_source_tree(wheel: Path, tmp_path: Path) -> None:
     venv = tmp_path / "venv"
     subprocess.run(

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 import os
@@ -17,10 +16,6 @@ import pytest
 from dmg_gym.cli import main
 from planners.objects import load_builtin
 
-HAVE_DMG = importlib.util.find_spec("planners.dmg") is not None
-HAVE_IO = importlib.util.find_spec("planners.graph_io") is not None
-needs_dmg = pytest.mark.skipif(not HAVE_DMG, reason="planners.dmg not available yet")
-needs_io = pytest.mark.skipif(not (HAVE_DMG and HAVE_IO), reason="planners.graph_io not yet")
 CONSOLE_SCRIPT = Path(sys.executable).parent / "dmg-gym"
 
 
@@ -90,7 +85,6 @@ def test_bad_mesh_files(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     _assert_one_error_line(code, err, "--units mm")
 
 
-@needs_io
 def test_corrupt_graph_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     corrupt = tmp_path / "corrupt.npz"
     corrupt.write_bytes(b"PK\x03\x04 definitely not a zip archive")
@@ -104,7 +98,6 @@ def test_corrupt_graph_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
 
 
 # ------------------------------------------------------------------ building
-@needs_dmg
 def test_build_json_report(capsys: pytest.CaptureFixture[str]) -> None:
     code, out, err = _run(["build", "box", "--json", "--area-res-mm", "15"], capsys)
     assert code == 0, err
@@ -124,7 +117,6 @@ def test_build_json_report(capsys: pytest.CaptureFixture[str]) -> None:
     assert report["components"] == 6
 
 
-@needs_dmg
 def test_build_include_nodes(capsys: pytest.CaptureFixture[str]) -> None:
     code, out, err = _run(
         ["build", "box", "--json", "--include-nodes", "--area-res-mm", "15"], capsys
@@ -148,7 +140,6 @@ def test_build_include_nodes(capsys: pytest.CaptureFixture[str]) -> None:
     assert components == set(range(report["components"]))
 
 
-@needs_io
 def test_build_human_summary_and_graph_file(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -169,7 +160,6 @@ def test_build_human_summary_and_graph_file(
     assert picture.stat().st_mode & 0o777 == 0o644  # the usual mode, not mkstemp's 0600
 
 
-@needs_dmg
 def test_show_object_and_mesh_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     picture = tmp_path / "cyl.png"
     code, _, err = _run(["show", "cylinder", "-o", str(picture), "--area-res-mm", "15"], capsys)
@@ -186,7 +176,6 @@ def test_show_object_and_mesh_file(tmp_path: Path, capsys: pytest.CaptureFixture
     assert report["object"] == "mug_mm" and report["nodes"] > 50
 
 
-@needs_io
 def test_demo(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out_dir = tmp_path / "demo"
     code, out, err = _run(["demo", "--out-dir", str(out_dir)], capsys)
@@ -196,8 +185,6 @@ def test_demo(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert "two-posts" in out and str(out_dir / "two-posts.png") in out
 
 
-@needs_dmg
-@pytest.mark.skipif(not CONSOLE_SCRIPT.exists(), reason="console script not installed")
 def test_console_script_subprocess(tmp_path: Path) -> None:
     ok = subprocess.run(
         [str(CONSOLE_SCRIPT), "build", "stairs", "--json"],

@@ -123,7 +123,7 @@ def test_malformed_queries_exit_2(capsys, argv, needle) -> None:
 
 
 def test_graph_file_from_another_object(capsys, tmp_path: Path) -> None:
-    graph_io = pytest.importorskip("planners.graph_io")
+    from planners import graph_io
     from planners.dmg import build_dmg
     from planners.objects import load_builtin
     from planners.params import DmgParams

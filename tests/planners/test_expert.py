@@ -190,7 +190,8 @@ def test_refused_rotation_alternative_goes_the_other_way_round() -> None:
 
 
 def test_evaluate_policy_runs_the_expert(env: gym.Env, expert) -> None:
-    evaluation = pytest.importorskip("stable_baselines3.common.evaluation")
+    from stable_baselines3.common import evaluation
+
     mean, _ = evaluation.evaluate_policy(
         expert, env, n_eval_episodes=1, deterministic=True, warn=False
     )

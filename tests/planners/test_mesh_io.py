@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import subprocess
 import sys
 import warnings
@@ -22,8 +21,6 @@ from planners.mesh_io import (
     mesh_report,
 )
 from planners.objects import load_builtin
-
-HAVE_DMG = importlib.util.find_spec("planners.dmg") is not None
 
 
 def _write_soup(path: Path, vertices: np.ndarray, faces: np.ndarray) -> Path:
@@ -289,7 +286,6 @@ def test_five_million_faces_are_simplified_in_bounded_memory(tmp_path: Path) -> 
     assert "simplified" in messages and "5,005,448" in messages
 
 
-@pytest.mark.skipif(not HAVE_DMG, reason="planners.dmg (build_dmg) not available yet")
 def test_messy_scan_gives_a_sensible_graph(tmp_path: Path) -> None:
     from planners.dmg import build_dmg
     from planners.params import DmgParams

@@ -49,7 +49,8 @@ def capsys_module(datasets):
 
 
 def _episodes(dataset_id: str) -> list:
-    minari = pytest.importorskip("minari")
+    import minari
+
     ds = minari.load_dataset(dataset_id)
     return list(ds.iterate_episodes())
 
@@ -88,7 +89,8 @@ def test_report_and_dataset_contents(one_worker) -> None:
     assert set(rep["failures"]) == set(FAILURE_CLASSES)
     assert rep["solved"] + sum(rep["failures"].values()) == N  # every failure classified
     assert rep["success_rate"] == pytest.approx(rep["solved"] / N)
-    minari = pytest.importorskip("minari")
+    import minari
+
     spec = minari.load_dataset("rt/one-v0").spec.env_spec
     assert spec.id == ENV_ID and spec.kwargs == {"object": "stairs", "task": "in-hand"}
     eps = _episodes("rt/one-v0")
@@ -142,9 +144,8 @@ def test_interrupted_run_leaves_no_dataset_and_resumes(one_worker, datasets) -> 
 
 
 def test_ray_local_instance_gives_the_same_episodes(one_worker) -> None:
-    ray = pytest.importorskip(
-        "ray", reason="ray is not installed (pip install 'dmg-gym[distributed]')"
-    )
+    import ray
+
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
         recs = collect(RolloutConfig(ENV_ID, "stairs", "in-hand", N, 0), ray_address="auto")
