@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 import zipfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from planners.atomic import atomic_path
 from planners.errors import GraphFileError, InvalidParameterError
 from planners.graph import DexterousManipulationGraph
 from planners.params import DmgParams
@@ -56,17 +56,10 @@ def save_graph(graph: DexterousManipulationGraph, path: str | os.PathLike[str]) 
     arrays["format"] = np.array([FORMAT_NAME])
     arrays["version"] = np.array([FORMAT_VERSION], dtype=np.int64)
     arrays["metadata_json"] = np.array([json.dumps(meta, sort_keys=True)])
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez_compressed(f, **arrays)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_path(path, suffix=".tmp") as tmp, tmp.open("wb") as f:
+        np.savez_compressed(f, **arrays)
+        f.flush()
+        os.fsync(f.fileno())
     return path
 
 

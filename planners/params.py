@@ -99,7 +99,7 @@ class DmgParams:
     @property
     def n_angles(self) -> int:
         """Number ``K_angle`` of discrete finger angles in ``A_360``."""
-        return int(round(2.0 * math.pi / self.angle_res_rad))
+        return round(2.0 * math.pi / self.angle_res_rad)
 
     @property
     def angle_res_deg(self) -> float:

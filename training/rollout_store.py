@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from planners.atomic import atomic_path
 from planners.errors import DatasetExistsError, InvalidParameterError, MissingDependencyError
 from training.rollout_episode import EpisodeRecord
 
@@ -66,10 +67,9 @@ def save_episode(folder: Path, rec: EpisodeRecord) -> None:
             arrays[f"{f}/{k}"] = v
     meta = json.dumps({"index": rec.index, "seed": rec.seed, "summary": rec.summary})
     arrays["meta"] = np.frombuffer(meta.encode(), dtype=np.uint8)
-    fd, tmp = tempfile.mkstemp(dir=folder, suffix=".npz.tmp")
-    with os.fdopen(fd, "wb") as fh:
+    final = folder / f"episode_{rec.index:06d}.npz"
+    with atomic_path(final, suffix=".tmp") as tmp, tmp.open("wb") as fh:
         np.savez(fh, **arrays)
-    os.replace(tmp, folder / f"episode_{rec.index:06d}.npz")
 
 
 def load_episode(path: Path) -> EpisodeRecord:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -12,6 +11,7 @@ import numpy as np
 import numpy.typing as npt
 import trimesh
 
+from planners.atomic import atomic_path
 from planners.errors import InvalidParameterError, MeshError
 
 #: Environment variable overriding the cache folder.
@@ -126,16 +126,9 @@ def _read(path: Path) -> list[Hull]:
 
 
 def _write_atomic(path: Path, pieces: list[Hull]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
     arrays: dict[str, npt.NDArray[np.generic]] = {"count": np.array(len(pieces))}
     for i, (v, f) in enumerate(pieces):
         arrays[f"v{i}"] = v
         arrays[f"f{i}"] = f
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **arrays)  # type: ignore[arg-type]
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_path(path, suffix=".tmp") as tmp, tmp.open("wb") as fh:
+        np.savez(fh, **arrays)  # type: ignore[arg-type]
