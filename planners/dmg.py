@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import time
 
@@ -70,12 +71,35 @@ def build_dmg(
         name: Object name stored in the graph.
 
     Returns:
-        The graph, with ``timings_s`` of "sampling", "segmentation", "refinement", "total".
+        The graph, with ``timings_s`` of "sampling", "segmentation", "refinement" and
+        "total" (the build itself), plus "kernel_load" on the first call in a process.
 
     Raises:
         MeshError: the mesh cannot be used (empty, NaN, too large, too many samples).
     """
-    params = DmgParams() if params is None else params
+    t_load = time.perf_counter()
+    first_use = load_kernels.cache_info().currsize == 0
+    load_kernels()
+    kernel_load_s = time.perf_counter() - t_load if first_use else None
+    return _build(mesh, DmgParams() if params is None else params, name, kernel_load_s)
+
+
+@functools.cache
+def load_kernels() -> None:
+    """Load (on the very first use ever: compile) the numba kernels of the build, once.
+
+    numba compiles a kernel at its first call and caches it on disk; the first call in a
+    process still loads it from there (~0.2 s). Building a 20 mm cube's DMG once per process
+    does that up front, so that ``timings_s`` measure the build itself; :func:`build_dmg`
+    reports the loading separately as ``timings_s["kernel_load"]`` on the call that paid it.
+    """
+    _build(trimesh.creation.box(extents=(0.02, 0.02, 0.02)), DmgParams(), "kernel-warm-up", None)
+
+
+def _build(
+    mesh: trimesh.Trimesh, params: DmgParams, name: str, kernel_load_s: float | None
+) -> DexterousManipulationGraph:
+    """:func:`build_dmg` without the one-time kernel loading (reported if given)."""
     t0 = time.perf_counter()
     digest = mesh_digest(mesh)
     spacing = params.sample_spacing_m or default_spacing_m(params.area_res_m)
@@ -146,6 +170,7 @@ def build_dmg(
             "segmentation": t2 - t1,
             "refinement": t3 - t2,
             "total": t3 - t0,
+            **({} if kernel_load_s is None else {"kernel_load": kernel_load_s}),
         },
     )
 

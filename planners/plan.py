@@ -62,8 +62,11 @@ def resolve(ctx: PlannerContext, q: GraspQuery) -> MappedGrasp:
         return map_grasp(ctx, q.contact_in_object, angle_rad=q.angle_rad)
     if isinstance(q, NodeAngle):
         return node_state(ctx, q.node, q.angle_rad)
-    arr = np.asarray(q, dtype=np.float64)
-    if arr.shape == (4, 4):
+    try:
+        arr = np.asarray(q, dtype=np.float64)
+    except (TypeError, ValueError):
+        arr = np.empty(0)
+    if arr.shape == (4, 4) and np.isfinite(arr).all():
         return map_pose(ctx, arr)
     raise PlanningError(
         f"cannot read a grasp from {q!r}: give a Grasp, PointAngle, NodeAngle or 4x4 pose"

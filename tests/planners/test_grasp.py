@@ -101,6 +101,16 @@ def test_malformed_and_infeasible_queries(ctx, make_box_graph) -> None:
     assert p.kind == "infeasible" and "not free" in p.reason
 
 
+@pytest.mark.parametrize(
+    "query",
+    [((0.03, 0.02, 0.03), 0.0), "grasp", None, np.full((4, 4), np.nan), np.eye(3)],
+)
+def test_unreadable_queries_are_planning_errors(ctx, query) -> None:
+    good = PointAngle((0.03, 0.02, 0.03), 0.0)
+    with pytest.raises(PlanningError, match="cannot read a grasp"):
+        plan(ctx.graph, None, query, good, context=ctx)
+
+
 def test_grasp_validation() -> None:
     with pytest.raises(PlanningError):
         Grasp([0, 0, np.nan], [0, 0, 0], [1, 0, 0])
