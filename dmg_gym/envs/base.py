@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 from typing import Any
@@ -27,6 +28,12 @@ _DIVERGENCE_WARNINGS = (
     int(mujoco.mjtWarning.mjWARN_BADQACC),
     int(mujoco.mjtWarning.mjWARN_BADQVEL),
     int(mujoco.mjtWarning.mjWARN_BADQPOS),
+)
+#: The same warnings as one slice of ``data.warning.number`` when they are consecutive.
+_DIVERGENCE_INDEX: slice | list[int] = (
+    slice(min(_DIVERGENCE_WARNINGS), max(_DIVERGENCE_WARNINGS) + 1)
+    if max(_DIVERGENCE_WARNINGS) - min(_DIVERGENCE_WARNINGS) == len(_DIVERGENCE_WARNINGS) - 1
+    else list(_DIVERGENCE_WARNINGS)
 )
 
 
@@ -160,9 +167,13 @@ class YumiSceneEnv(MujocoEnv):
         the data), non-finite state, or a joint speed over ``max_qvel`` (rad/s or m/s).
         """
         d = self.data
-        if d.warning.number[list(_DIVERGENCE_WARNINGS)].any():
+        if d.warning.number[_DIVERGENCE_INDEX].any():
             return True
-        return not bool(np.isfinite(d.qpos).all() and np.abs(d.qvel).max() < max_qvel)
+        # a non-finite qpos makes its sum non-finite; a NaN qvel fails the comparison
+        qvel = d.qvel
+        return not (
+            math.isfinite(d.qpos.sum()) and qvel.max() < max_qvel and -qvel.min() < max_qvel
+        )
 
     def pose_in(
         self, frame_pos: FloatArray, frame_mat: FloatArray, pos: FloatArray, mat: FloatArray

@@ -28,9 +28,8 @@ class ContactSensor:
 
     Roles: the holding gripper's principal (``finger_r``) and secondary (``finger_l``)
     fingertips, the rest of the holding gripper, any geom of the other gripper (the pusher),
-    and everything else (world). One call loops over no Python contacts: it gathers the
-    contact geoms and ``efc_force`` rows with numpy (elliptic cones: the first row of a
-    contact is its normal force).
+    and everything else (world). The first ``efc_force`` row of a contact is its normal
+    force (elliptic cones); contacts without constraint rows contribute nothing.
 
     Args:
         model: The scene.
@@ -50,22 +49,43 @@ class ContactSensor:
         self.role[model.geom(tips[1]).id] = HOLD_TIP_SECONDARY
         self.role[object_geoms] = OBJECT
         self.out = np.zeros(N_ROLES)
+        self._roles: list[int] = self.role.tolist()
 
     def forces(self, data: mujoco.MjData) -> FloatArray:
         """(7,) normal force on the object per role, N (index by the role constants).
 
         The returned array is reused by the next call; copy it to keep it.
         """
-        self.out[:] = 0.0
-        n = data.ncon
-        if n == 0:
-            return self.out
-        con = data.contact
-        r = self.role[con.geom[:n]]
-        adr = con.efc_address[:n]
-        f = np.where(adr >= 0, data.efc_force[np.maximum(adr, 0)], 0.0)
-        a, b = r[:, 0], r[:, 1]
-        other = np.where(a == OBJECT, b, np.where(b == OBJECT, a, NONE))
-        self.out += np.bincount(other, weights=f, minlength=N_ROLES)
-        self.out[NONE] = self.out[OBJECT] = 0.0
+        self.out[:] = self._sums(data)
         return self.out
+
+    def holding_forces(self, data: mujoco.MjData) -> tuple[float, float, float]:
+        """Normal forces on the object of the principal and secondary tips and the pusher, N.
+
+        The same values as ``forces(data)[[HOLD_TIP_PRINCIPAL, HOLD_TIP_SECONDARY, PUSHER]]``
+        without filling the (7,) array (the per-step path of the push env).
+        """
+        f = self._sums(data)
+        return f[HOLD_TIP_PRINCIPAL], f[HOLD_TIP_SECONDARY], f[PUSHER]
+
+    def _sums(self, data: mujoco.MjData) -> list[float]:
+        # A plain loop: there are a handful of contacts, fewer than the numpy calls a
+        # vectorized gather needs; sums in contact order, as np.bincount does.
+        out = [0.0] * N_ROLES
+        if data.ncon == 0:
+            return out
+        con = data.contact
+        efc = data.efc_force
+        role = self._roles
+        for (g1, g2), adr in zip(con.geom.tolist(), con.efc_address.tolist(), strict=True):
+            r1, r2 = role[g1], role[g2]
+            if r1 == OBJECT:
+                other = r2
+            elif r2 == OBJECT:
+                other = r1
+            else:
+                continue
+            if adr >= 0:
+                out[other] += efc.item(adr)
+        out[NONE] = out[OBJECT] = 0.0
+        return out

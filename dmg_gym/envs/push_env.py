@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import mujoco
@@ -176,6 +177,8 @@ class YumiPushEnv(PushObservation):
         self._no_grip_steps = 0
         self.cache_ids()
         self._hold_act_pair = self.model.actuator_forcerange[self._hold_grip_act]
+        self._dt = self.dt
+        self._zero6 = np.zeros(6)
 
     # ------------------------------------------------------------------ reset
     def reset_model(self) -> dict[str, FloatArray]:  # type: ignore[override]
@@ -205,8 +208,9 @@ class YumiPushEnv(PushObservation):
         self._set_grip(self._default_grip())
         hold_mat = d.site_xmat[self.tcp_site[self.holding_side]].reshape(3, 3)
         obj_mat = d.xmat[self.object_body].reshape(3, 3)
-        self._c0_in_object = obj_mat.T @ (self._principal_contact() - d.xpos[self.object_body])
+        self._c0_in_object = self._tip_rows()[0].copy()  # as _get_obs computes it
         self._r_ho0 = hold_mat.T @ obj_mat
+        self._dt = self.dt
         self._last_action[:] = 0.0
         self._unstable = False
         self._no_grip_steps = 0
@@ -269,21 +273,23 @@ class YumiPushEnv(PushObservation):
                 f"action contains NaN or infinite values: {a.tolist()}; "
                 "pass finite numbers in [-1, 1]"
             )
-        np.clip(a, -1.0, 1.0, out=a)
+        src, a = a, self._last_action  # clipped into the observed copy, never the caller's
+        np.maximum(src, -1.0, out=a)  # float32 -> float64 exactly, then as np.clip
+        np.minimum(a, 1.0, out=a)
         d = self.data
         rot = d.site_xmat[self._hold_site].reshape(3, 3)
         tw = a[:6] * self.speed_scale
-        x_rel = np.concatenate([rot @ tw[:3], rot @ tw[3:]])
-        dt = self.dt
+        # [rot @ v, rot @ w] in one product: rows (v, w) times rot^T
+        x_rel = (tw.reshape(2, 3) @ rot.T).reshape(6)
+        dt = self._dt
         if self.alpha == 1.0:
             self.hold_ctl.hold(d)
             self.push_ctl.apply(d, x_rel, dt)
         else:
-            x1, x2 = ects_split(np.zeros(6), x_rel, self.alpha)
+            x1, x2 = ects_split(self._zero6, x_rel, self.alpha)
             self.hold_ctl.apply(d, x1, dt)
             self.push_ctl.apply(d, x2, dt)
-        self._set_grip(self.force_lo + 0.5 * (a[6] + 1.0) * self.force_span)
-        self._last_action[:] = a
+        self._set_grip(self.force_lo + 0.5 * (a.item(6) + 1.0) * self.force_span)
         mujoco.mj_step(self.model, d, nstep=self.frame_skip)
         return self._finish_step()
 
@@ -293,13 +299,14 @@ class YumiPushEnv(PushObservation):
             self._unstable = True
             assert self._last_obs is not None
             obs = {k: v.copy() for k, v in self._last_obs.items()}
+            self._tip_rows_now = None  # recompute from the current (diverged) state
             info = self._info(obs, unstable=True, dropped=False)
             return obs, self._reward_of(info), False, True, info
         obs = self._get_obs()
-        forces = obs["observation"][20:23]
-        held = forces[0] > 0.0 or forces[1] > 0.0
+        ox, oy, oz, f1, f2 = obs["observation"][[0, 1, 2, 20, 21]].tolist()
+        held = f1 > 0.0 or f2 > 0.0
         self._no_grip_steps = 0 if held else self._no_grip_steps + 1
-        far = float(np.linalg.norm(obs["observation"][0:3])) > 0.15
+        far = math.sqrt(ox * ox + oy * oy + oz * oz) > 0.15
         dropped = self._no_grip_steps >= 3 or far
         info = self._info(obs, unstable=False, dropped=dropped)
         reward = self._reward_of(info)

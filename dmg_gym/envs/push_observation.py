@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from dmg_gym.envs.base import YumiSceneEnv
-from dmg_gym.envs.contacts import HOLD_TIP_PRINCIPAL, HOLD_TIP_SECONDARY, PUSHER, ContactSensor
+from dmg_gym.envs.contacts import ContactSensor
 from dmg_gym.envs.push_task import PushTask
 from dmg_gym.envs.randomization import DomainRandomization, noisy_pose
 from dmg_gym.envs.rewards import GOAL_DIM, GoalMetric
@@ -49,6 +50,28 @@ class PushObservation(YumiSceneEnv):
         self._tip_principal, self._tip_secondary = self.fingertip_geoms[h]
         self._hold_tendon = self.opening_tendon[h]
         self._hold_grip_act = self.gripper_act[h]
+        self._grip_limit = self.model.actuator_forcerange[self._hold_grip_act, 1:]
+        self._rows = np.empty((6, 3))  # vectors expressed in H by one product (_get_obs)
+        self._tips = np.empty((3, 3))  # vectors expressed in the object frame (_tip_rows)
+        self._tip_rows_now: FloatArray | None = None
+
+    def _tip_rows(self) -> FloatArray:
+        """(3, 3) rows in the object frame: principal and secondary contacts (m), finger axis.
+
+        The contacts are where the fingertip spheres touch the object along ``x_H``; the
+        finger axis is ``-z_H``. A new array each call (its rows go into the info dict).
+        """
+        d = self.data
+        hold_mat = d.site_xmat[self._hold_site].reshape(3, 3)
+        obj_pos = d.xpos[self.object_body]
+        v = self._tips
+        x_r = hold_mat[:, 0] * self.fingertip_radius
+        np.add(d.geom_xpos[self._tip_principal], x_r, out=v[0])
+        np.subtract(d.geom_xpos[self._tip_secondary], x_r, out=v[1])
+        v[:2] -= obj_pos
+        np.negative(hold_mat[:, 2], out=v[2])
+        rows: FloatArray = v @ d.xmat[self.object_body].reshape(3, 3)
+        return rows
 
     def _principal_contact(self) -> FloatArray:
         """World point where the principal holding fingertip touches the object, m."""
@@ -56,14 +79,12 @@ class PushObservation(YumiSceneEnv):
         x_axis = d.site_xmat[self._hold_site].reshape(3, 3)[:, 0]
         return d.geom_xpos[self._tip_principal] + self.fingertip_radius * x_axis
 
-    def _achieved(
-        self, hold_mat: FloatArray, obj_pos: FloatArray, obj_mat: FloatArray
-    ) -> FloatArray:
-        c_o = obj_mat.T @ (self._principal_contact() - obj_pos)
+    def _achieved(self, hold_mat: FloatArray, obj_mat: FloatArray, c_o: FloatArray) -> FloatArray:
+        """(4,) achieved goal from the principal contact ``c_o`` in the object frame."""
         out = np.empty(GOAL_DIM)
-        out[:3] = self._r_ho0 @ (c_o - self._c0_in_object)
+        np.matmul(self._r_ho0, c_o - self._c0_in_object, out=out[:3])
         rel = (hold_mat.T @ obj_mat) @ self._r_ho0.T  # object rotation in H since reset
-        out[3] = -np.arctan2(rel[2, 1] - rel[1, 2], rel[1, 1] + rel[2, 2])
+        out[3] = -math.atan2(rel[2, 1] - rel[1, 2], rel[1, 1] + rel[2, 2])
         return out
 
     def _get_obs(self) -> dict[str, FloatArray]:
@@ -72,25 +93,27 @@ class PushObservation(YumiSceneEnv):
         hold_mat = d.site_xmat[self._hold_site].reshape(3, 3)
         obj_pos = d.xpos[self.object_body]
         obj_mat = d.xmat[self.object_body].reshape(3, 3)
-        push_pos = d.site_xpos[self._push_site]
         push_mat = d.site_xmat[self._push_site].reshape(3, 3)
         o = np.empty(OBS_DIM)
         seen_pos, seen_mat = obj_pos, obj_mat
         if self.randomization.camera_noise:
             seen_pos, seen_mat = noisy_pose(obj_pos, obj_mat, self.randomization, self.np_random)
-        hold_t = hold_mat.T
-        o[0:3] = hold_t @ (seen_pos - hold_pos)
-        o[3:9] = (hold_t @ seen_mat[:, :2]).T.reshape(-1)
-        o[9:12] = hold_t @ (push_pos - hold_pos)
-        o[12:18] = (hold_t @ push_mat[:, :2]).T.reshape(-1)
+        # rows v^T of the six vectors, times hold_mat: (hold_mat^T v)^T, o[0:18] in one product
+        rows = self._rows
+        np.subtract(seen_pos, hold_pos, out=rows[0])
+        rows[1:3] = seen_mat.T[:2]
+        np.subtract(d.site_xpos[self._push_site], hold_pos, out=rows[3])
+        rows[4:6] = push_mat.T[:2]
+        np.matmul(rows, hold_mat, out=o[:18].reshape(6, 3))
         o[18] = d.ten_length[self._hold_tendon]
-        o[19] = self.model.actuator_forcerange[self._hold_grip_act, 1] / 20.0
-        f = self.sensor.forces(d)
-        o[20], o[21], o[22] = f[HOLD_TIP_PRINCIPAL], f[HOLD_TIP_SECONDARY], f[PUSHER]
+        o[19] = self._grip_limit[0] / 20.0
+        o[20], o[21], o[22] = self.sensor.holding_forces(d)
         o[23:30] = self._last_action
+        tips = self._tip_rows()
+        self._tip_rows_now = tips
         return {
             "observation": o,
-            "achieved_goal": self._achieved(hold_mat, obj_pos, obj_mat),
+            "achieved_goal": self._achieved(hold_mat, obj_mat, tips[0]),
             "desired_goal": self._desired.copy(),
         }
 
@@ -98,15 +121,11 @@ class PushObservation(YumiSceneEnv):
         """Info dict; ``info["reward_distance"]`` / ``["reward_success"]`` are the rewards."""
         ach, des = obs["achieved_goal"], obs["desired_goal"]
         pos_err, rot_err = self.metric.errors_one(ach, des)
-        slip = float(np.linalg.norm(ach[:3] - self._achieved_prev[:3]))
+        sx, sy, sz = (ach[:3] - self._achieved_prev[:3]).tolist()
+        slip = math.sqrt(sx * sx + sy * sy + sz * sz)
         self._achieved_prev = ach.copy()
-        d = self.data
-        obj_pos = d.xpos[self.object_body]
-        obj_mat_t = d.xmat[self.object_body].reshape(3, 3).T
-        hold_mat = d.site_xmat[self._hold_site].reshape(3, 3)
-        r_x = self.fingertip_radius * hold_mat[:, 0]
-        c1 = obj_mat_t @ (d.geom_xpos[self._tip_principal] + r_x - obj_pos)
-        c2 = obj_mat_t @ (d.geom_xpos[self._tip_secondary] - r_x - obj_pos)
+        tips = self._tip_rows_now if self._tip_rows_now is not None else self._tip_rows()
+        self._tip_rows_now = None  # computed by the _get_obs of this step only
         success = bool(pos_err < self.metric.pos_tol_m and rot_err < self.metric.rot_tol_rad)
         return {
             "is_success": success and not unstable,
@@ -115,9 +134,9 @@ class PushObservation(YumiSceneEnv):
             "pos_error_m": pos_err,
             "rot_error_rad": rot_err,
             "contact_slip_m": slip,
-            "grasp_contact_in_object": c1,
-            "grasp_secondary_contact_in_object": c2,
-            "grasp_finger_direction_in_object": -(obj_mat_t @ hold_mat[:, 2]),
+            "grasp_contact_in_object": tips[0],
+            "grasp_secondary_contact_in_object": tips[1],
+            "grasp_finger_direction_in_object": tips[2],
             "grip_force_n": float(obs["observation"][19] * 20.0),
             "task_kind": -1 if self.task_sample is None else self.task_sample.kind,
             "dropped": dropped,

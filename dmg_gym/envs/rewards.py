@@ -67,12 +67,12 @@ class GoalMetric:
     def errors_one(self, achieved: FloatArray, desired: FloatArray) -> tuple[float, float]:
         """:meth:`errors` of one (4,) goal pair as Python floats (no array temporaries).
 
-        Same arithmetic as :meth:`errors` (sum of squares left to right, numpy's angle of
-        ``exp(i delta)``), so the values are bit-identical; used for the per-step info.
+        Same arithmetic as :meth:`errors` up to rounding (sum of squares left to right, the
+        angle of ``exp(i delta)`` as ``atan2(sin, cos)``); used for the per-step info.
         """
         dx, dy, dz, da = (achieved - desired).tolist()
         pos = math.sqrt(dx * dx + dy * dy + dz * dz)
-        return pos, abs(float(np.angle(np.exp(1j * da))))
+        return pos, abs(math.atan2(math.sin(da), math.cos(da)))
 
     def success(self, achieved: npt.ArrayLike, desired: npt.ArrayLike) -> npt.NDArray[np.bool_]:
         """(...) bool: both errors within tolerance."""

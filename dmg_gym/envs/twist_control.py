@@ -79,6 +79,11 @@ class ArmTwistController:
         self._jac = np.zeros((6, model.nv))
         self.q_cmd = np.zeros(7)
         self.q_home = np.zeros(7)
+        self._w_col = self.weights[:, None].copy()
+        self._qpos_ix = _as_index(self.qpos_adr)
+        self._dof_ix = _as_index(self.dof_adr)
+        self._act_ix = _as_index(self.act_ids)
+        self._buf = np.zeros(7)
 
     def reset(self, data: mujoco.MjData) -> None:
         """Take the current joints as servo targets and nullspace target; writes ``ctrl``."""
@@ -94,21 +99,39 @@ class ArmTwistController:
             twist: (6,) TCP twist (v m/s, w rad/s), world frame.
             dt: Env step duration, s.
         """
-        mujoco.mj_jacSite(self.model, data, self._jac[:3], self._jac[3:], self.site_id)
-        jac = self._jac[:, self.dof_adr] * self.weights[:, None]
-        q = data.qpos[self.qpos_adr]
+        jac6 = self._jac
+        mujoco.mj_jacSite(self.model, data, jac6[:3], jac6[3:], self.site_id)
+        jac = jac6[:, self._dof_ix] * self._w_col
+        q = data.qpos[self._qpos_ix]
         z = self.nullspace_gain * (self.q_home - q)
         # qdot = J^+ x + (I - J^+ J) z  =  z + J^T (J J^T + l^2 I)^-1 (x - J z)
         rhs = twist * self.weights - jac @ z
         qdot = z + jac.T @ _solve(jac @ jac.T + self.damp_eye, rhs)
-        ratio = float(np.max(np.abs(qdot) * self.inv_speed))
+        buf = self._buf
+        np.abs(qdot, out=buf)
+        buf *= self.inv_speed
+        ratio = buf.max()
         if ratio > 1.0:
             qdot /= ratio
-        q_new = self.q_cmd + qdot * dt
-        np.clip(q_new, q - self.max_lead, q + self.max_lead, out=q_new)
-        np.clip(q_new, self.lower, self.upper, out=self.q_cmd)
-        data.ctrl[self.act_ids] = self.q_cmd
+        q_new = self.q_cmd
+        qdot *= dt
+        q_new += qdot
+        # clip to q -/+ max_lead, then to the joint range (ufuncs: np.clip's wrapper is slow)
+        np.subtract(q, self.max_lead, out=buf)
+        np.maximum(q_new, buf, out=q_new)
+        np.add(q, self.max_lead, out=buf)
+        np.minimum(q_new, buf, out=q_new)
+        np.maximum(q_new, self.lower, out=q_new)
+        np.minimum(q_new, self.upper, out=q_new)
+        data.ctrl[self._act_ix] = q_new
 
     def hold(self, data: mujoco.MjData) -> None:
         """Keep the current targets (zero twist, no IK needed); writes ``ctrl``."""
-        data.ctrl[self.act_ids] = self.q_cmd
+        data.ctrl[self._act_ix] = self.q_cmd
+
+
+def _as_index(ids: npt.NDArray[np.int64]) -> slice | npt.NDArray[np.int64]:
+    """A slice for consecutive ids (a view, no gather), else the ids themselves."""
+    if len(ids) and (np.diff(ids) == 1).all():
+        return slice(int(ids[0]), int(ids[-1]) + 1)
+    return ids
