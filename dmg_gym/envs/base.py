@@ -29,12 +29,6 @@ _DIVERGENCE_WARNINGS = (
     int(mujoco.mjtWarning.mjWARN_BADQVEL),
     int(mujoco.mjtWarning.mjWARN_BADQPOS),
 )
-#: The same warnings as one slice of ``data.warning.number`` when they are consecutive.
-_DIVERGENCE_INDEX: slice | list[int] = (
-    slice(min(_DIVERGENCE_WARNINGS), max(_DIVERGENCE_WARNINGS) + 1)
-    if max(_DIVERGENCE_WARNINGS) - min(_DIVERGENCE_WARNINGS) == len(_DIVERGENCE_WARNINGS) - 1
-    else list(_DIVERGENCE_WARNINGS)
-)
 
 
 class NoDisplayError(DmgError, DependencyNotInstalled):
@@ -167,12 +161,17 @@ class YumiSceneEnv(MujocoEnv):
         the data), non-finite state, or a joint speed over ``max_qvel`` (rad/s or m/s).
         """
         d = self.data
-        if d.warning.number[_DIVERGENCE_INDEX].any():
+        warnings = d.warning.number.tolist()  # Python ints: cheaper than a numpy reduction
+        if any(warnings[i] for i in _DIVERGENCE_WARNINGS):
             return True
-        # a non-finite qpos makes its sum non-finite; a NaN qvel fails the comparison
-        qvel = d.qvel
+        # on Python floats (fewer numpy calls): a NaN/inf makes the sum non-finite (so a NaN
+        # qvel, which max/min of a list could skip, is caught), then the speed bound
+        qvel = d.qvel.tolist()
         return not (
-            math.isfinite(d.qpos.sum()) and qvel.max() < max_qvel and -qvel.min() < max_qvel
+            math.isfinite(sum(d.qpos.tolist()))
+            and math.isfinite(sum(qvel))
+            and max(qvel) < max_qvel
+            and -min(qvel) < max_qvel
         )
 
     def pose_in(

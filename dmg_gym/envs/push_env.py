@@ -170,7 +170,9 @@ class YumiPushEnv(PushObservation):
         self._last_action = np.zeros(7)
         self._last_obs: dict[str, FloatArray] | None = None
         self._c0_in_object = np.zeros(3)
+        self._c0_list = [0.0, 0.0, 0.0]
         self._r_ho0 = np.eye(3)
+        self._r_ho0_list = self._r_ho0.reshape(-1).tolist()
         self._achieved_prev = np.zeros(GOAL_DIM)
         self._dr_sample: dict[str, float] = {}
         self._unstable = False
@@ -206,10 +208,7 @@ class YumiPushEnv(PushObservation):
         self.hold_ctl.reset(d)
         self.push_ctl.reset(d)
         self._set_grip(self._default_grip())
-        hold_mat = d.site_xmat[self.tcp_site[self.holding_side]].reshape(3, 3)
-        obj_mat = d.xmat[self.object_body].reshape(3, 3)
-        self._c0_in_object = self._tip_rows()[0].copy()  # as _get_obs computes it
-        self._r_ho0 = hold_mat.T @ obj_mat
+        self.set_goal_reference()
         self._dt = self.dt
         self._last_action[:] = 0.0
         self._unstable = False
@@ -268,7 +267,8 @@ class YumiPushEnv(PushObservation):
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.shape != (7,):
             raise ValueError(f"YumiPush-v0 actions have shape (7,), got {np.shape(action)}")
-        if not np.isfinite(a).all():
+        # sum of the floats: non-finite iff an entry is NaN/inf (or on overflow, then checked)
+        if not math.isfinite(sum(a.tolist())) and not np.isfinite(a).all():
             raise ValueError(
                 f"action contains NaN or infinite values: {a.tolist()}; "
                 "pass finite numbers in [-1, 1]"
@@ -303,8 +303,9 @@ class YumiPushEnv(PushObservation):
             info = self._info(obs, unstable=True, dropped=False)
             return obs, self._reward_of(info), False, True, info
         obs = self._get_obs()
-        ox, oy, oz, f1, f2 = obs["observation"][[0, 1, 2, 20, 21]].tolist()
-        held = f1 > 0.0 or f2 > 0.0
+        o = obs["observation"]
+        ox, oy, oz = o[:3].tolist()
+        held = o.item(20) > 0.0 or o.item(21) > 0.0
         self._no_grip_steps = 0 if held else self._no_grip_steps + 1
         far = math.sqrt(ox * ox + oy * oy + oz * oz) > 0.15
         dropped = self._no_grip_steps >= 3 or far

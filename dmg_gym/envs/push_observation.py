@@ -12,13 +12,22 @@ from dmg_gym.envs.base import YumiSceneEnv
 from dmg_gym.envs.contacts import ContactSensor
 from dmg_gym.envs.push_task import PushTask
 from dmg_gym.envs.randomization import DomainRandomization, noisy_pose
-from dmg_gym.envs.rewards import GOAL_DIM, GoalMetric
+from dmg_gym.envs.rewards import GoalMetric
 from dmg_gym.robot.kinematics import Side
 
 FloatArray = npt.NDArray[np.float64]
 
 #: Length of the ``observation`` vector (layout in :class:`YumiPushEnv`).
 OBS_DIM = 30
+
+
+def _mat_t_vec(m: list[float], x: float, y: float, z: float) -> tuple[float, float, float]:
+    """``M^T v`` for a row-major (9,) ``m`` on Python floats."""
+    return (
+        m[0] * x + m[3] * y + m[6] * z,
+        m[1] * x + m[4] * y + m[7] * z,
+        m[2] * x + m[5] * y + m[8] * z,
+    )
 
 
 class PushObservation(YumiSceneEnv):
@@ -37,6 +46,8 @@ class PushObservation(YumiSceneEnv):
     task_sample: PushTask | None
     _r_ho0: FloatArray
     _c0_in_object: FloatArray
+    _c0_list: list[float]
+    _r_ho0_list: list[float]
     _achieved_prev: FloatArray
     _last_action: FloatArray
     _desired: FloatArray
@@ -51,27 +62,33 @@ class PushObservation(YumiSceneEnv):
         self._hold_tendon = self.opening_tendon[h]
         self._hold_grip_act = self.gripper_act[h]
         self._grip_limit = self.model.actuator_forcerange[self._hold_grip_act, 1:]
-        self._rows = np.empty((6, 3))  # vectors expressed in H by one product (_get_obs)
-        self._tips = np.empty((3, 3))  # vectors expressed in the object frame (_tip_rows)
         self._tip_rows_now: FloatArray | None = None
 
-    def _tip_rows(self) -> FloatArray:
-        """(3, 3) rows in the object frame: principal and secondary contacts (m), finger axis.
+    # The per-step frame changes are 3x3 products on Python floats: a few dozen
+    # multiplications cost less than the numpy calls (each slow right after mj_step).
+    def _tip_lists(self, hold: list[float], obj_pos: list[float], obj: list[float]) -> list[float]:
+        """Principal and secondary contacts (m) and finger axis in the object frame, (9,).
 
-        The contacts are where the fingertip spheres touch the object along ``x_H``; the
-        finger axis is ``-z_H``. A new array each call (its rows go into the info dict).
+        ``hold``/``obj`` are row-major rotation matrices (9,). The contacts are where the
+        fingertip spheres touch the object along ``x_H``; the finger axis is ``-z_H``.
         """
+        d, r = self.data, self.fingertip_radius
+        x0, x1, x2 = r * hold[0], r * hold[3], r * hold[6]
+        p0, p1, p2 = obj_pos
+        a0, a1, a2 = d.geom_xpos[self._tip_principal].tolist()
+        b0, b1, b2 = d.geom_xpos[self._tip_secondary].tolist()
+        return [
+            *_mat_t_vec(obj, (a0 + x0) - p0, (a1 + x1) - p1, (a2 + x2) - p2),
+            *_mat_t_vec(obj, (b0 - x0) - p0, (b1 - x1) - p1, (b2 - x2) - p2),
+            *_mat_t_vec(obj, -hold[2], -hold[5], -hold[8]),
+        ]
+
+    def _tip_rows(self) -> FloatArray:
+        """(3, 3) rows of :meth:`_tip_lists` for the current state (a new array)."""
         d = self.data
-        hold_mat = d.site_xmat[self._hold_site].reshape(3, 3)
-        obj_pos = d.xpos[self.object_body]
-        v = self._tips
-        x_r = hold_mat[:, 0] * self.fingertip_radius
-        np.add(d.geom_xpos[self._tip_principal], x_r, out=v[0])
-        np.subtract(d.geom_xpos[self._tip_secondary], x_r, out=v[1])
-        v[:2] -= obj_pos
-        np.negative(hold_mat[:, 2], out=v[2])
-        rows: FloatArray = v @ d.xmat[self.object_body].reshape(3, 3)
-        return rows
+        hold = d.site_xmat[self._hold_site].tolist()
+        obj_pos, obj = d.xpos[self.object_body].tolist(), d.xmat[self.object_body].tolist()
+        return np.array(self._tip_lists(hold, obj_pos, obj)).reshape(3, 3)
 
     def _principal_contact(self) -> FloatArray:
         """World point where the principal holding fingertip touches the object, m."""
@@ -79,41 +96,71 @@ class PushObservation(YumiSceneEnv):
         x_axis = d.site_xmat[self._hold_site].reshape(3, 3)[:, 0]
         return d.geom_xpos[self._tip_principal] + self.fingertip_radius * x_axis
 
-    def _achieved(self, hold_mat: FloatArray, obj_mat: FloatArray, c_o: FloatArray) -> FloatArray:
+    def _achieved(self, hold: list[float], obj: list[float], c_o: list[float]) -> list[float]:
         """(4,) achieved goal from the principal contact ``c_o`` in the object frame."""
-        out = np.empty(GOAL_DIM)
-        np.matmul(self._r_ho0, c_o - self._c0_in_object, out=out[:3])
-        rel = (hold_mat.T @ obj_mat) @ self._r_ho0.T  # object rotation in H since reset
-        out[3] = -math.atan2(rel[2, 1] - rel[1, 2], rel[1, 1] + rel[2, 2])
-        return out
+        r = self._r_ho0_list
+        c0 = self._c0_list
+        e0, e1, e2 = c_o[0] - c0[0], c_o[1] - c0[1], c_o[2] - c0[2]
+        # rows 1, 2 of hold^T obj, then of (hold^T obj) r^T: the object rotation in H since reset
+        m1 = _mat_t_vec(obj, hold[1], hold[4], hold[7])
+        m2 = _mat_t_vec(obj, hold[2], hold[5], hold[8])
+        r11 = m1[0] * r[3] + m1[1] * r[4] + m1[2] * r[5]
+        r12 = m1[0] * r[6] + m1[1] * r[7] + m1[2] * r[8]
+        r21 = m2[0] * r[3] + m2[1] * r[4] + m2[2] * r[5]
+        r22 = m2[0] * r[6] + m2[1] * r[7] + m2[2] * r[8]
+        return [
+            r[0] * e0 + r[1] * e1 + r[2] * e2,
+            r[3] * e0 + r[4] * e1 + r[5] * e2,
+            r[6] * e0 + r[7] * e1 + r[8] * e2,
+            -math.atan2(r21 - r12, r11 + r22),
+        ]
+
+    def set_goal_reference(self) -> None:
+        """Take the current state as the zero of the achieved goal (end of reset)."""
+        d = self.data
+        hold_mat = d.site_xmat[self._hold_site].reshape(3, 3)
+        obj_mat = d.xmat[self.object_body].reshape(3, 3)
+        self._c0_in_object = self._tip_rows()[0].copy()  # as _get_obs computes it
+        self._c0_list = self._c0_in_object.tolist()
+        self._r_ho0 = hold_mat.T @ obj_mat
+        self._r_ho0_list = self._r_ho0.reshape(-1).tolist()
 
     def _get_obs(self) -> dict[str, FloatArray]:
         d = self.data
-        hold_pos = d.site_xpos[self._hold_site]
-        hold_mat = d.site_xmat[self._hold_site].reshape(3, 3)
-        obj_pos = d.xpos[self.object_body]
-        obj_mat = d.xmat[self.object_body].reshape(3, 3)
-        push_mat = d.site_xmat[self._push_site].reshape(3, 3)
-        o = np.empty(OBS_DIM)
-        seen_pos, seen_mat = obj_pos, obj_mat
+        hs, ob = self._hold_site, self.object_body
+        hp = d.site_xpos[hs].tolist()
+        hold = d.site_xmat[hs].tolist()
+        pp = d.site_xpos[self._push_site].tolist()
+        push = d.site_xmat[self._push_site].tolist()
+        obj_pos, obj = d.xpos[ob].tolist(), d.xmat[ob].tolist()
+        seen_pos, seen = obj_pos, obj
         if self.randomization.camera_noise:
-            seen_pos, seen_mat = noisy_pose(obj_pos, obj_mat, self.randomization, self.np_random)
-        # rows v^T of the six vectors, times hold_mat: (hold_mat^T v)^T, o[0:18] in one product
-        rows = self._rows
-        np.subtract(seen_pos, hold_pos, out=rows[0])
-        rows[1:3] = seen_mat.T[:2]
-        np.subtract(d.site_xpos[self._push_site], hold_pos, out=rows[3])
-        rows[4:6] = push_mat.T[:2]
-        np.matmul(rows, hold_mat, out=o[:18].reshape(6, 3))
-        o[18] = d.ten_length[self._hold_tendon]
-        o[19] = self._grip_limit[0] / 20.0
-        o[20], o[21], o[22] = self.sensor.holding_forces(d)
-        o[23:30] = self._last_action
-        tips = self._tip_rows()
-        self._tip_rows_now = tips
+            sp, sm = noisy_pose(
+                d.xpos[ob], d.xmat[ob].reshape(3, 3), self.randomization, self.np_random
+            )
+            seen_pos, seen = sp.tolist(), sm.reshape(-1).tolist()
+        f1, f2, f3 = self.sensor.holding_forces(d)
+        o = np.array(
+            [
+                *_mat_t_vec(hold, seen_pos[0] - hp[0], seen_pos[1] - hp[1], seen_pos[2] - hp[2]),
+                *_mat_t_vec(hold, seen[0], seen[3], seen[6]),
+                *_mat_t_vec(hold, seen[1], seen[4], seen[7]),
+                *_mat_t_vec(hold, pp[0] - hp[0], pp[1] - hp[1], pp[2] - hp[2]),
+                *_mat_t_vec(hold, push[0], push[3], push[6]),
+                *_mat_t_vec(hold, push[1], push[4], push[7]),
+                d.ten_length.item(self._hold_tendon),
+                self._grip_limit.item(0) / 20.0,
+                f1,
+                f2,
+                f3,
+                *self._last_action.tolist(),
+            ]
+        )
+        tips = self._tip_lists(hold, obj_pos, obj)
+        self._tip_rows_now = np.array(tips).reshape(3, 3)
         return {
             "observation": o,
-            "achieved_goal": self._achieved(hold_mat, obj_mat, tips[0]),
+            "achieved_goal": np.array(self._achieved(hold, obj, tips)),
             "desired_goal": self._desired.copy(),
         }
 

@@ -27,6 +27,14 @@ except ImportError:  # pragma: no cover - a numpy without the private module
     _solve = _numpy_solve
 
 
+try:  # the clip ufunc np.clip calls, without np.clip's Python wrappers; same values
+    from numpy._core import umath as _umath
+
+    _clip = getattr(_umath, "clip", np.clip)
+except ImportError:  # pragma: no cover - numpy < 2
+    _clip = np.clip
+
+
 class ArmTwistController:
     """Joint targets of one arm's position servos that realise a commanded TCP twist.
 
@@ -84,6 +92,7 @@ class ArmTwistController:
         self._dof_ix = _as_index(self.dof_adr)
         self._act_ix = _as_index(self.act_ids)
         self._buf = np.zeros(7)
+        self._lead = np.zeros((2, 7))
 
     def reset(self, data: mujoco.MjData) -> None:
         """Take the current joints as servo targets and nullspace target; writes ``ctrl``."""
@@ -116,13 +125,12 @@ class ArmTwistController:
         q_new = self.q_cmd
         qdot *= dt
         q_new += qdot
-        # clip to q -/+ max_lead, then to the joint range (ufuncs: np.clip's wrapper is slow)
-        np.subtract(q, self.max_lead, out=buf)
-        np.maximum(q_new, buf, out=q_new)
-        np.add(q, self.max_lead, out=buf)
-        np.minimum(q_new, buf, out=q_new)
-        np.maximum(q_new, self.lower, out=q_new)
-        np.minimum(q_new, self.upper, out=q_new)
+        # clip to q -/+ max_lead, then to the joint range (the ufunc: np.clip's wrapper is slow)
+        lead = self._lead
+        np.subtract(q, self.max_lead, out=lead[0])
+        np.add(q, self.max_lead, out=lead[1])
+        _clip(q_new, lead[0], lead[1], out=q_new)
+        _clip(q_new, self.lower, self.upper, out=q_new)
         data.ctrl[self._act_ix] = q_new
 
     def hold(self, data: mujoco.MjData) -> None:
