@@ -77,7 +77,12 @@ def test_installed_wheel_runs_outside_the_source_tree(wheel: Path, tmp_path: Pat
     ).stdout.strip()
     (Path(site) / "_dev_venv_deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
     subprocess.run(
-        [str(python), "-m", "pip", "install", "--no-deps", "--no-index", "-q", str(wheel)],
+        # --ignore-installed: the dev venv (on the path above) may hold dmg-gym already;
+        # install into this venv anyway, without touching that one.
+        [
+            *(str(python), "-m", "pip", "install", "--no-deps", "--no-index"),
+            *("--ignore-installed", "-q", str(wheel)),
+        ],
         check=True,
         capture_output=True,
         text=True,
