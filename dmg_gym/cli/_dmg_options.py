@@ -181,4 +181,9 @@ def summary_lines(graph: DexterousManipulationGraph) -> list[str]:
             f"{k} {t[k]:.2f} s" for k in ("sampling", "segmentation", "refinement") if k in t
         )
         lines.append(f"  built in {t['total']:.2f} s ({stages})")
+    if t.get("kernel_load", 0.0) > 2.0:  # an empty numba cache: the kernels were compiled
+        lines.append(
+            f"  (first use: compiled the DMG kernels in {t['kernel_load']:.0f} s, "
+            "cached on disk for every later run)"
+        )
     return lines
