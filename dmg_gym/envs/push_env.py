@@ -181,6 +181,7 @@ class YumiPushEnv(PushObservation):
         self._hold_act_pair = self.model.actuator_forcerange[self._hold_grip_act]
         self._dt = self.dt
         self._zero6 = np.zeros(6)
+        self._speed_list: list[float] = self.speed_scale.tolist()
 
     # ------------------------------------------------------------------ reset
     def reset_model(self) -> dict[str, FloatArray]:  # type: ignore[override]
@@ -267,20 +268,30 @@ class YumiPushEnv(PushObservation):
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.shape != (7,):
             raise ValueError(f"YumiPush-v0 actions have shape (7,), got {np.shape(action)}")
-        # sum of the floats: non-finite iff an entry is NaN/inf (or on overflow, then checked)
-        if not math.isfinite(sum(a.tolist())) and not np.isfinite(a).all():
+        vals = a.tolist()
+        # the sum is non-finite iff an entry is NaN/inf (or on overflow, then checked)
+        if not math.isfinite(sum(vals)) and not np.isfinite(a).all():
             raise ValueError(
-                f"action contains NaN or infinite values: {a.tolist()}; "
-                "pass finite numbers in [-1, 1]"
+                f"action contains NaN or infinite values: {vals}; pass finite numbers in [-1, 1]"
             )
-        src, a = a, self._last_action  # clipped into the observed copy, never the caller's
-        np.maximum(src, -1.0, out=a)  # float32 -> float64 exactly, then as np.clip
-        np.minimum(a, 1.0, out=a)
+        # clip and rotate on Python floats (never writes the caller's array)
+        vals = [min(max(v, -1.0), 1.0) for v in vals]
+        self._last_action[:] = vals
         d = self.data
-        rot = d.site_xmat[self._hold_site].reshape(3, 3)
-        tw = a[:6] * self.speed_scale
-        # [rot @ v, rot @ w] in one product: rows (v, w) times rot^T
-        x_rel = (tw.reshape(2, 3) @ rot.T).reshape(6)
+        r = d.site_xmat[self._hold_site].tolist()  # holding TCP rotation, row-major
+        s = self._speed_list
+        v0, v1, v2 = vals[0] * s[0], vals[1] * s[1], vals[2] * s[2]
+        w0, w1, w2 = vals[3] * s[3], vals[4] * s[4], vals[5] * s[5]
+        x_rel = np.array(
+            [
+                r[0] * v0 + r[1] * v1 + r[2] * v2,
+                r[3] * v0 + r[4] * v1 + r[5] * v2,
+                r[6] * v0 + r[7] * v1 + r[8] * v2,
+                r[0] * w0 + r[1] * w1 + r[2] * w2,
+                r[3] * w0 + r[4] * w1 + r[5] * w2,
+                r[6] * w0 + r[7] * w1 + r[8] * w2,
+            ]
+        )
         dt = self._dt
         if self.alpha == 1.0:
             self.hold_ctl.hold(d)
@@ -289,7 +300,7 @@ class YumiPushEnv(PushObservation):
             x1, x2 = ects_split(self._zero6, x_rel, self.alpha)
             self.hold_ctl.apply(d, x1, dt)
             self.push_ctl.apply(d, x2, dt)
-        self._set_grip(self.force_lo + 0.5 * (a.item(6) + 1.0) * self.force_span)
+        self._set_grip(self.force_lo + 0.5 * (vals[6] + 1.0) * self.force_span)
         mujoco.mj_step(self.model, d, nstep=self.frame_skip)
         return self._finish_step()
 
@@ -303,9 +314,9 @@ class YumiPushEnv(PushObservation):
             info = self._info(obs, unstable=True, dropped=False)
             return obs, self._reward_of(info), False, True, info
         obs = self._get_obs()
-        o = obs["observation"]
-        ox, oy, oz = o[:3].tolist()
-        held = o.item(20) > 0.0 or o.item(21) > 0.0
+        o = self._obs_list  # obs["observation"] as Python floats
+        ox, oy, oz = o[0], o[1], o[2]
+        held = o[20] > 0.0 or o[21] > 0.0
         self._no_grip_steps = 0 if held else self._no_grip_steps + 1
         far = math.sqrt(ox * ox + oy * oy + oz * oz) > 0.15
         dropped = self._no_grip_steps >= 3 or far

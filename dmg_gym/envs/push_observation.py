@@ -47,6 +47,7 @@ class PushObservation(YumiSceneEnv):
     _r_ho0: FloatArray
     _c0_in_object: FloatArray
     _c0_list: list[float]
+    _obs_list: list[float]
     _r_ho0_list: list[float]
     _achieved_prev: FloatArray
     _last_action: FloatArray
@@ -140,22 +141,21 @@ class PushObservation(YumiSceneEnv):
             )
             seen_pos, seen = sp.tolist(), sm.reshape(-1).tolist()
         f1, f2, f3 = self.sensor.holding_forces(d)
-        o = np.array(
-            [
-                *_mat_t_vec(hold, seen_pos[0] - hp[0], seen_pos[1] - hp[1], seen_pos[2] - hp[2]),
-                *_mat_t_vec(hold, seen[0], seen[3], seen[6]),
-                *_mat_t_vec(hold, seen[1], seen[4], seen[7]),
-                *_mat_t_vec(hold, pp[0] - hp[0], pp[1] - hp[1], pp[2] - hp[2]),
-                *_mat_t_vec(hold, push[0], push[3], push[6]),
-                *_mat_t_vec(hold, push[1], push[4], push[7]),
-                d.ten_length.item(self._hold_tendon),
-                self._grip_limit.item(0) / 20.0,
-                f1,
-                f2,
-                f3,
-                *self._last_action.tolist(),
-            ]
-        )
+        self._obs_list = vals = [
+            *_mat_t_vec(hold, seen_pos[0] - hp[0], seen_pos[1] - hp[1], seen_pos[2] - hp[2]),
+            *_mat_t_vec(hold, seen[0], seen[3], seen[6]),
+            *_mat_t_vec(hold, seen[1], seen[4], seen[7]),
+            *_mat_t_vec(hold, pp[0] - hp[0], pp[1] - hp[1], pp[2] - hp[2]),
+            *_mat_t_vec(hold, push[0], push[3], push[6]),
+            *_mat_t_vec(hold, push[1], push[4], push[7]),
+            d.ten_length.item(self._hold_tendon),
+            self._grip_limit.item(0) / 20.0,
+            f1,
+            f2,
+            f3,
+            *self._last_action.tolist(),
+        ]
+        o = np.array(vals)
         tips = self._tip_lists(hold, obj_pos, obj)
         self._tip_rows_now = np.array(tips).reshape(3, 3)
         return {

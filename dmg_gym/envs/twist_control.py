@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from operator import mul
+
 import mujoco
 import numpy as np
 import numpy.typing as npt
@@ -87,12 +89,14 @@ class ArmTwistController:
         self._jac = np.zeros((6, model.nv))
         self.q_cmd = np.zeros(7)
         self.q_home = np.zeros(7)
+        self._jacp, self._jacr = self._jac[:3], self._jac[3:]  # views mj_jacSite fills
         self._w_col = self.weights[:, None].copy()
         self._qpos_ix = _as_index(self.qpos_adr)
         self._dof_ix = _as_index(self.dof_adr)
         self._act_ix = _as_index(self.act_ids)
-        self._buf = np.zeros(7)
+        self._inv_speed_list: list[float] = self.inv_speed.tolist()
         self._lead = np.zeros((2, 7))
+        self._lead_offsets = np.array([[-max_lead], [max_lead]])
 
     def reset(self, data: mujoco.MjData) -> None:
         """Take the current joints as servo targets and nullspace target; writes ``ctrl``."""
@@ -108,18 +112,14 @@ class ArmTwistController:
             twist: (6,) TCP twist (v m/s, w rad/s), world frame.
             dt: Env step duration, s.
         """
-        jac6 = self._jac
-        mujoco.mj_jacSite(self.model, data, jac6[:3], jac6[3:], self.site_id)
-        jac = jac6[:, self._dof_ix] * self._w_col
+        mujoco.mj_jacSite(self.model, data, self._jacp, self._jacr, self.site_id)
+        jac = self._jac[:, self._dof_ix] * self._w_col
         q = data.qpos[self._qpos_ix]
         z = self.nullspace_gain * (self.q_home - q)
         # qdot = J^+ x + (I - J^+ J) z  =  z + J^T (J J^T + l^2 I)^-1 (x - J z)
         rhs = twist * self.weights - jac @ z
         qdot = z + jac.T @ _solve(jac @ jac.T + self.damp_eye, rhs)
-        buf = self._buf
-        np.abs(qdot, out=buf)
-        buf *= self.inv_speed
-        ratio = buf.max()
+        ratio = max(map(mul, map(abs, qdot.tolist()), self._inv_speed_list))
         if ratio > 1.0:
             qdot /= ratio
         q_new = self.q_cmd
@@ -127,8 +127,7 @@ class ArmTwistController:
         q_new += qdot
         # clip to q -/+ max_lead, then to the joint range (the ufunc: np.clip's wrapper is slow)
         lead = self._lead
-        np.subtract(q, self.max_lead, out=lead[0])
-        np.add(q, self.max_lead, out=lead[1])
+        np.add(q, self._lead_offsets, out=lead)  # rows q - max_lead, q + max_lead
         _clip(q_new, lead[0], lead[1], out=q_new)
         _clip(q_new, self.lower, self.upper, out=q_new)
         data.ctrl[self._act_ix] = q_new
