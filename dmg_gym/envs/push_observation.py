@@ -91,12 +91,6 @@ class PushObservation(YumiSceneEnv):
         obj_pos, obj = d.xpos[self.object_body].tolist(), d.xmat[self.object_body].tolist()
         return np.array(self._tip_lists(hold, obj_pos, obj)).reshape(3, 3)
 
-    def _principal_contact(self) -> FloatArray:
-        """World point where the principal holding fingertip touches the object, m."""
-        d = self.data
-        x_axis = d.site_xmat[self._hold_site].reshape(3, 3)[:, 0]
-        return d.geom_xpos[self._tip_principal] + self.fingertip_radius * x_axis
-
     def _achieved(self, hold: list[float], obj: list[float], c_o: list[float]) -> list[float]:
         """(4,) achieved goal from the principal contact ``c_o`` in the object frame."""
         r = self._r_ho0_list
