@@ -37,6 +37,44 @@ class Episode:
     unstable: bool
 
 
+class HoldAtGoal:
+    """A policy that stops pushing and grips hard once the goal is within tolerance.
+
+    The scripted push's own stopping rule (``ScriptedPushPolicy.settle_fraction``) put
+    around a learned policy: when the observed goal errors are within ``fraction`` of the
+    success tolerances, the action is zero twist with the largest grip force; otherwise
+    the wrapped policy acts. Uses the observation only.
+
+    Args:
+        policy: SB3-style policy (``predict``).
+        pos_tol_m: Position tolerance of the env, m.
+        rot_tol_rad: Rotation tolerance of the env, rad.
+        fraction: Fraction of the tolerances at which the push stops.
+    """
+
+    def __init__(
+        self, policy: Any, pos_tol_m: float, rot_tol_rad: float, fraction: float = 0.4
+    ) -> None:
+        self.policy = policy
+        self.pos_tol, self.rot_tol = pos_tol_m * fraction, rot_tol_rad * fraction
+
+    def predict(
+        self,
+        observation: dict[str, Any],
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[Any, Any]:
+        """``(action, state)`` of one (unbatched) observation, as SB3's ``predict``."""
+        e = np.asarray(observation["desired_goal"]) - np.asarray(observation["achieved_goal"])
+        rot = abs(float(np.angle(np.exp(1j * e[3]))))
+        if float(np.linalg.norm(e[:3])) <= self.pos_tol and rot <= self.rot_tol:
+            a = np.zeros(7, dtype=np.float32)
+            a[6] = 1.0
+            return a, state
+        return self.policy.predict(observation, state, episode_start, deterministic)
+
+
 def load_run(model_path: Path) -> tuple[Any, RunConfig]:
     """Load an SB3 model saved by :func:`training.train.train` and its run config.
 
@@ -123,7 +161,7 @@ def summarize(episodes: list[Episode]) -> dict[str, Any]:
 
 
 def evaluate_push(
-    model_path: Path, episodes: int, seed: int, randomize: bool = False
+    model_path: Path, episodes: int, seed: int, randomize: bool = False, hold: bool = False
 ) -> dict[str, Any]:
     """Learned policy vs :class:`ScriptedPushPolicy` on the same reset seeds.
 
@@ -131,6 +169,9 @@ def evaluate_push(
     model was trained on (id and kwargs from its run config) at nominal physics, or with
     the run's ``eval_randomization`` kwargs (friction, mass, camera pose noise) with
     ``randomize`` (see :func:`training.config.eval_env_kwargs`).
+
+    With ``hold``, the learned policy wrapped in :class:`HoldAtGoal` is evaluated too
+    (``"learned_hold"``).
 
     Returns:
         ``{"learned": summary, "scripted": summary, "env_id", "env_kwargs", "seeds"}``
@@ -150,7 +191,11 @@ def evaluate_push(
     out: dict[str, Any] = {}
     env = gym.make(cfg.env_id, **kwargs)
     try:
-        policies = {"learned": model, "scripted": ScriptedPushPolicy(env)}
+        policies: dict[str, Any] = {"learned": model, "scripted": ScriptedPushPolicy(env)}
+        if hold:
+            u = env.unwrapped
+            tol = (float(u.metric.pos_tol_m), float(u.metric.rot_tol_rad))
+            policies["learned_hold"] = HoldAtGoal(model, *tol)
         for name, policy in policies.items():
             out[name] = summarize([run_episode(policy, env, s) for s in seeds])
     finally:

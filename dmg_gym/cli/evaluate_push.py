@@ -34,6 +34,11 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--randomize", action="store_true", help="friction/mass/camera-noise randomization"
     )
+    p.add_argument(
+        "--hold-at-goal",
+        action="store_true",
+        help="also evaluate the learned policy with the scripted push's stopping rule",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -42,17 +47,19 @@ def run(args: argparse.Namespace) -> int:
     """Run ``dmg-gym evaluate-push``; returns the exit code."""
     from training.evaluate import evaluate_push
 
-    report = evaluate_push(args.model, args.episodes, args.seed, args.randomize)
+    report = evaluate_push(
+        args.model, args.episodes, args.seed, args.randomize, hold=args.hold_at_goal
+    )
     if args.json:
         sys.stdout.write(json.dumps(report) + "\n")
         return 0
     lines = [
         f"{report['env_id']} {report['env_kwargs']} seeds {report['seeds'][0]}-"
         f"{report['seeds'][1]}",
-        f"{'':26}{'learned':>10}{'scripted':>10}",
     ]
+    who = [p for p in ("learned", "learned_hold", "scripted") if p in report]
+    lines.append(f"{'':26}" + "".join(f"{w:>14}" for w in who))
     for key, label, fmt in _ROWS:
-        vals = [fmt.format(report[p][key]) for p in ("learned", "scripted")]
-        lines.append(f"{label:26}{vals[0]:>10}{vals[1]:>10}")
+        lines.append(f"{label:26}" + "".join(f"{fmt.format(report[w][key]):>14}" for w in who))
     sys.stdout.write("\n".join(lines) + "\n")
     return 0

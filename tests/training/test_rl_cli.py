@@ -46,7 +46,8 @@ def test_train_writes_the_run_folder(runs: dict[str, Path], algo: str) -> None:
     ]
     cfg = yaml.safe_load((d / "config.yml").read_text())
     assert (cfg["env_id"], cfg["algo"], cfg["seed"], cfg["n_envs"]) == (ENV_ID, algo, 3, 2)
-    assert cfg["env_kwargs"]["task"] == "translation"
+    assert cfg["env_kwargs"]["task"] == "translation" and cfg["drop_penalty"] is True
+    assert cfg["trained_timesteps"] >= cfg["timesteps"]
     assert "--timesteps" in cfg["command"] and cfg["hyperparams"]["policy"] == "MultiInputPolicy"
     if algo == "sac":
         assert cfg["hyperparams"]["replay_buffer_class"] == "HerReplayBuffer"
@@ -88,10 +89,11 @@ def test_evaluate_is_reproducible_and_randomize_changes_physics(
 
 
 def test_evaluate_text_table(runs: dict[str, Path], capsys: pytest.CaptureFixture[str]) -> None:
+    model = str(runs["ppo"] / "model.zip")
     code, out, _ = cli(
-        capsys, "evaluate-push", "--model", str(runs["ppo"] / "model.zip"), "--episodes", "1"
+        capsys, "evaluate-push", "--model", model, "--episodes", "1", "--hold-at-goal"
     )
-    assert code == 0 and "success rate" in out and "scripted" in out
+    assert code == 0 and "success rate" in out and "scripted" in out and "learned_hold" in out
 
 
 @pytest.mark.parametrize(
