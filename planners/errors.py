@@ -31,6 +31,10 @@ class PlanningError(DmgError, ValueError):
     """A planning query is malformed (e.g. a point off the object, an angle out of range)."""
 
 
+class TaskSamplingError(DmgError, RuntimeError):
+    """An environment could not sample a feasible task for its object and task options."""
+
+
 class DatasetExistsError(DmgError, FileExistsError):
     """A dataset with the requested id exists already and would be overwritten."""
 

@@ -22,14 +22,15 @@ from dmg_gym.envs.twist_control import ArmTwistController
 from dmg_gym.robot.ects import ects_split
 from dmg_gym.robot.kinematics import Side
 from dmg_gym.sim.object_body import ObjectPhysics
-from planners.errors import InvalidParameterError
+from planners.errors import InvalidParameterError, TaskSamplingError
 from planners.params import DmgParams
 
 FloatArray = npt.NDArray[np.float64]
 
 __all__ = ["OBS_DIM", "YumiPushEnv"]
 
-_MAX_TRIES = 64
+#: Task samples tried per reset (64 were exhausted once in a 413k-step training run).
+_MAX_TRIES = 512
 
 
 class YumiPushEnv(PushObservation):
@@ -201,7 +202,10 @@ class YumiPushEnv(PushObservation):
             if self._place(task):
                 break
         else:
-            raise RuntimeError("could not sample a feasible push task; widen the task ranges")
+            raise TaskSamplingError(
+                f"could not sample a feasible {self.task!r} push task for this object in "
+                f"{_MAX_TRIES} tries; widen the task ranges (task_params) or use another object"
+            )
         self.task_sample = task
         self._desired = task.desired_goal.copy()
         mujoco.mj_step(m, d, nstep=self.settle_steps)

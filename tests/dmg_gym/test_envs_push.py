@@ -229,3 +229,14 @@ def test_random_actions_many_steps_no_nan() -> None:
             assert np.isfinite(flat(obs)).all()
             obs, _ = e.reset()
     assert np.isfinite(flat(obs)).all()
+
+
+def test_reset_without_a_feasible_task_is_a_clear_error(monkeypatch) -> None:
+    from dmg_gym.envs import push_env
+    from planners.errors import TaskSamplingError
+
+    e = gym.make(ENV_ID)
+    monkeypatch.setattr(push_env, "sample_task", lambda *args, **kwargs: None)
+    with pytest.raises(TaskSamplingError, match="widen the task ranges"):
+        e.reset(seed=0)
+    e.close()
