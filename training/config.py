@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import copy
-import os
-import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
 
+from planners.atomic import atomic_path
 from planners.errors import InvalidParameterError
 
 ALGOS = ("sac", "ppo")
@@ -156,12 +155,5 @@ def _tuples(kwargs: dict[str, Any]) -> dict[str, Any]:
 
 def write_yaml(data: dict[str, Any], path: Path) -> None:
     """Write ``data`` as YAML atomically (temp file in the same folder, then ``os.replace``)."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            yaml.safe_dump(data, f, sort_keys=False)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_path(path, suffix=".tmp") as tmp, tmp.open("w", encoding="utf-8") as f:
+        yaml.safe_dump(data, f, sort_keys=False)

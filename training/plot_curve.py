@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import argparse
 import csv
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 
+from planners.atomic import atomic_path
 from planners.errors import InvalidParameterError
 
 FloatArray = npt.NDArray[np.float64]
@@ -93,16 +92,9 @@ def plot_learning_curve(
         ax.grid(alpha=0.3)
     fig.suptitle(title or "learning curve (training episodes)")
     fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    handle, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".png", dir=out.parent)
-    os.close(handle)
     try:
-        fig.savefig(tmp, format="png", dpi=110)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        with atomic_path(out, suffix=".png") as tmp:
+            fig.savefig(tmp, format="png", dpi=110)
     finally:
         plt.close(fig)
     return out

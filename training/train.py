@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
-import os
 from pathlib import Path
 from typing import Any
 
+from planners.atomic import atomic_path
 from planners.errors import InvalidParameterError
 from training.config import RunConfig, env_kwargs, write_yaml
 from training.deps import algo_class, require
@@ -59,13 +59,8 @@ def make_env(cfg: RunConfig, monitor_dir: Path | None) -> Any:
 
 def save_model_atomic(model: Any, path: Path) -> None:
     """``model.save`` to a temp ``.zip`` in the same folder, then ``os.replace``."""
-    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.zip")
-    try:
+    with atomic_path(path, suffix=".tmp.zip") as tmp:  # SB3 appends .zip to other names
         model.save(tmp)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def train(

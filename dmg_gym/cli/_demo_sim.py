@@ -9,6 +9,8 @@ from typing import Any
 
 import numpy as np
 
+from planners.atomic import atomic_path
+
 #: Render one frame every this many physics steps during a primitive.
 FRAME_EVERY = 40
 #: Frames per second of the video.
@@ -43,17 +45,14 @@ def write_video(frames: list[Any], path: Path) -> Path:
     """Write frames as MP4 (imageio-ffmpeg) or, failing that, a GIF; the path written."""
     import imageio.v2 as imageio
 
-    tmp = path.with_name(f".{path.name}.tmp{path.suffix}")
     try:
-        imageio.mimwrite(tmp, frames, fps=FPS, macro_block_size=1)
-        os.replace(tmp, path)
+        with atomic_path(path) as tmp:
+            imageio.mimwrite(tmp, frames, fps=FPS, macro_block_size=1)
         return path
     except Exception:  # no ffmpeg backend: fall back to GIF
-        tmp.unlink(missing_ok=True)
         gif = path.with_suffix(".gif")
-        tmp_gif = gif.with_name(f".{gif.name}.tmp.gif")
-        imageio.mimwrite(tmp_gif, frames, duration=1.0 / FPS)
-        os.replace(tmp_gif, gif)
+        with atomic_path(gif) as tmp_gif:
+            imageio.mimwrite(tmp_gif, frames, duration=1.0 / FPS)
         return gif
 
 
