@@ -90,6 +90,11 @@ class YumiInHandEnv(YumiSceneEnv):
     ``held``, ``sim_unstable``, ``sim_time_s``, ``failure`` (``""`` when the primitive ran
     and the object is held, else one of :data:`FAILURES`), ``goal_node`` (the desired
     grasp's principal DMG node) and ``goal_component`` (its DMG component).
+
+    ``push_policy``: path of a ``model.zip`` trained on ``YumiPush-v0`` by ``dmg-gym train``;
+    its policy then executes the translation and rotation pushes instead of the scripted
+    push (:class:`training.learned_push.LearnedPushPrimitive`; needs the ``rl`` extra).
+    Regrasps stay scripted.
     """
 
     def __init__(
@@ -104,6 +109,7 @@ class YumiInHandEnv(YumiSceneEnv):
         width: int = 480,
         height: int = 480,
         camera_name: str = "grasp",
+        push_policy: str | None = None,
     ) -> None:
         if task not in FAMILIES:
             raise InvalidParameterError(f"task must be one of {FAMILIES}, got {task!r}")
@@ -146,7 +152,13 @@ class YumiInHandEnv(YumiSceneEnv):
         self.q_hold = q
         self.hold_pos0, self.hold_mat0 = self.hold_pose
         self.ctl = DualArmController(m, d)
-        self.executor = PrimitiveExecutor(self.ctl, obj, holding_side)
+        self.push_policy = push_policy
+        push = None
+        if push_policy is not None:
+            from training.learned_push import LearnedPushPrimitive  # torch + SB3, lazily
+
+            push = LearnedPushPrimitive(push_policy)
+        self.executor = PrimitiveExecutor(self.ctl, obj, holding_side, push, self)
         self._desired = np.zeros(GRASP_GOAL_DIM)
         self.homes: dict[Side, tuple[FloatArray, FloatArray]] = {}
 

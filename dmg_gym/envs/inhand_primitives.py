@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any, Protocol
+
 import numpy as np
 import numpy.typing as npt
 
@@ -33,6 +35,24 @@ MAX_PUSH_LEVER_M = 0.04
 _DOWN = np.array([0.0, 0.0, -1.0])
 
 
+class PushPrimitive(Protocol):
+    """A replacement for the scripted push (e.g. ``training.learned_push.LearnedPushPrimitive``).
+
+    Both methods approach the push point with the pusher, push and leave the pusher at the
+    object (``retreat=False``: the executor takes it home); their result has ``success``.
+    """
+
+    def translate(
+        self, env: Any, ctl: Any, holder: Side, t_grasp: npt.ArrayLike, retreat: bool = True
+    ) -> Any:
+        """Slide the holder's contacts by ``t_grasp`` (holder TCP frame, m)."""
+        ...
+
+    def rotate(self, env: Any, ctl: Any, holder: Side, gamma: float, retreat: bool = True) -> Any:
+        """Turn the finger by ``gamma`` rad on the object (the object turns by ``-gamma``)."""
+        ...
+
+
 def _rz(sign: float) -> FloatArray:
     """Quarter turn about z (sign +-1)."""
     return np.array([[0.0, -sign, 0.0], [sign, 0.0, 0.0], [0.0, 0.0, 1.0]])
@@ -52,9 +72,23 @@ class PrimitiveExecutor:
         ctl: Controller bound to the env's model and data.
         obj: The env object.
         holder: The first (holding) gripper.
+        push: A :class:`PushPrimitive` run instead of the scripted translation and rotation
+            pushes (``None``: the scripted push of the paper).
+        scene: The env ``push`` steps (its ``model``/``data``), required with ``push``.
     """
 
-    def __init__(self, ctl: DualArmController, obj: EnvObject, holder: Side) -> None:
+    def __init__(
+        self,
+        ctl: DualArmController,
+        obj: EnvObject,
+        holder: Side,
+        push: PushPrimitive | None = None,
+        scene: Any = None,
+    ) -> None:
+        if push is not None and scene is None:
+            raise InvalidParameterError("PrimitiveExecutor: a push primitive needs its scene env")
+        self.push = push
+        self.scene = scene
         self.ctl = ctl
         self.obj = obj
         self.holder: Side = holder
@@ -169,6 +203,10 @@ class PrimitiveExecutor:
             return False
         self.set_flip(f)
         try:
+            if self.push is not None:
+                return bool(
+                    self.push.translate(self.scene, self.ctl, self.holder, t, False).success
+                )
             res = execute_translation(self.ctl, self.holder, self.obj.mesh, t)
         except InvalidParameterError:
             self.failure = "no_push_point"
@@ -187,6 +225,10 @@ class PrimitiveExecutor:
             return False
         self.set_flip(self.rotation_flip(-gamma))
         try:
+            if self.push is not None:
+                return bool(
+                    self.push.rotate(self.scene, self.ctl, self.holder, gamma, False).success
+                )
             res = execute_rotation(self.ctl, self.holder, self.obj.mesh, -gamma, lever)
         except InvalidParameterError:
             self.failure = "no_push_point"
