@@ -181,7 +181,7 @@ class DmgExpertPolicy:
         step = ep.steps.pop(0)
         action = step.action(o)
         if not step_feasible(self.env, step, action):
-            for alt in [*alternatives(step), *self._regrasp_alternatives(step, ep)]:
+            for alt in [*alternatives(step, o), *self._regrasp_alternatives(step, ep)]:
                 if step_feasible(self.env, alt[0], alt[0].action(o)):
                     step, action = alt[0], alt[0].action(o)
                     ep.steps = alt[1:] + ep.steps

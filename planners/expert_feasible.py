@@ -40,18 +40,33 @@ def step_feasible(env: Any, step: Step, action: dict[str, Any]) -> bool:
     return bool(env.regrasp_feasible(action["regrasp"]))
 
 
-def alternatives(step: Step) -> Iterator[list[Step]]:
+def alternatives(step: Step, observation: Any = None) -> Iterator[list[Step]]:
     """Other step lists reaching (nearly) the same grasp, tried when ``step`` is refused.
 
     Rotations: the other way round (``gamma - 2 pi sign gamma``, split into turns of at
-    most :data:`MAX_ROTATION_RAD`). Translations: the first half, then the first quarter
-    (a push point nearer the grasp centre, and shorter slides stay on their face).
+    most :data:`MAX_ROTATION_RAD`). Translations: with the (17,) env ``observation``, the
+    slide's components along the holding TCP's ``y`` and ``z`` axes as two slides (either
+    order; pushes square to the faces of a grasp held square); then the first half, then
+    the first quarter (a push point nearer the grasp centre, and shorter slides stay on
+    their face).
     """
     if step.kind == ROTATE:
         total = step.rotation_rad - math.copysign(2.0 * math.pi, step.rotation_rad)
         n = max(1, math.ceil(abs(total) / MAX_ROTATION_RAD))
         yield [replace(step, rotation_rad=total / n) for _ in range(n)]
     elif step.kind == TRANSLATE:
+        if observation is not None:
+            x, y = np.asarray(observation[3:6]), np.asarray(observation[6:9])
+            r_to = np.stack([x, y, np.cross(x, y)], axis=1)
+            t = r_to @ step.translation_in_object
+            legs = [r_to.T @ np.array([0.0, t[1], 0.0]), r_to.T @ np.array([0.0, 0.0, t[2]])]
+            if min(float(np.linalg.norm(v)) for v in legs) >= MIN_TRANSLATION_M:
+                start = step.expected_contact - step.translation_in_object
+                for a, b in (legs, legs[::-1]):
+                    yield [
+                        replace(step, translation_in_object=a, expected_contact=start + a),
+                        replace(step, translation_in_object=b),
+                    ]
         for frac in (0.5, 0.25):
             v = step.translation_in_object * frac
             if float(np.linalg.norm(v)) >= MIN_TRANSLATION_M:

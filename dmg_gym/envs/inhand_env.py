@@ -19,7 +19,7 @@ from dmg_gym.envs.inhand_goals import (
     grasp_vector,
     sample_start_goal,
 )
-from dmg_gym.envs.inhand_primitives import PrimitiveExecutor
+from dmg_gym.envs.inhand_primitives import REAR_CLEARANCE_M, PrimitiveExecutor
 from dmg_gym.envs.object_cache import env_object
 from dmg_gym.envs.poses import arm_ik, other_side, solve_tcp
 from dmg_gym.envs.push_geometry import grasp_candidates
@@ -117,9 +117,11 @@ class YumiInHandEnv(YumiSceneEnv):
         self.first: Side = holding_side
         self.settle_steps = settle_steps
         obj = env_object(object, dmg_params)
-        self.candidates = grasp_candidates(obj)
+        self.candidates = grasp_candidates(obj, rear_clearance_m=REAR_CLEARANCE_M)
         if len(self.candidates.openings_m) < 2:  # thin parts only (the mug's 9 mm handle)
-            self.candidates = grasp_candidates(obj, min_opening_m=MIN_THIN_OPENING_M)
+            self.candidates = grasp_candidates(
+                obj, min_opening_m=MIN_THIN_OPENING_M, rear_clearance_m=REAR_CLEARANCE_M
+            )
         if len(self.candidates.openings_m) < 2:
             raise InvalidParameterError(f"object {object!r} has too few graspable DMG grasps")
         box = spaces.Box(-np.inf, np.inf, (OBS_DIM,), dtype=np.float64)

@@ -164,12 +164,18 @@ def contact_stays_on_face(
     t_in_grasp: FloatArray,
     opening_m: float,
     margin_m: float = 0.004,
+    width_tol_m: float = 0.001,
+    max_normal_angle_rad: float | None = None,
 ) -> bool:
     """Whether the grasp translated by ``t`` still closes on the same faces, ``margin_m`` inside.
 
     Closing rays along ``x_G`` through the moved TCP and four points ``margin_m`` around it
     in the grasp plane must meet the object with the original opening ``opening_m`` (within
-    1 mm).
+    ``width_tol_m``: a step or an edge changes it by much more). With
+    ``max_normal_angle_rad``, the surface normals at the first and last hit of each ray must
+    also stay within that angle of the closing axis (a curved face, e.g. a cylinder's, may
+    then narrow a little under a slide that is not along its straight lines, as long as the
+    grasp stays nearly antipodal).
     """
     r, o = pose_in_object[:3, :3], pose_in_object[:3, 3]
     offsets = np.array([[0, 0], [margin_m, 0], [-margin_m, 0], [0, margin_m], [0, -margin_m]])
@@ -177,11 +183,93 @@ def contact_stays_on_face(
     pts = centres + offsets[:, :1] * r[:, 1] + offsets[:, 1:] * r[:, 2]
     reach = 0.2
     hits = obj.ctx.rays.cast(pts - reach * r[:, 0], np.repeat(r[:, :1].T, len(pts), axis=0))
+    min_cos = None if max_normal_angle_rad is None else float(np.cos(max_normal_angle_rad))
     for i in range(len(pts)):
         sel = np.flatnonzero(hits.ray == i)
         if sel.size < 2:
             return False
         width = float(hits.distance[sel[-1]] - hits.distance[sel[0]])
-        if abs(width - opening_m) > 0.001:
+        if abs(width - opening_m) > width_tol_m:
+            return False
+        if min_cos is not None:
+            n_in, n_out = hits.face_normal[sel[0]], hits.face_normal[sel[-1]]
+            if float(-n_in @ r[:, 0]) < min_cos or float(n_out @ r[:, 0]) < min_cos:
+                return False
+    return True
+
+
+def flat_patch(
+    obj: EnvObject,
+    point_in_object: FloatArray,
+    normal_in_object: FloatArray,
+    half_size_m: float = 0.005,
+    max_angle_rad: float = float(np.radians(10.0)),
+    depth_tol_m: float = 0.0015,
+) -> bool:
+    """Whether the surface around a push point is flat enough for a flat pusher face.
+
+    Rays along ``-normal`` through four points ``half_size_m`` around the point (in the
+    tangent plane) must first meet the surface within ``depth_tol_m`` of the point's plane,
+    on faces whose normals are within ``max_angle_rad`` of ``normal``. A flat fingertip
+    face on a curved or edged patch touches at one point, and the push slides off it.
+    """
+    n = normal_in_object / np.linalg.norm(normal_in_object)
+    a = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(n, a)
+    lift = 0.02
+    offsets = half_size_m * np.array([a, -a, b, -b])
+    origins = point_in_object + lift * n + offsets
+    hits = obj.ctx.rays.cast(origins, np.repeat(-n[None], len(origins), axis=0))
+    cos_max = float(np.cos(max_angle_rad))
+    for i in range(len(origins)):
+        sel = np.flatnonzero(hits.ray == i)
+        if sel.size == 0:
+            return False
+        k = int(sel[np.argmin(hits.distance[sel])])
+        if abs(float(hits.distance[k]) - lift) > depth_tol_m:
+            return False
+        if float(hits.face_normal[k] @ n) < cos_max:
             return False
     return True
+
+
+def fingers_clear(
+    obj: EnvObject,
+    pose_in_object: FloatArray,
+    width_m: float = 0.05,
+    approach_m: float = 0.05,
+) -> bool:
+    """Whether an open gripper can come in along its approach axis to a grasp pose.
+
+    Points of the two finger boxes (6 x 20 x 40 mm, 4 mm outside the fingertips' inner
+    faces; assets/yumi/yumi.xml) opened to ``width_m``, at the grasp and ``approach_m / 2``
+    and ``approach_m`` back along ``-z_G``, and of the base box at the grasp, must all lie
+    outside the object (the open fingers would otherwise push it on the way in).
+
+    Args:
+        obj: The env object.
+        pose_in_object: (4, 4) gripper pose ``T_O_G``.
+        width_m: Opening during the approach, m.
+        approach_m: Length of the approach, m.
+    """
+    half = 0.5 * width_m
+    xs = np.linspace(half + 0.0045, half + 0.0095, 2)
+    ys = np.linspace(-0.009, 0.009, 3)
+    zs = np.linspace(-0.033, 0.005, 5)
+    box = np.stack(np.meshgrid(xs, ys, zs, indexing="ij"), axis=-1).reshape(-1, 3)
+    fingers = np.concatenate([box, box * np.array([-1.0, 1.0, 1.0])])
+    shifts = np.array([0.0, 0.5, 1.0])[:, None, None] * np.array([0.0, 0.0, -approach_m])
+    pts = (fingers[None] + shifts).reshape(-1, 3)
+    bx = np.stack(
+        np.meshgrid(
+            np.linspace(-0.039, 0.039, 5),
+            np.linspace(-0.024, 0.024, 3),
+            np.linspace(-0.0245, -0.05, 2),
+            indexing="ij",
+        ),
+        axis=-1,
+    ).reshape(-1, 3)
+    pts = np.concatenate([pts, bx])
+    world = pts @ pose_in_object[:3, :3].T + pose_in_object[:3, 3]
+    return not bool(np.any(obj.mesh.contains(world)))

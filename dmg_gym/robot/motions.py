@@ -37,6 +37,14 @@ class MotionParams:
             on the contact's error across the translation direction (visual feedback).
         approach_speed: TCP speed of the last, contact-making centimetres of an approach,
             m/s.
+        tilt_gain: Feedback gain (1/s) of :meth:`DualArmController.translate_in_grasp` on
+            the object's rotation about the grasp axis during a slide (the pusher turns
+            about the grasp axis against it).
+        clearance: Margin kept between a pusher's free-space path and the object's
+            bounding sphere, m.
+        pivot_force: Smallest grip force of an arc push, N: the object turns in the
+            torsional friction of the contacts while their sliding friction (200 times
+            larger per metre of lever) keeps the grasp in place against the push.
     """
 
     speed: float = 0.1
@@ -47,10 +55,17 @@ class MotionParams:
     settle_time: float = 0.2
     lateral_gain: float = 4.0
     approach_speed: float = 0.02
+    tilt_gain: float = 4.0
+    clearance: float = 0.03
+    pivot_force: float = 6.0
 
     def __post_init__(self) -> None:
         if self.lateral_gain < 0.0 or self.approach_speed <= 0.0:
             raise InvalidParameterError("MotionParams: lateral_gain >= 0, approach_speed > 0")
+        if self.tilt_gain < 0.0 or self.clearance < 0.0:
+            raise InvalidParameterError("MotionParams: tilt_gain >= 0 and clearance >= 0")
+        if not 0.0 < self.pivot_force <= self.hold_force:
+            raise InvalidParameterError("MotionParams: need 0 < pivot_force <= hold_force")
         if min(self.speed, self.push_speed, self.push_gain, self.hold_force) <= 0.0:
             raise InvalidParameterError("MotionParams: speeds, gain and forces must be > 0")
         if not 0.0 < self.push_force <= self.hold_force <= 20.0:
@@ -255,6 +270,7 @@ class DualArmController:
         feedback: bool = True,
         timeout: float = 6.0,
         omega_max: float = 0.5,
+        reference: FloatArray | None = None,
     ) -> MotionResult:
         """Turn the object by ``angle`` about the holder's grasp axis by an arc push (eq. 13).
 
@@ -271,14 +287,17 @@ class DualArmController:
             feedback: Close the loop on the measured rotation.
             timeout: Time budget, s.
             omega_max: Largest angular speed, rad/s.
+            reference: (3, 3) object rotation in the holder's TCP frame the angle counts
+                from (e.g. taken before the pusher's approach, which may already turn the
+                object); default: now.
         """
         pusher: Side = "left" if holder == "right" else "right"
         p = self.params
-        r0 = self.object_in_gripper(holder)[1]
+        r0 = self.object_in_gripper(holder)[1] if reference is None else reference
         c0 = self.tcp_in_object(holder)
         centre, hold_mat = self.tracker.tcp_pose(holder)
         axis = hold_mat[:, 0] * np.sign(angle)
-        self.tracker.grippers[holder].set_force(p.push_force)
+        self.tracker.grippers[holder].set_force(self.pivot_grip_force(holder))
         turned, t, err = 0.0, 0.0, 0.0
         while t < timeout:
             # signed progress: a turn the wrong way (the object swinging under gravity
@@ -297,11 +316,30 @@ class DualArmController:
             turned += w * self.dt
             t += self.dt
             err = max(err, self.tracker.tracking_error(pusher))
-        done = t < timeout
+        done = t < timeout or remaining < np.radians(1.0)  # stalled within 1 deg
         self.tracker.grippers[holder].set_force(p.hold_force)
         self.wait(p.settle_time)
         moved = float(np.linalg.norm(self.tcp_in_object(holder) - c0))
         return MotionResult(done, t + p.settle_time, moved, self._rotation_about_x(holder, r0), err)
+
+    def pivot_grip_force(self, holder: Side, safety: float = 1.5) -> float:
+        """Grip force of an arc push: the fingertips' torsional friction carries gravity.
+
+        The object's weight twists it about the grasp axis with the lever of its centre of
+        mass across that axis; relaxed below that, it would swing ahead of the pusher (which
+        can only push). Returns ``safety`` times the force whose torsional friction
+        (``2 mu_torsion F``) balances the largest such torque over the turn, clipped to
+        ``[pivot_force, hold_force]``, N.
+        """
+        m, d, p = self.model, self.data, self.params
+        centre, mat = self.tracker.tcp_pose(holder)
+        lever = d.xipos[self.object_id] - centre
+        lever = lever - mat[:, 0] * float(lever @ mat[:, 0])
+        torque = float(m.body_mass[self.object_id]) * 9.81 * float(np.linalg.norm(lever))
+        tips = self.tracker.grippers[holder].tip_geom_ids
+        mu = float(min(m.geom_friction[g, 1] for g in tips))
+        force = safety * torque / max(2.0 * mu, 1e-9)
+        return float(np.clip(force, p.pivot_force, p.hold_force))
 
     def contact_shift_in_tcp(
         self, holder: Side, c0_in_object: FloatArray, obj_in_tcp0: FloatArray
@@ -326,6 +364,7 @@ class DualArmController:
         alpha: float = 1.0,
         feedback: bool = True,
         timeout: float = 5.0,
+        reference: tuple[FloatArray, FloatArray] | None = None,
     ) -> MotionResult:
         """Slide the holder's contacts on the object by ``t_in_tcp`` (eq. 12, with feedback).
 
@@ -344,6 +383,9 @@ class DualArmController:
             alpha: ECTS share; 1 moves only the pusher.
             feedback: Use the measured contact (else open loop on the commanded travel).
             timeout: Time budget, s.
+            reference: ``(c0 (3,), r0 (3, 3))``: grasp centre in the object frame and object
+                rotation in the holder's TCP frame the slide counts from (e.g. taken before
+                the pusher's approach); default: now.
 
         Returns:
             Result with ``contact_shift_in_tcp`` (the achieved translation, holder frame)
@@ -359,12 +401,16 @@ class DualArmController:
         t_hat = t / distance
         pusher: Side = "left" if holder == "right" else "right"
         p = self.params
-        c0 = self.tcp_in_object(holder)
-        r0 = self.object_in_gripper(holder)[1]
-        hold_mat = self.tracker.tcp_pose(holder)[1]
+        c0, r0 = (
+            (self.tcp_in_object(holder), self.object_in_gripper(holder)[1])
+            if reference is None
+            else reference
+        )
+        centre, hold_mat = self.tracker.tcp_pose(holder)
         u = -hold_mat @ t_hat
         self.tracker.grippers[holder].set_force(p.push_force)
         travelled, time, err = 0.0, 0.0, 0.0
+        w = np.zeros(3)
         while time < timeout:
             shift = self.contact_shift_in_tcp(holder, c0, r0)
             along = float(shift @ t_hat)
@@ -377,12 +423,16 @@ class DualArmController:
                 across = shift - along * t_hat
                 across[0] = 0.0  # the grasp axis is not controllable by a push
                 v = v + p.lateral_gain * (hold_mat @ across)
-            x1, x2 = ects_split(np.zeros(6), np.concatenate([v, np.zeros(3)]), alpha)
+                # a slide leaves no torsional friction: turn the pusher about the grasp
+                # axis against the object's own rotation (a face push can hold it)
+                w = -p.tilt_gain * self._rotation_about_x(holder, r0) * hold_mat[:, 0]
+                v = v + np.cross(w, self.tracker.pos_des[pusher] - centre)
+            x1, x2 = ects_split(np.zeros(6), np.concatenate([v, w]), alpha)
             self.tracker.step({holder: x1, pusher: x2})
             travelled += m * self.dt
             time += self.dt
             err = max(err, self.tracker.tracking_error(pusher))
-        done = time < timeout
+        done = time < timeout or remaining < 1e-3  # stalled within 1 mm
         self.tracker.grippers[holder].set_force(p.hold_force)
         self.wait(p.settle_time)
         shift = self.contact_shift_in_tcp(holder, c0, r0)
@@ -404,12 +454,15 @@ class DualArmController:
         *,
         standoff: float = 0.03,
         preload: float = 0.0005,
+        avoid: tuple[npt.ArrayLike, float] | None = None,
     ) -> MotionResult:
         """Bring the closed fingers' end faces of ``pusher`` onto a push point, tip first.
 
         The gripper closes (width 0), moves to ``standoff`` before the point with its
         approach axis along ``direction``, then goes in at ``approach_speed`` to touch
-        the point and press ``preload`` metres into it.
+        the point and press ``preload`` metres into it. With ``avoid``, the free-space part
+        keeps ``params.clearance`` from that sphere: it ends on the approach line outside
+        the sphere and goes round the sphere (:func:`detour`) on the way there.
 
         Args:
             pusher: Pushing arm.
@@ -418,15 +471,27 @@ class DualArmController:
             closing_hint: (3,) preferred closing axis of the pusher, world frame.
             standoff: Distance of the pre-contact pose, m.
             preload: Travel into the surface, m.
+            avoid: ``(centre (3,), radius)`` of a sphere (world, m) enclosing the object.
         """
         pos, mat = fingertip_push_pose(point, direction, closing_hint, preload)
         self.tracker.grippers[pusher].close(self.data, self.params.hold_force)
-        a = self.move_to(pusher, pos - mat[:, 2] * standoff, mat)
-        b = self.move_to(pusher, pos, speed=self.params.approach_speed)
+        pre = pos - mat[:, 2] * standoff
+        legs: list[MotionResult] = []
+        if avoid is not None:
+            c, r = np.asarray(avoid[0], dtype=np.float64), float(avoid[1]) + self.params.clearance
+            # back along the approach axis to the sphere: |pre - c - s z| = r
+            d, z = pre - c, mat[:, 2]
+            dz = float(d @ z)
+            s = dz + float(np.sqrt(max(dz * dz - float(d @ d) + r * r, 0.0)))
+            far = pre - z * max(s, 0.0)
+            for via in detour(self.tracker.pos_des[pusher], far, c, r):
+                legs.append(self.move_to(pusher, via, mat))
+        legs.append(self.move_to(pusher, pre, mat))
+        legs.append(self.move_to(pusher, pos, speed=self.params.approach_speed))
         return MotionResult(
             True,
-            a.duration + b.duration,
-            max_tracking_error=max(a.max_tracking_error, b.max_tracking_error),
+            sum(leg.duration for leg in legs),
+            max_tracking_error=max(leg.max_tracking_error for leg in legs),
         )
 
     def leave_push(self, pusher: Side, distance: float = 0.03) -> MotionResult:
@@ -452,6 +517,36 @@ class DualArmController:
     def _touching(self, side: Side) -> bool:
         forces = self.tracker.grippers[side].contact_forces(self.data, self.object_id)
         return min(forces) > 0.1
+
+
+def detour(
+    start: npt.ArrayLike, goal: npt.ArrayLike, centre: npt.ArrayLike, radius: float
+) -> list[FloatArray]:
+    """Waypoints from ``start`` to ``goal`` (the last one) keeping out of a sphere.
+
+    If the straight segment passes closer than ``radius`` to ``centre``, one via point is
+    inserted on the far side of the segment's closest point (at ``radius / cos 45``, so
+    both legs clear the sphere when the ends are outside it), else none. Ends inside the
+    sphere are the caller's business.
+
+    Args:
+        start: (3,) start point, m.
+        goal: (3,) end point, m.
+        centre: (3,) sphere centre, m.
+        radius: Sphere radius, m.
+
+    Returns:
+        The points to move through, ``goal`` last.
+    """
+    a, b, c = (np.asarray(v, dtype=np.float64) for v in (start, goal, centre))
+    d = b - a
+    s = float(np.clip((c - a) @ d / max(float(d @ d), 1e-12), 0.0, 1.0))
+    away = a + s * d - c
+    if float(np.linalg.norm(away)) >= radius:
+        return [b]
+    if float(np.linalg.norm(away)) < 1e-6:  # through the centre: go over the top
+        away = np.array([0.0, 0.0, 1.0]) - d * (d[2] / max(float(d @ d), 1e-12))
+    return [c + away / np.linalg.norm(away) * radius * np.sqrt(2.0), b]
 
 
 def _unit(v: npt.ArrayLike) -> FloatArray:

@@ -10,7 +10,7 @@ import trimesh
 
 from dmg_gym.robot.kinematics import Side
 from dmg_gym.robot.motions import DualArmController, MotionResult
-from dmg_gym.robot.push_points import rotation_push_point, translation_push_point
+from dmg_gym.robot.push_points import PushPoint, rotation_push_point, translation_push_point
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -20,6 +20,33 @@ def _frames(ctl: DualArmController, holder: Side) -> tuple[FloatArray, FloatArra
     pos, mat = ctl.object_pose()
     tcp_mat = ctl.tracker.tcp_pose(holder)[1]
     return pos, mat, mat.T @ tcp_mat
+
+
+def _bounding_sphere(ctl: DualArmController, mesh: trimesh.Trimesh) -> tuple[FloatArray, float]:
+    """Centre (world) and radius of a sphere about the object's bounding box, m."""
+    pos, mat = ctl.object_pose()
+    lo, hi = np.asarray(mesh.bounds, dtype=np.float64)
+    return pos + mat @ (0.5 * (lo + hi)), 0.5 * float(np.linalg.norm(hi - lo))
+
+
+def _approach_face(
+    ctl: DualArmController,
+    pusher: Side,
+    mesh: trimesh.Trimesh,
+    pp: PushPoint,
+    tcp_in_obj: FloatArray,
+    standoff: float,
+) -> MotionResult:
+    """Pusher tip first onto ``pp`` along its inward normal, round the object's sphere."""
+    pos, mat = ctl.object_pose()
+    return ctl.approach_push(
+        pusher,
+        pos + mat @ pp.point,
+        -(mat @ pp.normal),
+        mat @ tcp_in_obj[:, 0],
+        standoff=standoff,
+        avoid=_bounding_sphere(ctl, mesh),
+    )
 
 
 def execute_translation(
@@ -35,7 +62,9 @@ def execute_translation(
     """Translate the holder's grasp by ``t_in_tcp`` with the other gripper's fingertips.
 
     Push point (Fig. 10a) from the grasp centre along ``t``; the pusher comes in tip first
-    along ``-R_g t``, pushes (:meth:`DualArmController.translate_in_grasp`) and backs off.
+    along the pushed face's inward normal (its end faces flush with the face, which also
+    holds the object against turning in the grasp), pushes along ``-R_g t``
+    (:meth:`DualArmController.translate_in_grasp`) and backs off.
 
     Args:
         ctl: Controller; ``holder`` grips the object.
@@ -51,13 +80,13 @@ def execute_translation(
     """
     pusher: Side = "left" if holder == "right" else "right"
     t = np.asarray(t_in_tcp, dtype=np.float64)
-    pos, mat, tcp_in_obj = _frames(ctl, holder)
+    tcp_in_obj = _frames(ctl, holder)[2]
+    start = (ctl.tcp_in_object(holder), ctl.object_in_gripper(holder)[1])
     pp = translation_push_point(mesh, ctl.tcp_in_object(holder), tcp_in_obj @ t)
-    u = -(mat @ tcp_in_obj) @ t
-    a = ctl.approach_push(
-        pusher, pos + mat @ pp.point, u, mat @ tcp_in_obj[:, 0], standoff=standoff
+    a = _approach_face(ctl, pusher, mesh, pp, tcp_in_obj, standoff)
+    res = ctl.translate_in_grasp(
+        holder, t, alpha=alpha, feedback=feedback, reference=start if feedback else None
     )
-    res = ctl.translate_in_grasp(holder, t, alpha=alpha, feedback=feedback)
     b = ctl.leave_push(pusher, standoff)
     return dataclasses.replace(res, duration=a.duration + res.duration + b.duration)
 
@@ -96,14 +125,12 @@ def execute_rotation(
         whole procedure.
     """
     pusher: Side = "left" if holder == "right" else "right"
-    pos, mat, tcp_in_obj = _frames(ctl, holder)
+    tcp_in_obj = _frames(ctl, holder)[2]
     c0 = ctl.tcp_in_object(holder)
     r0 = ctl.object_in_gripper(holder)[1]
     pp = rotation_push_point(mesh, c0, tcp_in_obj[:, 0], tcp_in_obj[:, 2], angle, d_p)
-    a = ctl.approach_push(
-        pusher, pos + mat @ pp.point, -(mat @ pp.normal), mat @ tcp_in_obj[:, 0], standoff=standoff
-    )
-    res = ctl.push_rotation(holder, angle, alpha=alpha, feedback=feedback)
+    a = _approach_face(ctl, pusher, mesh, pp, tcp_in_obj, standoff)
+    res = ctl.push_rotation(holder, angle, alpha=alpha, feedback=feedback, reference=r0)
     b = ctl.leave_push(pusher, standoff)
     shift = ctl.contact_shift_in_tcp(holder, c0, r0)
     return dataclasses.replace(

@@ -54,7 +54,7 @@ def test_non_finite_action_raises_before_touching_sim(env: gym.Env) -> None:
 #: Grasp-plane directions tried for a 20 mm translation (holder TCP frame, t_z >= 0).
 DIRECTIONS = [np.array([0.0, np.sin(a), np.cos(a)]) for a in np.radians(np.arange(-90, 91, 30))]
 OBJECTS = ["box", "stairs", "two-posts", "cylinder", "mug"]
-SEEDS = range(30)
+SEEDS = range(120)  # a stairs slide of 20 mm first fits the plates at seed 87
 
 
 def _first_feasible(e: gym.Env, feasible) -> tuple[dict, object]:
@@ -72,31 +72,16 @@ def _geometry_xfail(reason: str) -> pytest.MarkDecorator:
 
 TRANSLATION_CASES = [
     "box",
-    pytest.param(
-        "stairs",
-        marks=_geometry_xfail(
-            "first feasible task (seed 8, t = -y 20 mm): the principal fingertip moves "
-            "15.0 mm although the TCP moved 20 mm on the object (the grasp tilts on the step)"
-        ),
-    ),
-    pytest.param(
-        "two-posts",
-        marks=_geometry_xfail(
-            "first feasible task (seed 1, t = -y 20 mm): 24.7 mm, the pusher's approach "
-            "shifts the object on the thin post before the P-controlled push starts"
-        ),
-    ),
-    pytest.param(
-        "cylinder",
-        marks=_geometry_xfail(
-            "no sampled DMG grasp of the cylinder keeps both contacts on the curved face "
-            "for a 20 mm slide in a reachable direction (the layout's own side grasp does: "
-            "test_grasp_physics)"
-        ),
-    ),
+    "stairs",
+    "two-posts",
+    "cylinder",
     pytest.param(
         "mug",
-        marks=_geometry_xfail("only 9 mm handle grasps: no 20 mm slide stays on the handle"),
+        marks=_geometry_xfail(
+            "the mug's only grasp candidates are its 8.8 mm handle grasps: no 20 mm slide "
+            "stays on the handle (rim grasps across the 4 mm wall are not antipodal pairs of "
+            "planners.antipodal, whose secondary contact is the far side of the cup)"
+        ),
     ),
 ]
 
@@ -124,13 +109,9 @@ def test_infeasible_translation_is_refused_without_moving(env: gym.Env) -> None:
     assert not info["primitive_ok"] and u.data.time == t0
 
 
-ROTATION_XFAIL = _geometry_xfail(
-    "two-posts: the arc push on a 10 mm post turns it 95 deg (seed 0) - the push point "
-    "slides off the post's end"
-)
 MUG_ROTATION_XFAIL = _geometry_xfail(
-    "mug held by its 9 mm handle: +30 deg turns it 103 deg, -30 deg loses the grip "
-    "(the heavy body swings about the thin handle once the grip is relaxed for the push)"
+    "mug held by its 8.8 mm handle: the cup (60-70 mm lever) swings about the thin handle "
+    "during the arc push; +30 deg drops it, -30 deg turns it by 35 deg or more"
 )
 
 
@@ -140,7 +121,7 @@ MUG_ROTATION_XFAIL = _geometry_xfail(
     [
         "box",
         "stairs",
-        pytest.param("two-posts", marks=ROTATION_XFAIL),
+        "two-posts",
         "cylinder",
         pytest.param("mug", marks=MUG_ROTATION_XFAIL),
     ],
@@ -165,7 +146,22 @@ def _encode(u, i: int) -> np.ndarray:
     return np.concatenate([p[:3, 3] - 0.5 * c.openings_m[i] * p[:3, 0], -p[:3, 2]])
 
 
-@pytest.mark.parametrize("obj", ["box", "cylinder"])
+@pytest.mark.parametrize(
+    "obj",
+    [
+        "box",
+        "stairs",
+        "two-posts",
+        "cylinder",
+        pytest.param(
+            "mug",
+            marks=_geometry_xfail(
+                "no executable handover between two 8.8 mm handle grasps (the second "
+                "gripper would come from below or from the first gripper's side)"
+            ),
+        ),
+    ],
+)
 def test_regrasp_ends_held_by_first_gripper_at_planned_grasp(obj: str) -> None:
     e = gym.make(ENV_ID, object=obj)
 
