@@ -23,6 +23,8 @@ RUN_KEYS = (
     "env_kwargs",
     "eval_randomization",
     "drop_penalty",
+    "residual_scale",
+    "actor_burn_in",
 )
 #: ``YumiPush-v0`` kwargs of domain randomization (dropped for nominal evaluation).
 DR_KEYS = ("friction_scale_range", "mass_range_kg", "camera_pos_noise_m", "camera_rot_noise_rad")
@@ -62,6 +64,11 @@ class RunConfig:
         eval_randomization: Env kwargs added by ``evaluate-push --randomize``.
         drop_penalty: Train with :class:`training.wrappers.DropPenalty` (a drop costs the
             rest of the episode).
+        residual_scale: ``0``: the policy's action is applied. ``> 0``: residual RL, the
+            applied action is the scripted push's plus this times the policy's
+            (:mod:`training.residual`; not with ``HerReplayBuffer``).
+        actor_burn_in: Env steps during which a residual policy's deterministic output is
+            held at zero while the critic learns (:class:`training.callbacks.ActorBurnIn`).
         hyperparams: Keyword arguments of the algorithm (YAML values; see
             :func:`training.train.algo_kwargs` for the string-to-class mapping).
         command: The command line that produced the run.
@@ -79,6 +86,8 @@ class RunConfig:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     eval_randomization: dict[str, Any] = field(default_factory=dict)
     drop_penalty: bool = False
+    residual_scale: float = 0.0
+    actor_burn_in: int = 0
     hyperparams: dict[str, Any] = field(default_factory=dict)
     command: str = ""
     trained_timesteps: int | None = None
@@ -93,6 +102,19 @@ class RunConfig:
                 raise InvalidParameterError(f"{name} must be a positive integer")
         if int(self.seed) < 0:
             raise InvalidParameterError(f"seed must be >= 0, got {self.seed}")
+        if int(self.actor_burn_in) < 0:
+            raise InvalidParameterError("actor_burn_in must be >= 0")
+        if self.actor_burn_in and not self.residual_scale:
+            raise InvalidParameterError("actor_burn_in needs a residual run (residual_scale > 0)")
+        if self.residual_scale:
+            from training.residual import check_scale
+
+            check_scale(self.residual_scale)
+            if self.hyperparams.get("replay_buffer_class") == "HerReplayBuffer":
+                raise InvalidParameterError(
+                    "residual_scale and HerReplayBuffer do not mix: relabelling the goal "
+                    "changes the scripted action the stored residual was added to"
+                )
 
     def to_dict(self) -> dict[str, Any]:
         """Plain YAML/JSON-safe dict."""

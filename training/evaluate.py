@@ -170,8 +170,9 @@ def evaluate_push(
     the run's ``eval_randomization`` kwargs (friction, mass, camera pose noise) with
     ``randomize`` (see :func:`training.config.eval_env_kwargs`).
 
-    With ``hold``, the learned policy wrapped in :class:`HoldAtGoal` is evaluated too
-    (``"learned_hold"``).
+    A residual run (``residual_scale``) is evaluated as scripted action plus residual
+    (:class:`training.residual.ResidualPolicy`). With ``hold``, the learned policy wrapped
+    in :class:`HoldAtGoal` is evaluated too (``"learned_hold"``).
 
     Returns:
         ``{"learned": summary, "scripted": summary, "env_id", "env_kwargs", "seeds"}``
@@ -191,11 +192,17 @@ def evaluate_push(
     out: dict[str, Any] = {}
     env = gym.make(cfg.env_id, **kwargs)
     try:
-        policies: dict[str, Any] = {"learned": model, "scripted": ScriptedPushPolicy(env)}
+        scripted = ScriptedPushPolicy(env)
+        learned = model
+        if cfg.residual_scale:
+            from training.residual import ResidualPolicy
+
+            learned = ResidualPolicy(model, scripted, cfg.residual_scale)
+        policies: dict[str, Any] = {"learned": learned, "scripted": scripted}
         if hold:
             u = env.unwrapped
             tol = (float(u.metric.pos_tol_m), float(u.metric.rot_tol_rad))
-            policies["learned_hold"] = HoldAtGoal(model, *tol)
+            policies["learned_hold"] = HoldAtGoal(learned, *tol)
         for name, policy in policies.items():
             out[name] = summarize([run_episode(policy, env, s) for s in seeds])
     finally:
@@ -206,6 +213,7 @@ def evaluate_push(
         randomize=randomize,
         seeds=[seeds[0], seeds[-1]],
         algo=cfg.algo,
-        trained_timesteps=cfg.timesteps,
+        residual_scale=cfg.residual_scale,
+        trained_timesteps=cfg.trained_timesteps or cfg.timesteps,
     )
     return out

@@ -22,6 +22,8 @@ from planners.errors import InvalidParameterError
 FloatArray = npt.NDArray[np.float64]
 #: Pre-contact stand-off of the approach and the retreat, m (as the scripted executor).
 STANDOFF_M = 0.04
+#: Rotation push points tried, as fractions of the trained lateral offset ``push_offset_m``.
+OFFSET_FRACTIONS = (1.0, 0.7, 0.45, 1.5)
 
 
 @dataclass(frozen=True)
@@ -37,6 +39,8 @@ class PushSettings:
         rot_tol_rad: Success tolerance on the finger angle, rad.
         start_gap_m: Gap between pusher and push point at the start, m.
         push_offset_m: Lateral offset of rotation push points, m.
+        task: The YumiPush task trained (``"translation"``, ``"rotation"``, ``"mixed"``).
+        layout: The holding layout trained (``"flat"`` or ``"side"``, YumiInHand-v0's).
     """
 
     frame_skip: int
@@ -47,6 +51,12 @@ class PushSettings:
     rot_tol_rad: float
     start_gap_m: float
     push_offset_m: float = 0.02
+    task: str = "translation"
+    layout: str = "flat"
+
+    def learned(self, kind: str) -> bool:
+        """Whether the policy was trained on pushes of ``kind`` (translation / rotation)."""
+        return self.task in (kind, "mixed")
 
     @classmethod
     def from_env_kwargs(cls, kwargs: dict[str, Any]) -> PushSettings:
@@ -65,6 +75,8 @@ class PushSettings:
             float(np.radians(v["success_rot_tol_deg"])),
             float(v["start_gap_m"]),
             0.02 if tp is None else float(tp.push_offset_m),
+            str(v["task"]),
+            str(v["layout"]),
         )
 
 
@@ -78,6 +90,8 @@ class PushOutcome:
         pos_error_m: Final contact displacement error, m.
         rot_error_rad: Final finger angle error, rad.
         dropped: Neither holding fingertip touched the object for 3 steps.
+        policy: ``"learned"``, or ``"scripted"`` for a push kind the model was not trained
+            on (the YumiPush scripted push ran instead).
     """
 
     success: bool
@@ -85,6 +99,7 @@ class PushOutcome:
     pos_error_m: float
     rot_error_rad: float
     dropped: bool
+    policy: str = "learned"
 
 
 class LearnedPushPrimitive:
@@ -98,25 +113,47 @@ class LearnedPushPrimitive:
     and :meth:`rotate` add the approach to the push point and the retreat with a
     :class:`dmg_gym.robot.motions.DualArmController`, like the scripted executor.
 
+    A residual model (``residual_scale`` in its run config, :mod:`training.residual`) runs
+    as scripted action plus residual, exactly as in training. A push kind the model was not
+    trained on (a rotation for a ``task="translation"`` model) runs the YumiPush scripted
+    push (:class:`~dmg_gym.envs.scripted_push.ScriptedPushPolicy`, same approach and
+    observation) and says so in :attr:`PushOutcome.policy`. Models trained in the side
+    layout (``layout="side"``) hold the object as ``YumiInHand-v0`` does; flat-layout models
+    never saw gravity in the grasp plane.
+
     Args:
         model_path: ``model.zip`` written by ``dmg-gym train`` (its run config gives the
             env settings).
         max_steps: Largest number of policy steps of one push (100 = YumiPush episodes).
         stop_on_success: End the push at the first step within tolerance.
+
+    Raises:
+        InvalidParameterError: No such file, not an SB3 model of ``dmg-gym train``, or
+            trained on another env.
     """
 
     def __init__(
         self, model_path: str | Path, max_steps: int = 100, stop_on_success: bool = True
     ) -> None:
+        from dmg_gym.envs.scripted_push import ScriptedPushPolicy
         from training.config import env_kwargs
         from training.evaluate import load_run
 
-        self.policy, self.run_config = load_run(Path(model_path))
+        model, self.run_config = load_run(Path(model_path))
         if self.run_config.env_id != "dmg_gym/YumiPush-v0":
             raise InvalidParameterError(
                 f"{model_path} was trained on {self.run_config.env_id}, not dmg_gym/YumiPush-v0"
             )
-        self.settings = PushSettings.from_env_kwargs(env_kwargs(self.run_config))
+        s = PushSettings.from_env_kwargs(env_kwargs(self.run_config))
+        self.settings = s
+        self.scripted = ScriptedPushPolicy.from_limits(
+            s.max_linear_speed, s.max_angular_speed, s.grip_force_range, s.pos_tol_m, s.rot_tol_rad
+        )
+        self.policy: Any = model
+        if self.run_config.residual_scale:
+            from training.residual import ResidualPolicy
+
+            self.policy = ResidualPolicy(model, self.scripted, self.run_config.residual_scale)
         self.max_steps = int(max_steps)
         self.stop_on_success = stop_on_success
 
@@ -132,8 +169,9 @@ class LearnedPushPrimitive:
             holder: Holding side.
             t_grasp: (3,) contact translation in the holding TCP frame; its grasp-plane part
                 ``(0, y, z)`` is executed.
-            retreat: Back the pusher off along the push normal and return it to its start
-                pose (``False``: the caller moves it, e.g. the executor's own retreat).
+            retreat: Return the pusher to its start pose after backing it off the object
+                (``False``: it stays :data:`STANDOFF_M` off the surface, the caller moves it,
+                e.g. the executor's own retreat).
         """
         t = np.array([0.0, *np.asarray(t_grasp, dtype=np.float64)[1:3]])
         goal = np.zeros(4)
@@ -144,11 +182,23 @@ class LearnedPushPrimitive:
     def rotate(
         self, env: Any, ctl: Any, holder: Side, gamma: float, retreat: bool = True
     ) -> PushOutcome:
-        """Approach, turn the finger by ``gamma`` rad on the object (about ``x_H``), retreat."""
+        """Approach, turn the finger by ``gamma`` rad on the object (about ``x_H``), retreat.
+
+        The push point is YumiPush's (:func:`rotation_push_point`) at the trained lateral
+        offset, else at :data:`OFFSET_FRACTIONS` of it (short or stepped objects); as in
+        YumiPush's task sampler, a push along its normal there must turn the object by
+        ``-gamma`` (moment arm about the grasp axis of that sign).
+        """
         goal = np.array([0.0, 0.0, 0.0, float(gamma)])
-        hit = rotation_push_point(
-            env.env_object, _grasp_pose(env, holder), float(gamma), self.settings.push_offset_m
-        )
+        pose = _grasp_pose(env, holder)
+        hit = None
+        for f in OFFSET_FRACTIONS:
+            hit = rotation_push_point(
+                env.env_object, pose, float(gamma), f * self.settings.push_offset_m
+            )
+            if hit is not None and _moment_arm(pose, *hit) * -np.sign(gamma) > 0.0:
+                break
+            hit = None
         return self._primitive(env, ctl, holder, goal, hit, retreat)
 
     def _primitive(
@@ -156,6 +206,7 @@ class LearnedPushPrimitive:
     ) -> PushOutcome:
         if hit is None:
             return PushOutcome(False, 0, float(np.linalg.norm(goal[:3])), abs(goal[3]), False)
+        kind = "rotation" if abs(float(goal[3])) > 1e-9 else "translation"
         d = env.data
         o_pos, o_mat = d.xpos[env.object_body], d.xmat[env.object_body].reshape(3, 3)
         point, normal = o_pos + o_mat @ hit[0], o_mat @ hit[1]
@@ -167,16 +218,21 @@ class LearnedPushPrimitive:
         ctl.move_to(pusher, pos + normal * STANDOFF_M, mat)
         ctl.move_to(pusher, pos, mat, speed=0.03)
         grip = ctl.tracker.grippers[holder].force_limit()
-        out = self.push(env, holder, goal)
+        policy = None if self.settings.learned(kind) else self.scripted
+        out = self.push(env, holder, goal, policy)
         ctl.tracker.grippers[holder].set_force(grip)
         ctl.tracker.sync()
+        # off the surface along the pusher's own axis (it turned with an arc push) before
+        # anything else moves it: lifting it while it presses a side face drags the object
+        ctl.leave_push(pusher, STANDOFF_M)
         if retreat:
-            ctl.retreat(pusher, normal, STANDOFF_M)
             ctl.move_to(pusher, *home)
         return out
 
     # ------------------------------------------------------------------ the learned push
-    def push(self, env: Any, holder: Side, desired_goal: npt.ArrayLike) -> PushOutcome:
+    def push(
+        self, env: Any, holder: Side, desired_goal: npt.ArrayLike, policy: Any = None
+    ) -> PushOutcome:
         """Run the policy from the current state (pusher at the push point) toward the goal.
 
         Args:
@@ -184,11 +240,14 @@ class LearnedPushPrimitive:
             holder: Holding side (the other arm pushes).
             desired_goal: (4,) YumiPush goal: contact displacement in the holding TCP frame
                 at the start (m) and finger rotation about ``x_H`` (rad).
+            policy: SB3-style policy run instead of the model (``None``: the model; the
+                primitives pass :attr:`scripted` for push kinds the model did not learn).
 
         Returns:
             The outcome; the holder's grip force is left at the policy's last command.
         """
         s = self.settings
+        actor = self.policy if policy is None else policy
         m, d = env.model, env.data
         pusher = other_side(holder)
         desired = np.asarray(desired_goal, dtype=np.float64).reshape(4).copy()
@@ -205,7 +264,7 @@ class LearnedPushPrimitive:
         pos_err, rot_err = _errors(ref.achieved(), desired)
         for steps in range(1, self.max_steps + 1):  # noqa: B007
             obs = ref.observation(sensor, last, desired)
-            a, _ = self.policy.predict(obs, deterministic=True)
+            a, _ = actor.predict(obs, deterministic=True)
             a = np.clip(np.asarray(a, dtype=np.float64).reshape(7), -1.0, 1.0)
             rot = d.site_xmat[env.tcp_site[holder]].reshape(3, 3)
             tw = a[:6] * speed
@@ -222,7 +281,8 @@ class LearnedPushPrimitive:
             if dropped or (ok and self.stop_on_success):
                 break
         success = pos_err < s.pos_tol_m and rot_err < s.rot_tol_rad and not dropped
-        return PushOutcome(bool(success), steps, pos_err, rot_err, dropped)
+        who = "learned" if policy is None else "scripted"
+        return PushOutcome(bool(success), steps, pos_err, rot_err, dropped, who)
 
 
 class _Reference:
@@ -285,6 +345,17 @@ def _grasp_pose(env: Any, side: Side) -> FloatArray:
     out[:3, :3] = o_mat.T @ t_mat
     out[:3, 3] = o_mat.T @ (t_pos - o_pos)
     return out
+
+
+def _moment_arm(pose: FloatArray, point: FloatArray, normal: FloatArray) -> float:
+    """Moment arm about the grasp axis ``x_G`` of a push along ``-normal`` at ``point``, m.
+
+    ``pose`` is the TCP pose in the object frame; point and normal are in the object frame
+    (the sign convention of :func:`dmg_gym.envs.push_task.sample_task`).
+    """
+    n_g = pose[:3, :3].T @ normal
+    r = pose[:3, :3].T @ (point - pose[:3, 3])
+    return float(r[2] * n_g[1] - r[1] * n_g[2])
 
 
 def _errors(achieved: FloatArray, desired: FloatArray) -> tuple[float, float]:

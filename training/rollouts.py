@@ -9,6 +9,7 @@ import multiprocessing as mp
 import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import asdict, dataclass
+from pathlib import Path
 from typing import Any
 
 from planners.errors import InvalidParameterError, MissingDependencyError
@@ -27,6 +28,8 @@ class RolloutConfig:
         task: Task family, one of :data:`TASKS`.
         episodes: Number of episodes.
         seed: Seed of episode 0.
+        push_policy: ``model.zip`` of a learned push run instead of the scripted push
+            (the env's ``push_policy`` kwarg), or ``None``.
     """
 
     env_id: str = "dmg_gym/YumiInHand-v0"
@@ -34,33 +37,52 @@ class RolloutConfig:
     task: str = "any"
     episodes: int = 10
     seed: int = 0
+    push_policy: str | None = None
 
     def __post_init__(self) -> None:
         if self.task not in TASKS:
             raise InvalidParameterError(f"--task must be one of {TASKS}, got {self.task!r}")
         if self.episodes < 1:
             raise InvalidParameterError(f"--episodes must be >= 1, got {self.episodes}")
+        if self.push_policy is not None and not Path(self.push_policy).is_file():
+            raise InvalidParameterError(
+                f"--push-policy {self.push_policy!r} does not exist; pass a model.zip "
+                "written by `dmg-gym train`"
+            )
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON form."""
-        return asdict(self)
+        """JSON form (``push_policy`` only when set, so older scratch folders still match)."""
+        out = asdict(self)
+        if out["push_policy"] is None:
+            del out["push_policy"]
+        return out
+
+    def env_kwargs(self) -> dict[str, Any]:
+        """``gym.make`` kwargs besides the id."""
+        out: dict[str, Any] = {"object": self.object, "task": self.task}
+        if self.push_policy is not None:
+            out["push_policy"] = self.push_policy
+        return out
 
 
 @functools.lru_cache(maxsize=2)
-def _env_and_expert(env_id: str, obj: str, task: str) -> tuple[Any, Any]:
+def _env_and_expert(
+    env_id: str, obj: str, task: str, push_policy: str | None = None
+) -> tuple[Any, Any]:
     """One env and expert per (process, config), reused across that process's episodes."""
     import gymnasium as gym
 
     import dmg_gym  # noqa: F401  (registers the envs)
     from planners.expert import DmgExpertPolicy
 
-    env = gym.make(env_id, object=obj, task=task)
+    extra: dict[str, Any] = {} if push_policy is None else {"push_policy": push_policy}
+    env = gym.make(env_id, object=obj, task=task, **extra)
     return env, DmgExpertPolicy(env)
 
 
 def run_one(config: RolloutConfig, index: int) -> EpisodeRecord:
     """Run episode ``index`` of ``config`` in this process."""
-    env, expert = _env_and_expert(config.env_id, config.object, config.task)
+    env, expert = _env_and_expert(config.env_id, config.object, config.task, config.push_policy)
     try:
         return run_episode(env, expert, index, config.seed + index)
     except RuntimeError as exc:  # the env cannot set up a task of this family

@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from planners.atomic import atomic_path
 from planners.errors import InvalidParameterError
 from training.config import RunConfig, env_kwargs, write_yaml
 from training.deps import algo_class, require
 from training.wrappers import DropPenalty
+
+if TYPE_CHECKING:
+    import gymnasium as gym
 
 MODEL_NAME = "model.zip"
 CONFIG_NAME = "config.yml"
@@ -34,11 +37,25 @@ def algo_kwargs(cfg: RunConfig) -> dict[str, Any]:
     return kw
 
 
+def _training_wrappers(
+    env: gym.Env[Any, Any], residual_scale: float, drop_penalty: bool, gamma: float
+) -> gym.Env[Any, Any]:
+    """:class:`~training.residual.ResidualPush` and/or :class:`DropPenalty` around ``env``."""
+    if residual_scale:
+        from training.residual import ResidualPush
+
+        env = ResidualPush(env, residual_scale)
+    if drop_penalty:
+        env = DropPenalty(env, gamma)
+    return env
+
+
 def make_env(cfg: RunConfig, monitor_dir: Path | None) -> Any:
     """Seeded, monitored vec env of the run (env ``i`` reset with ``seed + i``).
 
-    The monitor logs the env's own rewards; :class:`DropPenalty` (``cfg.drop_penalty``)
-    wraps outside it, so only the learner sees the drop cost.
+    The monitor logs the env's own rewards; :class:`~training.residual.ResidualPush`
+    (``cfg.residual_scale``) and :class:`DropPenalty` (``cfg.drop_penalty``) wrap outside
+    it, so only the learner sees the residual actions and the drop cost.
     """
     env_util = require("stable_baselines3.common.env_util")
     vec = require("stable_baselines3.common.vec_env")
@@ -52,9 +69,31 @@ def make_env(cfg: RunConfig, monitor_dir: Path | None) -> Any:
         monitor_kwargs={"info_keywords": ("is_success",)},
         env_kwargs={"render_mode": None, **env_kwargs(cfg)},
         vec_env_cls=vec.SubprocVecEnv if cfg.vec_env == "subproc" else vec.DummyVecEnv,
-        wrapper_class=DropPenalty if cfg.drop_penalty else None,
-        wrapper_kwargs={"gamma": float(cfg.hyperparams.get("gamma", 0.99))},
+        wrapper_class=_training_wrappers,
+        wrapper_kwargs={
+            "residual_scale": float(cfg.residual_scale),
+            "drop_penalty": bool(cfg.drop_penalty),
+            "gamma": float(cfg.hyperparams.get("gamma", 0.99)),
+        },
     )
+
+
+def zero_action_head(model: Any) -> None:
+    """Zero the last layer of the policy's action mean (SAC ``actor.mu``, PPO ``action_net``).
+
+    A residual run then starts as the scripted push exactly (deterministic residual 0) and
+    only moves away from it where the critic finds a better action.
+    """
+    actor = getattr(model, "actor", None)
+    head = getattr(actor, "mu", None) if actor is not None else None
+    if head is None:
+        head = getattr(model.policy, "action_net", None)
+    if head is None:
+        raise InvalidParameterError(f"no action head to zero in {type(model).__name__}")
+    torch = require("torch")
+    with torch.no_grad():
+        head.weight.zero_()
+        head.bias.zero_()
 
 
 def save_model_atomic(model: Any, path: Path) -> None:
@@ -105,12 +144,16 @@ def train(
             policy, env, seed=cfg.seed, tensorboard_log=str(out / "tb"), verbose=verbose, **kwargs
         )
         setattr(model, CONFIG_ATTR, cfg.to_dict())
+        if cfg.residual_scale:
+            zero_action_head(model)
         ckpt = callbacks.CheckpointCallback(
             save_freq=max(cfg.checkpoint_freq // cfg.n_envs, 1),
             save_path=str(out / "checkpoints"),
             name_prefix=cfg.algo,
         )
         cbs = [ckpt]
+        if cfg.actor_burn_in:
+            cbs.append(require("training.callbacks").ActorBurnIn(cfg.actor_burn_in))
         if max_minutes is not None:
             cbs.append(require("training.callbacks").WallClockLimit(60.0 * max_minutes))
         model.learn(

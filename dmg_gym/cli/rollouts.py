@@ -29,6 +29,12 @@ def register(subparsers: Any) -> None:
         metavar="ID",
         help="Minari id (default dmg-gym/<object>-<task>-expert-v0)",
     )
+    p.add_argument(
+        "--push-policy",
+        default=None,
+        metavar="ZIP",
+        help="model.zip of a learned push (dmg-gym train) run instead of the scripted push",
+    )
     p.add_argument("--workers", type=int, default=1, help="local processes (default 1)")
     p.add_argument(
         "--ray-address",
@@ -59,7 +65,9 @@ def run(args: argparse.Namespace) -> int:
     from training.rollout_store import check_free, open_scratch, save_episode, write_dataset
     from training.rollouts import RolloutConfig, summarize, timed_collect
 
-    config = RolloutConfig(args.env, args.object, args.task, args.episodes, args.seed)
+    config = RolloutConfig(
+        args.env, args.object, args.task, args.episodes, args.seed, args.push_policy
+    )
     dataset_id = args.dataset_id or default_dataset_id(args.object, args.task)
     check_free(dataset_id, args.overwrite)
     done = open_scratch(dataset_id, config.to_dict(), args.resume)
@@ -79,8 +87,8 @@ def run(args: argparse.Namespace) -> int:
         args.env,
         recs,
         args.overwrite,
-        env_kwargs={"object": args.object, "task": args.task},
-        algorithm_name="dmg-expert",
+        env_kwargs=config.env_kwargs(),
+        algorithm_name="dmg-expert" if args.push_policy is None else "dmg-expert-learned-push",
         author="dmg-gym",
         description=f"DMG expert on {args.object!r}, task {args.task}, seeds "
         f"{args.seed}..{args.seed + args.episodes - 1}",

@@ -15,22 +15,29 @@ from dmg_gym.envs.object_cache import env_object
 from dmg_gym.envs.poses import arm_ik, holding_tcp_pose, other_side, pusher_tcp_pose, solve_tcp
 from dmg_gym.envs.push_geometry import grasp_candidates
 from dmg_gym.envs.push_observation import OBS_DIM, PushObservation
-from dmg_gym.envs.push_task import TASKS, PushTask, PushTaskParams, sample_task
+from dmg_gym.envs.push_task import ROTATION, TASKS, PushTask, PushTaskParams, sample_task
 from dmg_gym.envs.randomization import DomainRandomization, ModelRandomizer
 from dmg_gym.envs.rewards import GOAL_DIM, GoalMetric
 from dmg_gym.envs.twist_control import ArmTwistController
 from dmg_gym.robot.ects import ects_split
 from dmg_gym.robot.kinematics import Side
+from dmg_gym.sim.held_scene import hold_tcp_pose
 from dmg_gym.sim.object_body import ObjectPhysics
 from planners.errors import InvalidParameterError, TaskSamplingError
 from planners.params import DmgParams
 
 FloatArray = npt.NDArray[np.float64]
 
-__all__ = ["OBS_DIM", "YumiPushEnv"]
+__all__ = ["LAYOUTS", "OBS_DIM", "YumiPushEnv"]
 
 #: Task samples tried per reset (64 were exhausted once in a 413k-step training run).
 _MAX_TRIES = 512
+#: Holding layouts: ``"flat"`` (closing axis down, grasp plane horizontal) and ``"side"``
+#: (YumiInHand-v0's: :func:`dmg_gym.sim.held_scene.hold_tcp_pose`, grasp plane vertical).
+LAYOUTS = ("flat", "side")
+#: Side layout: lowest world z of a push normal (the pusher works from above / its side).
+_SIDE_MIN_NORMAL_Z = -0.2
+_DOWN = np.array([0.0, 0.0, -1.0])
 
 
 class YumiPushEnv(PushObservation):
@@ -83,7 +90,11 @@ class YumiPushEnv(PushObservation):
         width: int = 480,
         height: int = 480,
         camera_name: str = "grasp",
+        layout: str = "flat",
     ) -> None:
+        if layout not in LAYOUTS:
+            raise InvalidParameterError(f"layout must be one of {LAYOUTS}, got {layout!r}")
+        self.layout = layout
         if task not in TASKS:
             raise InvalidParameterError(f"task must be one of {TASKS}, got {task!r}")
         if reward_type not in ("dense", "sparse"):
@@ -157,15 +168,26 @@ class YumiPushEnv(PushObservation):
         )
         mujoco.mj_resetData(m, d)
         self.set_home()
-        pos, mat = holding_tcp_pose(h)
-        q, ok = solve_tcp(arm_ik(m, h), d, pos, mat)
-        if not ok:
-            raise InvalidParameterError("the holding TCP pose is out of reach of the holding arm")
-        self.q_hold = q
-        d.qpos[self.arm_qpos_adr[h]] = q
-        mujoco.mj_kinematics(m, d)
-        self.hold_pos0 = np.array(d.site_xpos[self.tcp_site[h]])
-        self.hold_mat0 = np.array(d.site_xmat[self.tcp_site[h]]).reshape(3, 3)
+        #: Holding joint angles and TCP pose per wrist flip (only ``False`` in the flat layout).
+        self.holds: dict[bool, tuple[FloatArray, FloatArray, FloatArray]] = {}
+        ik = arm_ik(m, h)
+        for flipped in (False, True) if self.layout == "side" else (False,):
+            pos, mat = hold_tcp_pose(h, flipped) if self.layout == "side" else holding_tcp_pose(h)
+            q, ok = solve_tcp(ik, d, pos, mat)
+            if not ok:
+                raise InvalidParameterError(
+                    "the holding TCP pose is out of reach of the holding arm"
+                )
+            d.qpos[self.arm_qpos_adr[h]] = q
+            mujoco.mj_kinematics(m, d)
+            self.holds[flipped] = (
+                q,
+                np.array(d.site_xpos[self.tcp_site[h]]),
+                np.array(d.site_xmat[self.tcp_site[h]]).reshape(3, 3),
+            )
+        self.q_hold, self.hold_pos0, self.hold_mat0 = self.holds[False]
+        #: Wrist flip of the current episode (side layout).
+        self.flipped = False
         self.task_sample: PushTask | None = None
         self._desired = np.zeros(GOAL_DIM)
         self._last_action = np.zeros(7)
@@ -230,29 +252,50 @@ class YumiPushEnv(PushObservation):
         """Put the arms, fingers and object in the start state of ``task``; False if unreachable."""
         m, d = self.model, self.data
         h, p = self.holding_side, self.pushing_side
+        self.flipped = self._flip_of(task) if self.layout == "side" else False
+        q_hold, hold_pos, hold_mat = self.holds[self.flipped]
         self.set_home()
-        d.qpos[self.arm_qpos_adr[h]] = self.q_hold
+        d.qpos[self.arm_qpos_adr[h]] = q_hold
         t_og = self.candidates.poses_in_object[task.grasp]
-        r_wo = self.hold_mat0 @ t_og[:3, :3].T
-        p_wo = self.hold_pos0 - r_wo @ t_og[:3, 3]
+        r_wo = hold_mat @ t_og[:3, :3].T
+        p_wo = hold_pos - r_wo @ t_og[:3, 3]
         self.set_object_pose(p_wo, r_wo)
         half = 0.5 * float(self.candidates.openings_m[task.grasp])
         d.qpos[self.finger_qpos_adr[h]] = half
         point = p_wo + r_wo @ task.push_point_in_object
         normal = r_wo @ task.push_normal_in_object
-        pos, mat = pusher_tcp_pose(point, normal, self.hold_mat0[:, 0], self.start_gap_m)
+        if self.layout == "side" and float(normal[2]) < _SIDE_MIN_NORMAL_Z:
+            return False  # the pusher would come from below
+        pos, mat = pusher_tcp_pose(point, normal, hold_mat[:, 0], self.start_gap_m)
         q, ok = solve_tcp(self.push_ik, d, pos, mat)
         if not ok:
             return False
         d.qpos[self.arm_qpos_adr[p]] = q
         d.qpos[self.finger_qpos_adr[p]] = 0.0
         d.ctrl[self.push_ctl.act_ids] = q
-        d.ctrl[self.hold_ctl.act_ids] = self.q_hold
+        d.ctrl[self.hold_ctl.act_ids] = q_hold
         d.ctrl[self.gripper_act[h]] = 0.0
         d.ctrl[self.gripper_act[p]] = 0.0
         self._set_grip(self._default_grip())
         mujoco.mj_forward(m, d)
         return True
+
+    def _flip_of(self, task: PushTask) -> bool:
+        """Side layout: the wrist flip the in-hand executor would choose from unflipped.
+
+        A translation ``t`` (the object moves by ``-t``) must not lift the object; a
+        rotation by ``gamma`` (the object turns by ``-gamma``) is pushed on the top face.
+        """
+        t, gamma = task.desired_goal[:3], float(task.desired_goal[3])
+        for flipped in (False, True):
+            mat = self.holds[flipped][2]
+            if task.kind == ROTATION:
+                torque = float(np.cross(mat[:, 2], _DOWN) @ mat[:, 0])
+                if torque * -gamma > 0.0:
+                    return flipped
+            elif float(-t @ (mat.T @ _DOWN)) >= -1e-9:
+                return flipped
+        return False
 
     def _set_grip(self, force: float) -> None:
         row = self._hold_act_pair  # view of actuator_forcerange[hold gripper]

@@ -58,12 +58,75 @@ class ScriptedPushPolicy:
         settle_fraction: float = 0.4,
     ) -> None:
         u = env.unwrapped
-        self.v_max = float(u.speed_scale[0])  # type: ignore[attr-defined]
-        self.w_max = float(u.speed_scale[3])  # type: ignore[attr-defined]
-        self.f_lo = float(u.force_lo)  # type: ignore[attr-defined]
-        self.f_span = float(u.force_span)  # type: ignore[attr-defined]
-        self.pos_tol = float(u.metric.pos_tol_m) * settle_fraction  # type: ignore[attr-defined]
-        self.rot_tol = float(u.metric.rot_tol_rad) * settle_fraction  # type: ignore[attr-defined]
+        self._limits(
+            float(u.speed_scale[0]),  # type: ignore[attr-defined]
+            float(u.speed_scale[3]),  # type: ignore[attr-defined]
+            float(u.force_lo),  # type: ignore[attr-defined]
+            float(u.force_span),  # type: ignore[attr-defined]
+            float(u.metric.pos_tol_m) * settle_fraction,  # type: ignore[attr-defined]
+            float(u.metric.rot_tol_rad) * settle_fraction,  # type: ignore[attr-defined]
+        )
+        self._gains(
+            gain,
+            gain_rot,
+            min_speed,
+            min_rate,
+            approach_speed,
+            contact_force_n,
+            force_gain,
+            push_grip_n,
+            rotate_grip_n,
+        )
+
+    @classmethod
+    def from_limits(
+        cls,
+        max_linear_speed: float,
+        max_angular_speed: float,
+        grip_force_range: tuple[float, float],
+        pos_tol_m: float,
+        rot_tol_rad: float,
+        settle_fraction: float = 0.4,
+    ) -> ScriptedPushPolicy:
+        """The policy (default gains) for the action scales and tolerances of a YumiPush env.
+
+        For running it outside a ``YumiPush-v0`` env (e.g. on the rebuilt observation of
+        :class:`training.learned_push.LearnedPushPrimitive`); the arguments are the env's
+        ``max_linear_speed`` (m/s), ``max_angular_speed`` (rad/s), ``grip_force_range`` (N)
+        and success tolerances (m, rad).
+        """
+        self = cls.__new__(cls)
+        lo, hi = float(grip_force_range[0]), float(grip_force_range[1])
+        self._limits(
+            float(max_linear_speed),
+            float(max_angular_speed),
+            lo,
+            hi - lo,
+            float(pos_tol_m) * settle_fraction,
+            float(rot_tol_rad) * settle_fraction,
+        )
+        self._gains(3.0, 3.0, 0.004, 0.1, 0.01, 1.0, 0.02, 4.0, 4.0)
+        return self
+
+    def _limits(
+        self, v_max: float, w_max: float, f_lo: float, f_span: float, pos: float, rot: float
+    ) -> None:
+        self.v_max, self.w_max = v_max, w_max
+        self.f_lo, self.f_span = f_lo, f_span
+        self.pos_tol, self.rot_tol = pos, rot
+
+    def _gains(
+        self,
+        gain: float,
+        gain_rot: float,
+        min_speed: float,
+        min_rate: float,
+        approach_speed: float,
+        contact_force_n: float,
+        force_gain: float,
+        push_grip_n: float,
+        rotate_grip_n: float,
+    ) -> None:
         self.gain, self.gain_rot = gain, gain_rot
         self.min_speed, self.min_rate = min_speed, min_rate
         self.approach_speed, self.contact_force_n = approach_speed, contact_force_n
