@@ -60,6 +60,9 @@ MAX_PUSH_OBLIQUITY_RAD = float(np.radians(30.0))
 PARK_MARGIN_M = 0.05
 #: Least distance of a taker's IK solution from its joint limits, rad.
 JOINT_LIMIT_MARGIN_RAD = 0.05
+#: Smallest moment arm of an arc push about the grasp axis, as a fraction of the push
+#: point's distance from the grasp centre (below it the push mostly slides the grasp).
+MIN_ARC_ARM_RATIO = 0.5
 _DOWN = np.array([0.0, 0.0, -1.0])
 
 
@@ -235,6 +238,10 @@ class PrimitiveExecutor:
         pp = rotation_push_point(self.obj.mesh, g[:3, 3], r[:, 0], r[:, 2], object_angle, lever)
         if not flat_patch(self.obj, pp.point, pp.normal):
             raise InvalidParameterError("the arc push point is not on a flat patch")
+        lever_vec = pp.point - g[:3, 3]
+        arm = abs(float(np.cross(lever_vec, -pp.normal) @ r[:, 0]))
+        if arm < MIN_ARC_ARM_RATIO * float(np.linalg.norm(lever_vec)):
+            raise InvalidParameterError("the arc push would mostly slide the grasp, not turn it")
         pos, mat = fingertip_push_pose(
             o_pos + o_mat @ pp.point, -(o_mat @ pp.normal), o_mat @ r[:, 0]
         )
@@ -354,6 +361,9 @@ class PrimitiveExecutor:
         ahead = float(((self.obj.hull_vertices - pose[:3, 3]) @ pose[:3, 2]).max())
         first = [min(ARC_LEVER_M, 0.6 * ahead) * f for f in (1.0, 0.7, 0.45)]
         for d_p in first + [x for x in FALLBACK_LEVERS_M if x <= 0.8 * ahead]:
+            origin = pose[:3, 3] + d_p * pose[:3, 2]
+            if float(self.obj.ctx.rays.closest_surface_point(origin[None])[1][0]) < 1e-3:
+                continue  # the push line would start on the surface: no stable push point
             try:
                 poses = self.rotation_poses(object_angle, d_p, self.rotation_flip(object_angle))
             except InvalidParameterError:
@@ -448,6 +458,7 @@ class PrimitiveExecutor:
             self.failure = "no_push_point"
             return False
         self.set_flip(self.rotation_flip(-gamma))
+        lever = self.rotation_lever(-gamma) or lever  # the flip may shift the grasp a little
         try:
             if self.push is not None:
                 return bool(

@@ -108,7 +108,10 @@ def rotation_push_point(
     line = np.cross(axis, finger)
     origin = c + d_p * finger
     for direction in (line, -line):
-        pp = _exit_point(mesh, origin, direction)
+        try:
+            pp = _exit_point(mesh, origin, direction)
+        except InvalidParameterError:  # the line misses the object on this side
+            continue
         torque = float(np.cross(pp.point - c, -pp.normal) @ axis)
         if torque * angle > 0.0:
             return pp

@@ -123,8 +123,8 @@ def _solve(env: gym.Env, expert: DmgExpertPolicy, seed: int) -> tuple[dict, int]
 
 #: Seeded stairs tasks the expert solves (from ``dmg-gym rollouts --object stairs --task
 #: in-hand|regrasp --episodes 20 --seed 0 --json``, see docs/expert.md): in-hand seeds
-#: 0 and 3 (a rotation / slide), regrasp seeds 2 and 4 (one handover straight to the goal).
-SOLVED_SEEDS = {"in-hand": (0, 3), "regrasp": (2, 4)}
+#: 0 and 2 (slides and a regrasp), regrasp seeds 2 and 3 (one handover straight to the goal).
+SOLVED_SEEDS = {"in-hand": (0, 2), "regrasp": (2, 3)}
 
 
 @pytest.mark.parametrize("task", ["in-hand", "regrasp"])

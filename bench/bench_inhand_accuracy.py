@@ -1,0 +1,141 @@
+"""Primitive accuracy of YumiInHand-v0 over many seeded states per object (JSON).
+
+For each object, resets with seeds ``seed, seed + 1, ...`` and, at each state where the env
+reports the primitive feasible, runs one of: a 20 mm translation (first feasible direction
+of seven in the grasp plane), a +-30 deg rotation, a regrasp (far second grasp first, the
+episode's goal as the first gripper's new grasp). It reports per object and primitive the
+number of trials, how many met the issue's tolerance (20 +- 2 mm, 30 +- 3 deg, held at the
+planned grasp within 5 mm), drops, and the measured values' median / worst error.
+
+    MUJOCO_GL=egl python bench/bench_inhand_accuracy.py --trials 10 --max-seeds 200
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections.abc import Callable
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import dmg_gym  # noqa: F401  (registers the ids)
+
+OBJECTS = ("box", "stairs", "two-posts", "cylinder", "mug")
+DIRECTIONS = [np.array([0.0, np.sin(a), np.cos(a)]) for a in np.radians(np.arange(-90, 91, 30))]
+
+
+def _action(kind: int, t: Any = (0.0, 0.0, 0.0), gamma: float = 0.0, regrasp: Any = None) -> dict:
+    return {
+        "type": kind,
+        "translation_m": np.asarray(t, dtype=np.float64),
+        "rotation_rad": np.array([gamma]),
+        "regrasp": np.zeros(12) if regrasp is None else np.asarray(regrasp, dtype=np.float64),
+    }
+
+
+def _angle(goal: np.ndarray) -> float:
+    return float(np.arctan2(goal[6], goal[7]))
+
+
+def _grasp6(u: Any, i: int) -> np.ndarray:
+    c = u.candidates
+    p = c.poses_in_object[i]
+    return np.concatenate([p[:3, 3] - 0.5 * c.openings_m[i] * p[:3, 0], -p[:3, 2]])
+
+
+def _translation(u: Any) -> dict[str, Any] | None:
+    for d in DIRECTIONS:
+        if u.translation_feasible(0.02 * d):
+            return _action(0, 0.02 * d)
+    return None
+
+
+def _rotation(sign: float) -> Callable[[Any], dict[str, Any] | None]:
+    def make(u: Any) -> dict[str, Any] | None:
+        g = sign * np.radians(30.0)
+        return _action(1, gamma=g) if u.rotation_feasible(g) else None
+
+    return make
+
+
+def _regrasp(u: Any) -> dict[str, Any] | None:
+    poses = u.candidates.poses_in_object
+    cur = u.executor.grasp_pose(u.first)[:3, 3]
+    order = np.argsort(-np.linalg.norm(poses[:, :3, 3] - cur, axis=1))
+    for s in order[:200:5]:
+        a = np.concatenate([_grasp6(u, int(s)), _grasp6(u, u.goal_index)])
+        if u.regrasp_feasible(a):
+            return _action(2, regrasp=a)
+    return None
+
+
+def _measure(kind: str, before: dict, after: dict, info: dict) -> tuple[float, bool]:
+    if kind == "translation":
+        moved = float(np.linalg.norm(after["achieved_goal"][:3] - before["achieved_goal"][:3]))
+        return 1e3 * moved, abs(moved - 0.02) <= 0.002
+    if kind.startswith("rotation"):
+        d = _angle(after["achieved_goal"]) - _angle(before["achieved_goal"])
+        turned = float(np.degrees(np.angle(np.exp(1j * d))))
+        target = 30.0 if kind.endswith("+") else -30.0
+        return turned, abs(turned - target) <= 3.0
+    err = 1e3 * float(info["contact_error_m"])
+    return err, err < 5.0
+
+
+def run(obj: str, kind: str, make: Callable, trials: int, seed: int, max_seeds: int) -> dict:
+    env = gym.make("dmg_gym/YumiInHand-v0", object=obj)
+    u = env.unwrapped
+    values, ok, drops, seeds = [], 0, 0, []
+    t0 = time.perf_counter()
+    for s in range(seed, seed + max_seeds):
+        if len(values) >= trials:
+            break
+        before, _ = env.reset(seed=s)
+        action = make(u)
+        if action is None:
+            continue
+        after, _, term, _, info = env.step(action)
+        value, good = _measure(kind, before, after, info)
+        good = good and bool(info["held"]) and not term
+        values.append(round(value, 2))
+        seeds.append(s)
+        ok += int(good)
+        drops += int(not info["held"])
+    env.close()
+    return {
+        "trials": len(values),
+        "within_tolerance": ok,
+        "drops": drops,
+        "values": values,
+        "seeds": seeds,
+        "seconds": round(time.perf_counter() - t0, 1),
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--objects", nargs="+", default=list(OBJECTS))
+    ap.add_argument("--trials", type=int, default=10, help="feasible states per primitive")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--max-seeds", type=int, default=200, help="seeds searched per primitive")
+    args = ap.parse_args()
+    kinds: dict[str, Callable] = {
+        "translation": _translation,
+        "rotation+": _rotation(1.0),
+        "rotation-": _rotation(-1.0),
+        "regrasp": _regrasp,
+    }
+    out: dict[str, Any] = {"trials": args.trials, "seed": args.seed, "results": {}}
+    for obj in args.objects:
+        out["results"][obj] = {
+            k: run(obj, k, make, args.trials, args.seed, args.max_seeds)
+            for k, make in kinds.items()
+        }
+    print(json.dumps(out, indent=1))
+
+
+if __name__ == "__main__":
+    main()
