@@ -17,6 +17,7 @@ from planners.expert_feasible import (
     alternatives,
     executable_regrasps,
     expert_cost,
+    near_goal_grasps,
     step_feasible,
 )
 from planners.expert_grasp import map_vector, vector_errors, vector_grasp
@@ -50,6 +51,13 @@ class EpisodeState:
     reason: str = ""
     executed: int = 0
     refused: str = ""
+    best: float = math.inf
+    stalled: int = 0
+
+
+#: Primitives in a row that may leave the goal error (mm + deg) no better by 0.5 before
+#: the expert gives up (a regrasp and slides that undo each other).
+MAX_STALLED_STEPS = 4
 
 
 def _unmoved(before: Any, after: Any) -> bool:
@@ -173,6 +181,12 @@ class DmgExpertPolicy:
         pos, ang = vector_errors(achieved, ep.desired)
         if ep.plans and pos <= self.contact_tol_m and ang <= self.angle_tol_rad:
             return self._stop(ep, REACHED, "goal reached")
+        # progress: 1 mm of contact error weighs as much as 1 degree
+        score = 1e3 * float(pos) + math.degrees(float(ang))
+        ep.stalled = 0 if score < ep.best - 0.5 else ep.stalled + 1
+        ep.best = min(ep.best, score)
+        if ep.stalled > MAX_STALLED_STEPS:
+            return self._stop(ep, GAVE_UP, f"no progress in {MAX_STALLED_STEPS} primitives")
         self._replan(ep, achieved)
         if ep.status != RUNNING:
             return noop_action()
@@ -203,19 +217,18 @@ class DmgExpertPolicy:
         a refused regrasp, the plan's ``grasp_first``; the second gripper's grasp is an env
         grasp candidate (:func:`planners.expert_feasible.executable_regrasps`). A refused
         in-hand primitive is thus replaced by a regrasp to the goal (the paper's fallback
-        when the in-hand path cannot be executed).
+        when the in-hand path cannot be executed); failing that, the first gripper's new
+        grasp is one of the env's candidates nearest the goal on its DMG component, from
+        where the next plan slides / turns in-hand to the goal.
         """
         if self.env is None:
             return []
         g = vector_grasp(self.ctx, ep.desired)
         goal6 = np.concatenate([g.contact_in_object, g.finger_direction_in_object])
         firsts = [goal6, step.regrasp[6:12].copy()] if step.kind == REGRASP else [goal6]
+        firsts += near_goal_grasps(self.env, g.contact_in_object)
         for a in executable_regrasps(self.env, firsts):
-            if np.allclose(a[6:12], goal6):
-                c, d = g.contact_in_object, g.finger_direction_in_object
-            else:
-                c, d = step.expected_contact, step.expected_direction
-            return [[Step(REGRASP, np.array(c), np.array(d), regrasp=a)]]
+            return [[Step(REGRASP, a[6:9].copy(), a[9:12].copy(), regrasp=a)]]
         return []
 
     def _stop(self, ep: EpisodeState, status: int, reason: str) -> dict[str, Any]:

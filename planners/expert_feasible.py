@@ -104,3 +104,34 @@ def executable_regrasps(env: Any, firsts: list[np.ndarray]) -> Iterator[np.ndarr
             a = np.concatenate([candidate_grasp6(env, int(s)), first])
             if env.regrasp_feasible(a):
                 yield a
+
+
+#: Candidate grasps near the goal tried as the first gripper's new grasp of a regrasp.
+NEAR_GOAL_TRIES = 4
+
+
+def near_goal_grasps(env: Any, goal_contact_in_object: np.ndarray) -> list[np.ndarray]:
+    """(6,) grasps of the env's candidates on the goal's DMG component, nearest first.
+
+    The component is that of the candidate whose principal contact is nearest to the
+    goal contact; up to :data:`NEAR_GOAL_TRIES` candidates at distinct nodes are returned.
+    """
+    c = env.candidates
+    contacts = (
+        c.poses_in_object[:, :3, 3] - 0.5 * c.openings_m[:, None] * c.poses_in_object[:, :3, 0]
+    )
+    dist = np.linalg.norm(contacts - np.asarray(goal_contact_in_object), axis=1)
+    comp = env.env_object.graph.node_component[c.states[:, 1]]
+    order = np.argsort(dist, kind="stable")
+    goal_comp = comp[order[0]]
+    out: list[np.ndarray] = []
+    nodes: set[int] = set()
+    for i in order[1:].tolist():
+        node = int(c.states[i, 1])
+        if comp[i] != goal_comp or node in nodes:
+            continue
+        nodes.add(node)
+        out.append(candidate_grasp6(env, i))
+        if len(out) >= NEAR_GOAL_TRIES:
+            break
+    return out
