@@ -100,8 +100,8 @@ class DmgExpertPolicy:
         self,
         env: Any,
         angles: str = "fewest-rotations",
-        contact_tol_m: float = 0.0025,
-        angle_tol_rad: float = math.radians(4.0),
+        contact_tol_m: float = 0.003,
+        angle_tol_rad: float = math.radians(5.0),
         max_plans: int = 20,
     ) -> None:
         obj = env.unwrapped.env_object

@@ -44,16 +44,17 @@ def alternatives(step: Step, observation: Any = None) -> Iterator[list[Step]]:
     """Other step lists reaching (nearly) the same grasp, tried when ``step`` is refused.
 
     Rotations: the other way round (``gamma - 2 pi sign gamma``, split into turns of at
-    most :data:`MAX_ROTATION_RAD`). Translations: with the (17,) env ``observation``, the
-    slide's components along the holding TCP's ``y`` and ``z`` axes as two slides (either
-    order; pushes square to the faces of a grasp held square); then the first half, then
-    the first quarter (a push point nearer the grasp centre, and shorter slides stay on
-    their face).
+    most :data:`MAX_ROTATION_RAD`) if that is not longer than half a turn. Translations:
+    with the (17,) env ``observation``, the slide's components along the holding TCP's
+    ``y`` and ``z`` axes as two slides (either order; pushes square to the faces of a
+    grasp held square); then the first half, then the first quarter (a push point nearer
+    the grasp centre, and shorter slides stay on their face).
     """
     if step.kind == ROTATE:
         total = step.rotation_rad - math.copysign(2.0 * math.pi, step.rotation_rad)
-        n = max(1, math.ceil(abs(total) / MAX_ROTATION_RAD))
-        yield [replace(step, rotation_rad=total / n) for _ in range(n)]
+        if abs(total) <= math.pi:  # not the long way round a small refused turn
+            n = max(1, math.ceil(abs(total) / MAX_ROTATION_RAD))
+            yield [replace(step, rotation_rad=total / n) for _ in range(n)]
     elif step.kind == TRANSLATE:
         if observation is not None:
             x, y = np.asarray(observation[3:6]), np.asarray(observation[6:9])

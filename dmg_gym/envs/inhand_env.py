@@ -181,6 +181,8 @@ class YumiInHandEnv(YumiSceneEnv):
         d.qpos[self.finger_qpos_adr[h]] = 0.5 * float(self.candidates.openings_m[s]) + 5e-4
         mujoco.mj_forward(m, d)
         self.ctl.tracker.sync()
+        self.executor.home_qpos = np.array(d.qpos)
+        self._clear_other_arm()
         self.executor.flipped = False
         self.ctl.grasp(h)
         mujoco.mj_step(m, d, nstep=self.settle_steps)
@@ -188,6 +190,19 @@ class YumiInHandEnv(YumiSceneEnv):
         self.homes = {side: self.ctl.tracker.tcp_pose(side) for side in ("left", "right")}
         self.executor.homes = self.homes
         return self._get_obs()
+
+    def _clear_other_arm(self) -> None:
+        """Start the other arm outside the sphere the held object sweeps (large objects)."""
+        side = other_side(self.first)
+        pos, mat = self.ctl.tracker.tcp_pose(side)
+        parked = self.executor.parked(pos)
+        if parked is None:
+            return
+        q, ok = solve_tcp(arm_ik(self.model, side), self.data, parked, mat)
+        if ok:
+            self.data.qpos[self.arm_qpos_adr[side]] = q
+            mujoco.mj_forward(self.model, self.data)
+            self.ctl.tracker.sync()
 
     def _get_reset_info(self) -> dict[str, Any]:
         """Reset info: the goal's principal DMG node and component."""

@@ -60,9 +60,6 @@ MAX_PUSH_OBLIQUITY_RAD = float(np.radians(30.0))
 PARK_MARGIN_M = 0.05
 #: Least distance of a taker's IK solution from its joint limits, rad.
 JOINT_LIMIT_MARGIN_RAD = 0.05
-#: Smallest moment arm of an arc push about the grasp axis, as a fraction of the push
-#: point's distance from the grasp centre (below it the push mostly slides the grasp).
-MIN_ARC_ARM_RATIO = 0.5
 _DOWN = np.array([0.0, 0.0, -1.0])
 
 
@@ -165,6 +162,10 @@ class PrimitiveExecutor:
         self.pusher: Side = other_side(holder)
         self.flipped = False
         self.homes: dict[Side, Pose] = {}
+        #: Joint positions the pusher's IK also starts from (the arms' home state, set by the
+        #: env at reset; the IK is local, and a parked arm may start it in another basin).
+        self.home_qpos: FloatArray | None = None
+        self._scratch = mujoco.MjData(ctl.model)
         #: Why the last primitive was refused or failed ("" if it ran): see
         #: :data:`dmg_gym.envs.inhand_env.FAILURES`.
         self.failure = ""
@@ -206,11 +207,18 @@ class PrimitiveExecutor:
             if any(pusher_hits_holder(p, hold, opening_m) for p in poses[1:]):
                 return False
         ik = self.ctl.tracker.ik[self.pusher]
-        for pos, mat in poses:
-            res = ik.solve(self.ctl.data, pos, mat, pos_tol=1e-4, rot_tol=1e-3, max_iter=200)
-            if not (res.pos_error < 1e-3 and res.rot_error < 0.02):
-                return False
-        return True
+        starts = [self.ctl.data]
+        if self.home_qpos is not None:
+            self._scratch.qpos[:] = self.home_qpos
+            starts.append(self._scratch)
+        for start in starts:
+            for pos, mat in poses:
+                res = ik.solve(start, pos, mat, pos_tol=1e-4, rot_tol=1e-3, max_iter=200)
+                if not (res.pos_error < 1e-3 and res.rot_error < 0.02):
+                    break
+            else:
+                return True
+        return False
 
     def translation_poses(
         self, t_in_tcp: FloatArray, flipped: bool, grasp: FloatArray | None = None
@@ -238,10 +246,6 @@ class PrimitiveExecutor:
         pp = rotation_push_point(self.obj.mesh, g[:3, 3], r[:, 0], r[:, 2], object_angle, lever)
         if not flat_patch(self.obj, pp.point, pp.normal):
             raise InvalidParameterError("the arc push point is not on a flat patch")
-        lever_vec = pp.point - g[:3, 3]
-        arm = abs(float(np.cross(lever_vec, -pp.normal) @ r[:, 0]))
-        if arm < MIN_ARC_ARM_RATIO * float(np.linalg.norm(lever_vec)):
-            raise InvalidParameterError("the arc push would mostly slide the grasp, not turn it")
         pos, mat = fingertip_push_pose(
             o_pos + o_mat @ pp.point, -(o_mat @ pp.normal), o_mat @ r[:, 0]
         )
@@ -397,13 +401,24 @@ class PrimitiveExecutor:
         The sphere is centred at the holder's TCP with the object's farthest hull vertex
         as radius, plus :data:`PARK_MARGIN_M` for the pusher's own fingers and base.
         """
+        p = self.ctl.tracker.pos_des[self.pusher]
+        q = self.parked(p)
+        if q is not None:
+            self.ctl.move_to(self.pusher, q)
+
+    def parked(self, pusher_pos: FloatArray) -> FloatArray | None:
+        """``pusher_pos`` moved out of the object's swept sphere, or ``None`` if outside.
+
+        The sphere is centred at the holder's TCP with the object's farthest hull vertex
+        as radius, plus :data:`PARK_MARGIN_M` for the pusher's own fingers and base.
+        """
         c = self.ctl.tracker.tcp_pose(self.holder)[0]
         o_pos, o_mat = self.ctl.object_pose()
         reach = float(np.linalg.norm(o_pos + self.obj.hull_vertices @ o_mat.T - c, axis=1).max())
-        p = self.ctl.tracker.pos_des[self.pusher]
-        d = p - c
-        if float(np.linalg.norm(d)) < reach + PARK_MARGIN_M:
-            self.ctl.move_to(self.pusher, c + d / np.linalg.norm(d) * (reach + PARK_MARGIN_M))
+        d = np.asarray(pusher_pos, dtype=np.float64) - c
+        if float(np.linalg.norm(d)) >= reach + PARK_MARGIN_M:
+            return None
+        return c + d / np.linalg.norm(d) * (reach + PARK_MARGIN_M)
 
     def _pusher_home(self) -> None:
         """Pusher up and clear of the object, then to its home pose."""
@@ -411,7 +426,9 @@ class PrimitiveExecutor:
             pos = self.ctl.tracker.pos_des[self.pusher]
             top = max(float(pos[2]), float(self.homes[self.pusher][0][2])) + 0.05
             self.ctl.move_to(self.pusher, np.array([pos[0], pos[1], top]))
-            self.ctl.move_to(self.pusher, *self.homes[self.pusher])
+            home_pos, home_mat = self.homes[self.pusher]
+            parked = self.parked(home_pos)  # a large object may reach the home pose
+            self.ctl.move_to(self.pusher, home_pos if parked is None else parked, home_mat)
 
     def translate(self, t_in_tcp: FloatArray) -> bool:
         """Slide the holder's contacts by ``t`` (grasp-plane part, holder TCP frame, m).

@@ -175,15 +175,17 @@ def test_refused_first_step_gives_up_before_any_motion(env: gym.Env) -> None:
     assert classify("gave-up", False, False, False, False) == "execution_slip"
 
 
-def test_refused_rotation_alternative_goes_the_other_way_round() -> None:
+def test_refused_rotation_alternative_goes_the_other_way_round_if_not_longer() -> None:
     from planners.expert_feasible import alternatives
     from planners.expert_steps import MAX_ROTATION_RAD
 
     c, d = np.zeros(3), np.array([0.0, 0.0, 1.0])
-    (alt,) = list(alternatives(Step(ROTATE, c, d, rotation_rad=0.5)))
+    (alt,) = list(alternatives(Step(ROTATE, c, d, rotation_rad=3.5)))
     total = sum(s.rotation_rad for s in alt)
-    assert total == pytest.approx(0.5 - 2 * math.pi)
+    assert total == pytest.approx(3.5 - 2 * math.pi)
     assert all(abs(s.rotation_rad) <= MAX_ROTATION_RAD + 1e-12 for s in alt)
+    # a small refused turn is not replaced by eleven pushes the long way round
+    assert list(alternatives(Step(ROTATE, c, d, rotation_rad=0.5))) == []
     halves = list(alternatives(Step(TRANSLATE, c, d, translation_in_object=np.array([0.02, 0, 0]))))
     assert [h[0].translation_in_object[0] for h in halves] == pytest.approx([0.01, 0.005])
     assert halves[0][0].expected_contact[0] == pytest.approx(-0.01)
