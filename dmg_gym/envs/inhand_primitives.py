@@ -60,6 +60,8 @@ MAX_PUSH_OBLIQUITY_RAD = float(np.radians(30.0))
 PARK_MARGIN_M = 0.05
 #: Least distance of a taker's IK solution from its joint limits, rad.
 JOINT_LIMIT_MARGIN_RAD = 0.05
+#: Tries of the first gripper's grasp at the end of a regrasp.
+REGRASP_ATTEMPTS = 2
 _DOWN = np.array([0.0, 0.0, -1.0])
 
 
@@ -579,13 +581,19 @@ class PrimitiveExecutor:
         hold_f = self.hold_pose(f)
         r_wo = hold_f[1] @ first_in_object[:3, :3].T
         p_wo = hold_f[0] - r_wo @ first_in_object[:3, 3]
-        taken = self.grasp_pose(p)
-        ctl.move_to(p, p_wo + r_wo @ taken[:3, 3], r_wo @ taken[:3, :3])
-        self.set_flip(f, park=False)
-        hold = self.hold_pose()
-        if not approach_and_grasp(ctl, h, *hold, approach_distance=STANDOFF_M).success:
-            # the first gripper missed: keep the object in the second one, report it
-            self.failure = "execution"
+        for attempt in range(REGRASP_ATTEMPTS):
+            taken = self.grasp_pose(p)
+            ctl.move_to(p, p_wo + r_wo @ taken[:3, 3], r_wo @ taken[:3, :3])
+            if attempt == 0:
+                self.set_flip(f, park=False)
+            hold = self.hold_pose()
+            if approach_and_grasp(ctl, h, *hold, approach_distance=STANDOFF_M).success:
+                break
+            # the first gripper missed (the object moved in the second one): back off and
+            # come again with the object re-placed
+            release_and_retreat(ctl, h, STANDOFF_M)
+        else:
+            self.failure = "execution"  # the object stays in the second gripper
             return False
         ok = release_and_retreat(ctl, p, STANDOFF_M).success and ok
         self._pusher_home()

@@ -242,10 +242,11 @@ def fingers_clear(
 ) -> bool:
     """Whether an open gripper can come in along its approach axis to a grasp pose.
 
-    Points of the two finger boxes (6 x 20 x 40 mm, 4 mm outside the fingertips' inner
-    faces; assets/yumi/yumi.xml) opened to ``width_m``, at the grasp and ``approach_m / 2``
-    and ``approach_m`` back along ``-z_G``, and of the base box at the grasp, must all lie
-    outside the object (the open fingers would otherwise push it on the way in).
+    Points of the two fingers (fingertip inner face to the back of the 6 x 20 x 40 mm
+    finger box, grown by 1.5 mm; assets/yumi/yumi.xml) opened to ``width_m``, at the
+    grasp and at four steps up to ``approach_m`` back along ``-z_G``, and of the base box
+    at the grasp, must all lie outside the object (the open fingers would otherwise push
+    it on the way in).
 
     Args:
         obj: The env object.
@@ -254,12 +255,13 @@ def fingers_clear(
         approach_m: Length of the approach, m.
     """
     half = 0.5 * width_m
-    xs = np.linspace(half + 0.0045, half + 0.0095, 2)
-    ys = np.linspace(-0.009, 0.009, 3)
-    zs = np.linspace(-0.033, 0.005, 5)
+    # fingertip inner face to finger back, grown by 1.5 mm (approach and tracking error)
+    xs = np.linspace(half - 0.0015, half + 0.0115, 4)
+    ys = np.linspace(-0.0115, 0.0115, 5)
+    zs = np.linspace(-0.0355, 0.0055, 9)
     box = np.stack(np.meshgrid(xs, ys, zs, indexing="ij"), axis=-1).reshape(-1, 3)
     fingers = np.concatenate([box, box * np.array([-1.0, 1.0, 1.0])])
-    shifts = np.array([0.0, 0.5, 1.0])[:, None, None] * np.array([0.0, 0.0, -approach_m])
+    shifts = np.linspace(0.0, 1.0, 5)[:, None, None] * np.array([0.0, 0.0, -approach_m])
     pts = (fingers[None] + shifts).reshape(-1, 3)
     bx = np.stack(
         np.meshgrid(
