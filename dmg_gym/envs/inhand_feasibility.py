@@ -1,0 +1,277 @@
+"""Geometric feasibility of the in-hand pushes: pusher poses, reach, flip state, levers."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from dmg_gym.envs.object_cache import EnvObject
+from dmg_gym.envs.push_geometry import (
+    contact_stays_on_face,
+    flat_patch,
+    last_exit,
+    rear_clear_after,
+)
+from dmg_gym.envs.pusher_volumes import FloatArray, Pose, axis_rotation, pusher_hits_holder
+from dmg_gym.robot.kinematics import Side
+from dmg_gym.robot.motions import DualArmController
+from dmg_gym.robot.push_points import (
+    fingertip_push_pose,
+    rotation_push_point,
+    translation_push_point,
+)
+from planners.errors import InvalidParameterError
+
+#: Approach / retreat distance of grasps and releases, m.
+STANDOFF_M = 0.05
+#: Lever of arc pushes along the finger direction, m (shortened on short objects).
+ARC_LEVER_M = 0.015
+#: Levers tried when the default ones find no push point (the issue's 20, 12, 6 mm), m.
+FALLBACK_LEVERS_M = (0.02, 0.012, 0.006)
+#: Farthest translation push point from the grasp centre, m (longer levers tilt the object
+#: in the grasp while the pusher comes in).
+MAX_PUSH_LEVER_M = 0.04
+#: Change of the grasp opening a slide may cause (the gripper is force-controlled and follows
+#: a curved face; steps and edges change it by far more), m.
+SLIDE_WIDTH_TOL_M = 0.003
+#: Largest angle between a contact normal and the closing axis along a slide (the grasp
+#: stays nearly antipodal, well inside the friction cone of mu = 1), rad.
+SLIDE_MAX_NORMAL_ANGLE_RAD = float(np.radians(20.0))
+#: Deepest the object may reach behind the holding TCP after a slide, m (the env's
+#: candidates' own limit: 3 mm before the gripper's base face at 23.5 mm).
+REAR_CLEARANCE_M = 0.0205
+#: Largest angle between a translation push and the pushed face's outward normal, rad.
+MAX_PUSH_OBLIQUITY_RAD = float(np.radians(30.0))
+#: Clearance of the parked pusher's TCP beyond the object's swept sphere, m (its closed
+#: fingers and base box reach 30 mm around the TCP across the push direction).
+PARK_MARGIN_M = 0.05
+_DOWN = np.array([0.0, 0.0, -1.0])
+
+
+class PushFeasibility:
+    """Geometric queries of :class:`~dmg_gym.envs.inhand_primitives.PrimitiveExecutor` (mixin).
+
+    Where the pusher goes for a translation or an arc push, whether its IK reaches there
+    clear of the holding gripper, in which flip state of the holder's wrist, and where it
+    parks out of the object's swept sphere.
+    """
+
+    ctl: DualArmController
+    obj: EnvObject
+    holder: Side
+    pusher: Side
+    flipped: bool
+    home_qpos: FloatArray | None
+    _scratch: mujoco.MjData
+    hold_pose: Callable[..., Pose]
+    grasp_pose: Callable[[Side], FloatArray]
+
+    def object_pose_at(self, flipped: bool, grasp: FloatArray | None = None) -> Pose:
+        """World pose of the object with the holder at its layout pose of ``flipped``.
+
+        ``grasp``: the holder's ``T_O_G`` (4x4) to assume (default: the current one).
+        """
+        hold = self.hold_pose(flipped)
+        g = self.grasp_pose(self.holder) if grasp is None else grasp
+        r_wo = hold[1] @ g[:3, :3].T
+        return hold[0] - r_wo @ g[:3, 3], r_wo
+
+    def pusher_reachable(
+        self, poses: list[Pose], flipped: bool | None = None, opening_m: float | None = None
+    ) -> bool:
+        """Whether the pusher's IK reaches every TCP pose (world) within 1 mm / 0.02 rad.
+
+        With ``opening_m``, the pusher must also stay clear of the holding gripper (at its
+        layout pose of ``flipped``) at every pose but the stand-off (the first).
+        """
+        if opening_m is not None:
+            hold = self.hold_pose(flipped)
+            if any(pusher_hits_holder(p, hold, opening_m) for p in poses[1:]):
+                return False
+        ik = self.ctl.tracker.ik[self.pusher]
+        starts = [self.ctl.data]
+        if self.home_qpos is not None:
+            self._scratch.qpos[:] = self.home_qpos
+            starts.append(self._scratch)
+        for start in starts:
+            for pos, mat in poses:
+                res = ik.solve(start, pos, mat, pos_tol=1e-4, rot_tol=1e-3, max_iter=200)
+                if not (res.pos_error < 1e-3 and res.rot_error < 0.02):
+                    break
+            else:
+                return True
+        return False
+
+    def translation_poses(
+        self, t_in_tcp: FloatArray, flipped: bool, grasp: FloatArray | None = None
+    ) -> list[Pose]:
+        """Pusher TCP poses of a translation: stand-off, contact, mid and end of the push."""
+        g = self.grasp_pose(self.holder) if grasp is None else grasp
+        o_pos, o_mat = self.object_pose_at(flipped, g)
+        pp = translation_push_point(self.obj.mesh, g[:3, 3], g[:3, :3] @ t_in_tcp)
+        pos, mat = fingertip_push_pose(
+            o_pos + o_mat @ pp.point, -(o_mat @ pp.normal), o_mat @ g[:3, 0]
+        )
+        travel = -(o_mat @ g[:3, :3]) @ t_in_tcp
+        return [
+            (pos - STANDOFF_M * mat[:, 2], mat),
+            (pos, mat),
+            (pos + 0.5 * travel, mat),
+            (pos + travel, mat),
+        ]
+
+    def rotation_poses(self, object_angle: float, lever: float, flipped: bool) -> list[Pose]:
+        """Pusher TCP poses of an arc push: stand-off, contact, end of the arc (world)."""
+        o_pos, o_mat = self.object_pose_at(flipped)
+        g = self.grasp_pose(self.holder)
+        r = g[:3, :3]
+        pp = rotation_push_point(self.obj.mesh, g[:3, 3], r[:, 0], r[:, 2], object_angle, lever)
+        if not flat_patch(self.obj, pp.point, pp.normal):
+            raise InvalidParameterError("the arc push point is not on a flat patch")
+        pos, mat = fingertip_push_pose(
+            o_pos + o_mat @ pp.point, -(o_mat @ pp.normal), o_mat @ r[:, 0]
+        )
+        axis = o_mat @ r[:, 0]
+        centre = o_pos + o_mat @ g[:3, 3]
+        arc = [axis_rotation(axis, f * object_angle) for f in (0.5, 1.0)]
+        ends = [(centre + turn @ (pos - centre), turn @ mat) for turn in arc]
+        return [(pos - STANDOFF_M * mat[:, 2], mat), (pos, mat), *ends]
+
+    def _down_in_tcp(self, flipped: bool) -> FloatArray:
+        return self.hold_pose(flipped)[1].T @ _DOWN
+
+    # --- feasibility ---------------------------------------------------------------------
+    def translation_flip(self, t_in_tcp: FloatArray) -> bool | None:
+        """Flip state in which a contact translation is pushed from above, or ``None``.
+
+        The object moves by ``-t``: its world motion must not point up (no pusher below)
+        and ``t_z`` must be >= 0 (no pusher on the holder's side).
+        """
+        if t_in_tcp[2] < -1e-9:
+            return None
+        for f in (self.flipped, not self.flipped):
+            if float(-t_in_tcp @ self._down_in_tcp(f)) >= -1e-9:
+                return f
+        return None
+
+    def translation_feasible(self, t_in_tcp: npt.ArrayLike, opening_m: float) -> bool:
+        """Whether the translation is executable (:meth:`translation_legs` finds pushes)."""
+        return self.translation_legs(t_in_tcp, opening_m) is not None
+
+    def translation_legs(
+        self, t_in_tcp: npt.ArrayLike, opening_m: float
+    ) -> list[FloatArray] | None:
+        """Pushes (holder TCP frame, m) that make the translation, or ``None``.
+
+        One push along ``t`` if :meth:`push_feasible`; else two, along the grasp-plane part
+        of the pushed face's normal and across it, in either order (a box held across two
+        faces slides diagonally in two pushes).
+        """
+        t = np.array([0.0, *np.asarray(t_in_tcp, dtype=np.float64).reshape(-1)[1:3]])
+        if float(np.linalg.norm(t)) < 1e-4:
+            return None
+        pose = self.grasp_pose(self.holder)
+        if self.push_feasible(t, opening_m, pose):
+            return [t]
+        hit = last_exit(self.obj, pose[:3, 3], pose[:3, :3] @ (t / np.linalg.norm(t)))
+        if hit is None:
+            return None
+        n = pose[:3, :3].T @ hit[1]
+        n[0] = 0.0
+        if float(np.linalg.norm(n)) < 1e-6:
+            return None
+        n /= np.linalg.norm(n)
+        along = float(t @ n) * n
+        for legs in ([along, t - along], [t - along, along]):
+            if any(float(np.linalg.norm(leg)) < 1e-3 for leg in legs):
+                continue
+            moved = pose.copy()
+            ok = True
+            for leg in legs:
+                if not self.push_feasible(leg, opening_m, moved):
+                    ok = False
+                    break
+                moved[:3, 3] = moved[:3, 3] + moved[:3, :3] @ leg
+            if ok:
+                return legs
+        return None
+
+    def push_feasible(self, t: FloatArray, opening_m: float, pose: FloatArray) -> bool:
+        """Whether one push slides the grasp at ``pose`` (``T_O_G``) by ``t`` (G frame, m).
+
+        The push point (Fig. 10a) must be at most :data:`MAX_PUSH_LEVER_M` from the grasp
+        centre on a face whose normal is within :data:`MAX_PUSH_OBLIQUITY_RAD` of ``t`` (a
+        flat pusher on an oblique face slips sideways), the pusher must reach its poses
+        clear of the holding gripper, and the grasp must stay on its faces and clear of the
+        gripper base.
+        """
+        flip = self.translation_flip(t)
+        if flip is None:
+            return False
+        t_hat_o = pose[:3, :3] @ (t / np.linalg.norm(t))
+        hit = last_exit(self.obj, pose[:3, 3], t_hat_o)
+        if hit is None or float(np.linalg.norm(hit[0] - pose[:3, 3])) > MAX_PUSH_LEVER_M:
+            return False
+        if float(hit[1] @ t_hat_o) < np.cos(MAX_PUSH_OBLIQUITY_RAD):
+            return False
+        on_face = contact_stays_on_face(
+            self.obj,
+            pose,
+            t,
+            opening_m,
+            width_tol_m=SLIDE_WIDTH_TOL_M,
+            max_normal_angle_rad=SLIDE_MAX_NORMAL_ANGLE_RAD,
+        )
+        if not (on_face and rear_clear_after(self.obj, pose, t, 0.0, REAR_CLEARANCE_M)):
+            return False
+        return self.pusher_reachable(self.translation_poses(t, flip, pose), flip, opening_m)
+
+    def rotation_flip(self, object_angle: float) -> bool:
+        """Flip state in which a top-face arc push turns the object by ``object_angle``."""
+        for f in (self.flipped, not self.flipped):
+            _, mat = self.hold_pose(f)
+            torque = float(np.cross(mat[:, 2], _DOWN) @ mat[:, 0])
+            if torque * object_angle > 0.0:
+                return f
+        return self.flipped
+
+    def rotation_lever(self, object_angle: float) -> float | None:
+        """Longest lever (<= :data:`ARC_LEVER_M`) with an arc push point, or ``None``.
+
+        The line of Fig. 10b, ``d_p`` along the finger, must meet the object on the side
+        that turns it by the sign of ``object_angle`` (shorter levers are tried on short or
+        stepped objects, then :data:`FALLBACK_LEVERS_M` up to 80 % of the object's length
+        beyond the grasp centre).
+        """
+        pose = self.grasp_pose(self.holder)
+        ahead = float(((self.obj.hull_vertices - pose[:3, 3]) @ pose[:3, 2]).max())
+        first = [min(ARC_LEVER_M, 0.6 * ahead) * f for f in (1.0, 0.7, 0.45)]
+        for d_p in first + [x for x in FALLBACK_LEVERS_M if x <= 0.8 * ahead]:
+            origin = pose[:3, 3] + d_p * pose[:3, 2]
+            if float(self.obj.ctx.rays.closest_surface_point(origin[None])[1][0]) < 1e-3:
+                continue  # the push line would start on the surface: no stable push point
+            try:
+                poses = self.rotation_poses(object_angle, d_p, self.rotation_flip(object_angle))
+            except InvalidParameterError:
+                continue
+            opening = self.ctl.tracker.grippers[self.holder].width(self.ctl.data)
+            if self.pusher_reachable(poses, self.rotation_flip(object_angle), opening):
+                return d_p
+        return None
+
+    def parked(self, pusher_pos: FloatArray) -> FloatArray | None:
+        """``pusher_pos`` moved out of the object's swept sphere, or ``None`` if outside.
+
+        The sphere is centred at the holder's TCP with the object's farthest hull vertex
+        as radius, plus :data:`PARK_MARGIN_M` for the pusher's own fingers and base.
+        """
+        c = self.ctl.tracker.tcp_pose(self.holder)[0]
+        o_pos, o_mat = self.ctl.object_pose()
+        reach = float(np.linalg.norm(o_pos + self.obj.hull_vertices @ o_mat.T - c, axis=1).max())
+        d = np.asarray(pusher_pos, dtype=np.float64) - c
+        if float(np.linalg.norm(d)) >= reach + PARK_MARGIN_M:
+            return None
+        return c + d / np.linalg.norm(d) * (reach + PARK_MARGIN_M)

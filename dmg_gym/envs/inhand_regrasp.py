@@ -1,0 +1,153 @@
+"""Regrasp of the in-hand object by a handover to the other gripper and back (VII-E)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from dmg_gym.envs.inhand_feasibility import STANDOFF_M
+from dmg_gym.envs.object_cache import EnvObject
+from dmg_gym.envs.push_geometry import fingers_clear
+from dmg_gym.envs.pusher_volumes import FloatArray, Pose
+from dmg_gym.robot.handover import approach_and_grasp, grasp_state, release_and_retreat
+from dmg_gym.robot.kinematics import Side
+from dmg_gym.robot.motions import DualArmController, detour
+
+#: Closest allowed distance between the two grippers' TCPs of a handover, m.
+MIN_TCP_GAP_M = 0.03
+#: Least distance of a taker's IK solution from its joint limits, rad.
+JOINT_LIMIT_MARGIN_RAD = 0.05
+
+
+class RegraspMixin:
+    """Regrasp of :class:`~dmg_gym.envs.inhand_primitives.PrimitiveExecutor` (mixin).
+
+    The pusher takes the object, the holder lets go and grasps it again at its new grasp
+    (:mod:`dmg_gym.robot.handover`).
+    """
+
+    ctl: DualArmController
+    obj: EnvObject
+    holder: Side
+    pusher: Side
+    flipped: bool
+    failure: str
+    hold_pose: Callable[..., Pose]
+    grasp_pose: Callable[[Side], FloatArray]
+    set_flip: Callable[..., None]
+    _pusher_home: Callable[[], None]
+
+    def _taker_ok(
+        self, pos: FloatArray, mat: FloatArray, hold: Pose, start: Any = None
+    ) -> FloatArray | None:
+        """Taker pose reachable without meeting the holder: from above or its own side.
+
+        Returns the taker's joint angles there (``None`` if not reachable). The IK starts
+        from ``start`` (an ``MjData``; default the current state) so that a chain of
+        poses follows one arm configuration, as the Cartesian tracker does, and its
+        solution must keep :data:`JOINT_LIMIT_MARGIN_RAD` from the joint limits (a joint
+        pinned at its limit leaves the tracker short of the pose).
+        """
+        z, z_h = mat[:, 2], hold[1][:, 2]
+        if z[2] > 0.3 or float(z @ z_h) > 0.3:
+            return None
+        if float(np.linalg.norm(pos - hold[0])) < MIN_TCP_GAP_M:
+            return None
+        ik = self.ctl.tracker.ik[self.pusher]
+        data = self.ctl.data if start is None else start
+        qs = []
+        for p in (pos, pos - STANDOFF_M * z):
+            res = ik.solve(data, p, mat, pos_tol=1e-4, rot_tol=1e-3, max_iter=200)
+            if not (res.pos_error < 1e-3 and res.rot_error < 0.02):
+                return None
+            qs.append(res.q)
+        q = qs[0]
+        margin = float(np.minimum(q - ik.lower, ik.upper - q).min())
+        return q if margin >= JOINT_LIMIT_MARGIN_RAD else None
+
+    def regrasp_plan(
+        self, second_in_object: FloatArray, first_in_object: FloatArray
+    ) -> tuple[Pose, Pose, bool] | None:
+        """Taker poses (now, at the final object pose) and final flip state, or ``None``.
+
+        Args:
+            second_in_object: (4, 4) ``T_O_G`` of the second gripper's grasp.
+            first_in_object: (4, 4) ``T_O_G`` of the first gripper's new grasp.
+        """
+        if not (
+            fingers_clear(self.obj, second_in_object) and fingers_clear(self.obj, first_in_object)
+        ):
+            return None
+        o_pos, o_mat = self.ctl.object_pose()
+        take = (o_pos + o_mat @ second_in_object[:3, 3], o_mat @ second_in_object[:3, :3])
+        q_take = self._taker_ok(*take, self.hold_pose())
+        if q_take is None:
+            return None
+        start = mujoco.MjData(self.ctl.model)
+        start.qpos[:] = self.ctl.data.qpos
+        start.qpos[self.ctl.tracker.ik[self.pusher].qpos_adr] = q_take
+        for f in (self.flipped, not self.flipped):
+            hold = self.hold_pose(f)
+            r_wo = hold[1] @ first_in_object[:3, :3].T
+            p_wo = hold[0] - r_wo @ first_in_object[:3, 3]
+            give = (p_wo + r_wo @ second_in_object[:3, 3], r_wo @ second_in_object[:3, :3])
+            if self._taker_ok(*give, hold, start) is not None:
+                return take, give, f
+        return None
+
+    def regrasp(self, second_in_object: FloatArray, first_in_object: FloatArray) -> bool:
+        """Handover and back (VII-E): the object ends held by the holder at ``first``.
+
+        The second gripper takes the object, the first releases and backs off, the second
+        carries the object so that the first grasp lies at the layout pose, the first
+        grasps it there, the second releases and goes home.
+        """
+        plan = self.regrasp_plan(second_in_object, first_in_object)
+        if plan is None:
+            self.failure = "no_handover"
+            return False
+        take, _give, f = plan
+        ctl, h, p = self.ctl, self.holder, self.pusher
+        self._approach_clear(p, take)
+        if not (
+            approach_and_grasp(ctl, p, *take, approach_distance=STANDOFF_M).success
+            and grasp_state(ctl, p).tip_forces[0] > 0.5
+            and grasp_state(ctl, h).tip_forces[0] > 0.5
+        ):
+            # the second gripper did not get the object: the first keeps it
+            release_and_retreat(ctl, p, STANDOFF_M)
+            self._pusher_home()
+            self.failure = "execution"
+            return False
+        ok = release_and_retreat(ctl, h, STANDOFF_M).success
+        ctl.leave_push(h, STANDOFF_M)
+        # carry the object to where the first gripper's new grasp lies at its layout pose,
+        # with the second grasp as it actually landed (the take may shift it a little)
+        hold_f = self.hold_pose(f)
+        r_wo = hold_f[1] @ first_in_object[:3, :3].T
+        p_wo = hold_f[0] - r_wo @ first_in_object[:3, 3]
+        taken = self.grasp_pose(p)
+        ctl.move_to(p, p_wo + r_wo @ taken[:3, 3], r_wo @ taken[:3, :3])
+        self.set_flip(f, park=False)
+        hold = self.hold_pose()
+        if not approach_and_grasp(ctl, h, *hold, approach_distance=STANDOFF_M).success:
+            # the first gripper missed: keep the object in the second one, report it
+            self.failure = "execution"
+            return False
+        ok = release_and_retreat(ctl, p, STANDOFF_M).success and ok
+        self._pusher_home()
+        ctl.wait(0.2)
+        return ok and grasp_state(ctl, h).held
+
+    def _approach_clear(self, side: Side, grasp: Pose) -> None:
+        """Bring ``side`` to its grasp's stand-off pose around the object's bounding sphere."""
+        o_pos, o_mat = self.ctl.object_pose()
+        lo, hi = np.asarray(self.obj.mesh.bounds, dtype=np.float64)
+        centre = o_pos + o_mat @ (0.5 * (lo + hi))
+        radius = 0.5 * float(np.linalg.norm(hi - lo)) + self.ctl.params.clearance
+        pre = grasp[0] - STANDOFF_M * grasp[1][:, 2]
+        for via in detour(self.ctl.tracker.pos_des[side], pre, centre, radius)[:-1]:
+            self.ctl.move_to(side, via, grasp[1])

@@ -1,0 +1,50 @@
+"""Box volumes of the pushing and the holding gripper, and their overlap test."""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from planners.gripper_model import sat_overlap
+
+FloatArray = npt.NDArray[np.float64]
+Pose = tuple[FloatArray, FloatArray]
+
+
+#: Pusher volume in its TCP frame, m: the closed fingers (end faces 6 mm beyond the TCP)
+#: and the base box behind them (assets/yumi/yumi.xml: finger 6 x 20 x 40 mm, base
+#: 80 x 50 x 76 mm starting 23.5 mm behind the TCP). Rows: centres / half sizes.
+_PUSHER_CENTRES = np.array([[0.0, 0.0, -0.014], [0.0, 0.0, -0.0615]])
+_PUSHER_HALF = np.array([[0.010, 0.010, 0.020], [0.040, 0.025, 0.038]])
+#: Margin kept between the pusher and the holding gripper, m.
+GRIPPER_MARGIN_M = 0.003
+
+
+def _holder_boxes(opening_m: float) -> tuple[FloatArray, FloatArray]:
+    """Centres and half sizes (TCP frame, m) of the holding gripper's fingers and base."""
+    x = 0.5 * opening_m + 0.007
+    centres = np.array([[x, 0.0, -0.014], [-x, 0.0, -0.014], [0.0, 0.0, -0.0615]])
+    half = np.array([[0.003, 0.010, 0.020], [0.003, 0.010, 0.020], [0.040, 0.025, 0.038]])
+    return centres, half
+
+
+def pusher_hits_holder(pusher: Pose, holder: Pose, opening_m: float) -> bool:
+    """Whether the pusher's volume at a TCP pose meets the holding gripper's (world poses)."""
+    hc, hh = _holder_boxes(opening_m)
+    return bool(
+        sat_overlap(
+            pusher[1],
+            pusher[0] + _PUSHER_CENTRES @ pusher[1].T,
+            _PUSHER_HALF,
+            holder[1],
+            holder[0] + hc @ holder[1].T,
+            hh,
+            GRIPPER_MARGIN_M,
+        ).any()
+    )
+
+
+def axis_rotation(axis: FloatArray, angle: float) -> FloatArray:
+    """(3, 3) rotation by ``angle`` rad about the unit ``axis`` (Rodrigues)."""
+    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)

@@ -1,0 +1,113 @@
+"""Approach of a push point and leaving it, round the object's bounding sphere."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from dmg_gym.robot.arm_control import ArmTracker
+from dmg_gym.robot.kinematics import Side
+from dmg_gym.robot.motion_types import MotionParams, MotionResult
+from dmg_gym.robot.push_points import fingertip_push_pose
+
+FloatArray = npt.NDArray[np.float64]
+
+
+class PushApproach:
+    """Push approach and departure of :class:`~dmg_gym.robot.motions.DualArmController` (mixin)."""
+
+    data: mujoco.MjData
+    params: MotionParams
+    tracker: ArmTracker
+    move_to: Callable[..., MotionResult]
+    retreat: Callable[[Side, npt.ArrayLike, float], MotionResult]
+
+    def approach_push(
+        self,
+        pusher: Side,
+        point: npt.ArrayLike,
+        direction: npt.ArrayLike,
+        closing_hint: npt.ArrayLike,
+        *,
+        standoff: float = 0.03,
+        preload: float = 0.0005,
+        avoid: tuple[npt.ArrayLike, float] | None = None,
+    ) -> MotionResult:
+        """Bring the closed fingers' end faces of ``pusher`` onto a push point, tip first.
+
+        The gripper closes (width 0), moves to ``standoff`` before the point with its
+        approach axis along ``direction``, then goes in at ``approach_speed`` to touch
+        the point and press ``preload`` metres into it. With ``avoid``, the free-space part
+        keeps ``params.clearance`` from that sphere: it ends on the approach line outside
+        the sphere and goes round the sphere (:func:`detour`) on the way there.
+
+        Args:
+            pusher: Pushing arm.
+            point: (3,) push point, world frame, m.
+            direction: (3,) push direction (inward surface normal), world frame.
+            closing_hint: (3,) preferred closing axis of the pusher, world frame.
+            standoff: Distance of the pre-contact pose, m.
+            preload: Travel into the surface, m.
+            avoid: ``(centre (3,), radius)`` of a sphere (world, m) enclosing the object.
+        """
+        pos, mat = fingertip_push_pose(point, direction, closing_hint, preload)
+        self.tracker.grippers[pusher].close(self.data, self.params.hold_force)
+        pre = pos - mat[:, 2] * standoff
+        legs: list[MotionResult] = []
+        if avoid is not None:
+            c, r = np.asarray(avoid[0], dtype=np.float64), float(avoid[1]) + self.params.clearance
+            # back along the approach axis to the sphere: |pre - c - s z| = r
+            d, z = pre - c, mat[:, 2]
+            dz = float(d @ z)
+            s = dz + float(np.sqrt(max(dz * dz - float(d @ d) + r * r, 0.0)))
+            far = pre - z * max(s, 0.0)
+            for via in detour(self.tracker.pos_des[pusher], far, c, r):
+                legs.append(self.move_to(pusher, via, mat))
+        legs.append(self.move_to(pusher, pre, mat))
+        legs.append(self.move_to(pusher, pos, speed=self.params.approach_speed))
+        return MotionResult(
+            True,
+            sum(leg.duration for leg in legs),
+            max_tracking_error=max(leg.max_tracking_error for leg in legs),
+        )
+
+    def leave_push(self, pusher: Side, distance: float = 0.03) -> MotionResult:
+        """Back ``pusher`` off the object along its own approach axis by ``distance`` m.
+
+        After an arc push the pusher has turned with the object, so backing off along its
+        current axis (not the initial push direction) leaves the contact without dragging.
+        """
+        return self.retreat(pusher, -self.tracker.tcp_pose(pusher)[1][:, 2], distance)
+
+
+def detour(
+    start: npt.ArrayLike, goal: npt.ArrayLike, centre: npt.ArrayLike, radius: float
+) -> list[FloatArray]:
+    """Waypoints from ``start`` to ``goal`` (the last one) keeping out of a sphere.
+
+    If the straight segment passes closer than ``radius`` to ``centre``, one via point is
+    inserted on the far side of the segment's closest point (at ``radius / cos 45``, so
+    both legs clear the sphere when the ends are outside it), else none. Ends inside the
+    sphere are the caller's business.
+
+    Args:
+        start: (3,) start point, m.
+        goal: (3,) end point, m.
+        centre: (3,) sphere centre, m.
+        radius: Sphere radius, m.
+
+    Returns:
+        The points to move through, ``goal`` last.
+    """
+    a, b, c = (np.asarray(v, dtype=np.float64) for v in (start, goal, centre))
+    d = b - a
+    s = float(np.clip((c - a) @ d / max(float(d @ d), 1e-12), 0.0, 1.0))
+    away = a + s * d - c
+    if float(np.linalg.norm(away)) >= radius:
+        return [b]
+    if float(np.linalg.norm(away)) < 1e-6:  # through the centre: go over the top
+        away = np.array([0.0, 0.0, 1.0]) - d * (d[2] / max(float(d @ d), 1e-12))
+    return [c + away / np.linalg.norm(away) * radius * np.sqrt(2.0), b]
