@@ -12,6 +12,7 @@ import platform
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import mujoco
@@ -96,23 +97,30 @@ def hand_block_rate(steps: int) -> dict[str, object]:
     return {"status": "ok", "env_steps_per_s": steps / (time.perf_counter() - t0)}
 
 
-def primitive_seconds(k: int) -> dict[str, float]:
+def primitive_seconds(k: int) -> dict[str, Any]:
     env = gym.make("dmg_gym/YumiInHand-v0")
-    out: dict[str, float] = {}
+    u = env.unwrapped
+    out: dict[str, Any] = {}
+    directions = [np.array([0.0, np.sin(a), np.cos(a)]) for a in np.radians(range(-90, 91, 30))]
     for name, kind in (("translation", 0), ("rotation", 1)):
-        times = []
-        for i in range(k):
-            env.reset(seed=i)
+        times, seed = [], 0
+        while len(times) < k and seed < 200:  # executed primitives only (not refusals)
+            env.reset(seed=seed)
+            seed += 1
+            t = next((0.02 * d for d in directions if u.translation_feasible(0.02 * d)), None)
+            if (kind == 0 and t is None) or (kind == 1 and not u.rotation_feasible(0.3)):
+                continue
             a = {
                 "type": kind,
-                "translation_m": np.array([0.0, 0.0, 0.01]),
+                "translation_m": np.zeros(3) if t is None else t,
                 "rotation_rad": np.array([0.3]),
                 "regrasp": np.zeros(12),
             }
             t0 = time.perf_counter()
             env.step(a)
             times.append(time.perf_counter() - t0)
-        out[f"{name}_s_per_primitive"] = float(np.median(times))
+        out[f"{name}_s_per_primitive"] = float(np.median(times)) if times else None
+        out[f"{name}_primitives_timed"] = len(times)
     return out
 
 

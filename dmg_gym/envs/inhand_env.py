@@ -74,13 +74,19 @@ class YumiInHandEnv(YumiSceneEnv):
     ``execute_rotation`` with the other gripper pushing tip first from above or from its
     own side, :mod:`dmg_gym.robot.handover` for regrasps). Restrictions: a translation needs
     ``t_z >= 0`` (no push from the holder's side) and a push point at most 40 mm from the
-    grasp centre; both signs of ``t_y`` and of the rotation are reachable because the
-    holder flips its wrist half a turn about its approach axis when needed (the TCP frame
-    then has its y axis up; the observation stays in the current TCP frame). A regrasp's
-    second grasp must be approachable from above or the second arm's side, 30 mm or more
-    from the holder's TCP, both at the current object pose and at the pose that puts the
-    first gripper's new grasp at the layout's holding pose (the second gripper carries the
-    object there, the first grasps it, the second lets go). :meth:`translation_feasible`,
+    grasp centre on a face within 30 deg of the push (else it is made as two pushes, along
+    the pushed face's normal and across it), reachable by the pusher's IK clear of the
+    holding gripper; an arc push needs a flat patch at its push point; both signs of
+    ``t_y`` and of the rotation are reachable because the holder flips its wrist half a
+    turn about its approach axis when needed (the TCP frame then has its y axis up; the
+    observation stays in the current TCP frame). A regrasp's second grasp must be
+    approachable from above or the second arm's side, 30 mm or more from the holder's TCP,
+    both at the current object pose and at the pose that puts the first gripper's new
+    grasp at the layout's holding pose (the second gripper carries the object there, the
+    first grasps it, the second lets go), and both open grippers must be able to come in
+    without touching the object. A handover whose second grasp fails leaves the object in
+    the first gripper (``failure = "execution"``). The other arm starts and parks outside
+    the sphere the held object sweeps when the wrist turns. :meth:`translation_feasible`,
     :meth:`rotation_feasible` and :meth:`regrasp_feasible` tell without simulating; an
     infeasible primitive returns ``info["primitive_ok"] = False`` and leaves the grasp.
     Objects without two grasp candidates of 10 mm or more (the mug: its 9 mm handle) use

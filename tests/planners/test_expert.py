@@ -206,3 +206,21 @@ def test_vector_errors_wrap_the_angle() -> None:
     b = np.array([0.003, 0.004, 0, 0, 0, 0, math.sin(-3.1), math.cos(-3.1)])
     pos, ang = vector_errors(a, b)
     assert pos == pytest.approx(0.005) and ang == pytest.approx(2 * math.pi - 6.2)
+
+
+def test_refused_slide_alternatives_split_it_along_the_tcp_axes() -> None:
+    from planners.expert_feasible import alternatives
+
+    # R_TCP_object: a quarter turn about z (object x = TCP y)
+    r_to = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    obs = np.zeros(17)
+    obs[3:6], obs[6:9] = r_to[:, 0], r_to[:, 1]
+    t = np.array([0.012, 0.0, 0.009])  # object frame: TCP (0, 12, 9) mm
+    step = Step(TRANSLATE, t.copy(), np.array([0.0, 0.0, 1.0]), translation_in_object=t)
+    legs = list(alternatives(step, obs))[:2]
+    for pair in legs:
+        assert sum(s.translation_in_object for s in pair) == pytest.approx(t)
+        in_tcp = [r_to @ s.translation_in_object for s in pair]
+        assert all(np.count_nonzero(np.abs(v) > 1e-12) == 1 for v in in_tcp)  # one axis each
+        assert pair[-1].expected_contact == pytest.approx(step.expected_contact)
+    assert r_to @ legs[1][0].translation_in_object == pytest.approx([0, 0, 0.009])

@@ -1,0 +1,101 @@
+"""Geometry behind YumiInHand-v0's feasibility: detours, flat patches, sweeps, volumes."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from dmg_gym.envs.object_cache import env_object
+from dmg_gym.envs.push_geometry import contact_stays_on_face, fingers_clear, flat_patch
+from dmg_gym.envs.pusher_volumes import axis_rotation, pusher_hits_holder
+from dmg_gym.robot.motions import detour
+
+
+def _segment_distance(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
+    d = b - a
+    s = float(np.clip((c - a) @ d / (d @ d), 0.0, 1.0))
+    return float(np.linalg.norm(a + s * d - c))
+
+
+@pytest.mark.parametrize(
+    "start, goal",
+    [
+        ((-0.3, 0.0, 0.0), (0.3, 0.0, 0.0)),  # straight through the centre
+        ((-0.3, 0.05, 0.0), (0.3, 0.05, 0.0)),  # through, off centre
+        ((-0.3, 0.2, 0.3), (0.3, -0.1, 0.25)),  # oblique
+    ],
+)
+def test_detour_legs_keep_out_of_the_sphere(start: tuple, goal: tuple) -> None:
+    centre, radius = np.zeros(3), 0.1
+    a, b = np.array(start), np.array(goal)
+    points = [a, *detour(a, b, centre, radius)]
+    assert np.allclose(points[-1], b)
+    for p, q in itertools.pairwise(points):
+        assert _segment_distance(p, q, centre) >= radius - 1e-9
+
+
+def test_detour_is_direct_when_the_segment_misses() -> None:
+    a, b = np.array([-0.3, 0.5, 0.0]), np.array([0.3, 0.5, 0.0])
+    (only,) = detour(a, b, np.zeros(3), 0.1)
+    assert np.allclose(only, b)
+
+
+def test_flat_patch_on_a_face_not_at_an_edge_nor_on_a_curved_face() -> None:
+    box = env_object("box")  # 60 x 40 x 30 mm, corner at the origin
+    lo, hi = np.asarray(box.mesh.bounds)
+    centre = 0.5 * (lo + hi)
+    top = np.array([centre[0], centre[1], hi[2]])
+    assert flat_patch(box, top, np.array([0.0, 0.0, 1.0]))
+    edge = np.array([hi[0] - 0.002, centre[1], hi[2]])  # 2 mm from the edge: half off
+    assert not flat_patch(box, edge, np.array([0.0, 0.0, 1.0]))
+    cyl = env_object("cylinder")  # radius 20 mm: +-5 mm around the side turns the normal 14 deg
+    side = np.array([0.02, 0.0, 0.03])
+    assert not flat_patch(cyl, side, np.array([1.0, 0.0, 0.0]))
+
+
+def _pose(x: np.ndarray, z: np.ndarray, p: np.ndarray) -> np.ndarray:
+    out = np.eye(4)
+    out[:3, 0], out[:3, 2] = x, z
+    out[:3, 1] = np.cross(z, x)
+    out[:3, 3] = p
+    return out
+
+
+def test_fingers_clear_from_outside_but_not_when_a_finger_meets_the_object() -> None:
+    box = env_object("box")
+    lo, hi = np.asarray(box.mesh.bounds)
+    centre = 0.5 * (lo + hi)
+    # across the 30 mm height from the front face, fingertips 10 mm deep: nothing in the way
+    from_front = _pose(
+        np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0]), centre + np.array([-0.02, 0.0, 0.0])
+    )
+    assert fingers_clear(box, from_front)
+    # across the 60 mm length (wider than the 50 mm opening): the open fingers hit the box
+    too_wide = _pose(np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, -1.0]), centre)
+    assert not fingers_clear(box, too_wide)
+
+
+def test_pusher_volume_meets_the_holder_only_when_they_overlap() -> None:
+    eye = np.eye(3)
+    holder = (np.zeros(3), eye)
+    assert pusher_hits_holder((np.zeros(3), eye), holder, 0.03)
+    assert not pusher_hits_holder((np.array([0.0, 0.0, 0.3]), eye), holder, 0.03)
+    # pusher facing the holder's fingertips from 20 mm ahead: its fingers end 14 mm ahead
+    facing = (np.array([0.0, 0.0, 0.02]), axis_rotation(np.array([1.0, 0.0, 0.0]), np.pi))
+    assert not pusher_hits_holder(facing, holder, 0.03)
+
+
+def test_curved_slide_accepted_only_with_the_curved_face_tolerances() -> None:
+    cyl = env_object("cylinder")  # diameter 40 mm, axis z from 0 to 60 mm
+    # closing across the diameter (x), approach radial (+y): G's y axis is -z (the axis)
+    grasp = _pose(np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]), np.array([0, 0, 0.03]))
+    curved = {"width_tol_m": 0.003, "max_normal_angle_rad": np.radians(20.0)}
+    along_axis, off_axis, far_off = (np.array([0.0, 0.01, 0.0]), [0, 0, 0.002], [0, 0, 0.01])
+    assert contact_stays_on_face(cyl, grasp, along_axis, 0.04)  # straight lines of the side
+    # 2 mm off the axis line: chords 1.8 mm shorter at the 4 mm margin points
+    assert not contact_stays_on_face(cyl, grasp, np.array(off_axis), 0.04)
+    assert contact_stays_on_face(cyl, grasp, np.array(off_axis), 0.04, **curved)
+    # 10 mm off: an 11 mm shorter chord and normals 44 deg off the closing axis
+    assert not contact_stays_on_face(cyl, grasp, np.array(far_off), 0.04, **curved)
