@@ -186,6 +186,12 @@ class PrimitiveExecutor(PushFeasibility, RegraspMixin):
             return False
         return all(self._push(leg) for leg in legs)
 
+    def _learned(self, outcome: Any) -> bool:
+        """Success of a :class:`PushPrimitive` push; no policy step means no push point."""
+        if int(getattr(outcome, "steps", 1)) == 0:
+            self.failure = "no_push_point"
+        return bool(outcome.success)
+
     def _push(self, t: FloatArray) -> bool:
         """One translation push by ``t`` (holder TCP frame, m), flipping the wrist if needed."""
         f = self.translation_flip(t)
@@ -195,8 +201,8 @@ class PrimitiveExecutor(PushFeasibility, RegraspMixin):
         self.set_flip(f)
         try:
             if self.push is not None:
-                return bool(
-                    self.push.translate(self.scene, self.ctl, self.holder, t, False).success
+                return self._learned(
+                    self.push.translate(self.scene, self.ctl, self.holder, t, False)
                 )
             res = execute_translation(self.ctl, self.holder, self.obj.mesh, t)
         except InvalidParameterError:
@@ -218,8 +224,8 @@ class PrimitiveExecutor(PushFeasibility, RegraspMixin):
         lever = self.rotation_lever(-gamma) or lever  # the flip may shift the grasp a little
         try:
             if self.push is not None:
-                return bool(
-                    self.push.rotate(self.scene, self.ctl, self.holder, gamma, False).success
+                return self._learned(
+                    self.push.rotate(self.scene, self.ctl, self.holder, gamma, False)
                 )
             res = execute_rotation(self.ctl, self.holder, self.obj.mesh, -gamma, lever)
         except InvalidParameterError:
