@@ -8,6 +8,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+import dmg_gym  # noqa: F401  (registers the ids)
 from training.evaluate import load_run, run_episode
 
 MODEL = Path(__file__).resolve().parents[2] / "training" / "models" / "yumipush_translation_sac.zip"
@@ -32,3 +33,26 @@ def test_shipped_model_solves_seeded_nominal_goals() -> None:
     env.close()
     # measured: the first two of these four seeded goals end within 3 mm, the last two not
     assert [e.success for e in episodes[:2]] == [True, True], episodes
+
+
+RESIDUAL = MODEL.parent / "yumipush_side_residual_sac.zip"
+
+
+@pytest.mark.skipif(not RESIDUAL.is_file(), reason="no shipped residual model")
+def test_shipped_residual_model_runs_as_the_in_hand_push() -> None:
+    """The round-2 model (docs/rl_push.md) drives a YumiInHand-v0 slide, object kept."""
+    assert RESIDUAL.stat().st_size < 5 * 1024 * 1024
+    _, cfg = load_run(RESIDUAL)
+    assert cfg.env_kwargs["layout"] == "side" and cfg.env_kwargs["task"] == "mixed"
+    assert "sac_residual.yml" in cfg.command
+    env = gym.make("dmg_gym/YumiInHand-v0", object="box", push_policy=str(RESIDUAL))
+    u = env.unwrapped
+    obs, _ = env.reset(seed=0)
+    directions = [np.array([0.0, np.sin(a), np.cos(a)]) for a in np.radians(range(-90, 91, 30))]
+    t = next(0.02 * d for d in directions if u.translation_feasible(0.02 * d))
+    action = {"type": 0, "translation_m": t, "rotation_rad": np.zeros(1), "regrasp": np.zeros(12)}
+    after, _, term, _, info = env.step(action)
+    moved = float(np.linalg.norm(after["achieved_goal"][:3] - obs["achieved_goal"][:3]))
+    env.close()
+    # measured: 13.5 mm of the 20 mm (the learned push stops short), the object still held
+    assert info["held"] and not term and 0.005 < moved < 0.025
