@@ -224,3 +224,23 @@ def test_refused_slide_alternatives_split_it_along_the_tcp_axes() -> None:
         assert all(np.count_nonzero(np.abs(v) > 1e-12) == 1 for v in in_tcp)  # one axis each
         assert pair[-1].expected_contact == pytest.approx(step.expected_contact)
     assert r_to @ legs[1][0].translation_in_object == pytest.approx([0, 0, 0.009])
+
+
+def test_near_goal_grasps_stay_on_the_goal_component_nearest_first(env: gym.Env) -> None:
+    from planners.expert_feasible import NEAR_GOAL_TRIES, near_goal_grasps
+
+    u = env.unwrapped
+    u.reset(seed=3)
+    c = u.candidates
+    contacts = (
+        c.poses_in_object[:, :3, 3] - 0.5 * c.openings_m[:, None] * c.poses_in_object[:, :3, 0]
+    )
+    goal = contacts[u.goal_index]
+    comp = u.env_object.graph.node_component[c.states[:, 1]]
+    out = near_goal_grasps(u, goal)
+    assert 0 < len(out) <= NEAR_GOAL_TRIES
+    idx = [int(np.argmin(np.linalg.norm(contacts - g[:3], axis=1))) for g in out]
+    assert all(comp[i] == comp[u.goal_index] for i in idx)  # the goal's DMG component
+    assert len({int(c.states[i, 1]) for i in idx}) == len(idx)  # distinct nodes
+    dist = [float(np.linalg.norm(contacts[i] - goal)) for i in idx]
+    assert dist == sorted(dist)
