@@ -53,8 +53,11 @@ class EpisodeState:
     refused: str = ""
     best: float = math.inf
     stalled: int = 0
+    failed_regrasps: list[npt.NDArray[np.float64]] = field(default_factory=list)
 
 
+#: Distance of the contact from a regrasp's planned one beyond which it counts as failed, m.
+FAILED_REGRASP_M = 0.005
 #: Primitives in a row that may leave the goal error (mm + deg) no better by 0.5 before
 #: the expert gives up (a regrasp and slides that undo each other).
 MAX_STALLED_STEPS = 4
@@ -178,6 +181,10 @@ class DmgExpertPolicy:
             return self._stop(ep, GAVE_UP, "the object is not held")
         if ep.before is not None and _unmoved(ep.before, achieved):
             return self._stop(ep, GAVE_UP, "a primitive failed without moving the grasp")
+        if ep.last is not None and ep.last.kind == REGRASP:
+            missed = float(np.linalg.norm(np.asarray(achieved)[:3] - ep.last.expected_contact))
+            if missed > FAILED_REGRASP_M:  # do not send this second grasp again
+                ep.failed_regrasps.append(ep.last.regrasp[:6].copy())
         pos, ang = vector_errors(achieved, ep.desired)
         if ep.plans and pos <= self.contact_tol_m and ang <= self.angle_tol_rad:
             return self._stop(ep, REACHED, "goal reached")
@@ -194,9 +201,9 @@ class DmgExpertPolicy:
             return self._stop(ep, GAVE_UP, "the new plan has no step that reduces the error")
         step = ep.steps.pop(0)
         action = step.action(o)
-        if not step_feasible(self.env, step, action):
+        if not self._allowed(ep, step) or not step_feasible(self.env, step, action):
             for alt in [*alternatives(step, o), *self._regrasp_alternatives(step, ep)]:
-                if step_feasible(self.env, alt[0], alt[0].action(o)):
+                if self._allowed(ep, alt[0]) and step_feasible(self.env, alt[0], alt[0].action(o)):
                     step, action = alt[0], alt[0].action(o)
                     ep.steps = alt[1:] + ep.steps
                     break
@@ -209,6 +216,13 @@ class DmgExpertPolicy:
         ep.executed += 1
         ep.before = np.array(achieved, dtype=np.float64)
         return action
+
+    @staticmethod
+    def _allowed(ep: EpisodeState, step: Step) -> bool:
+        """A regrasp whose second grasp failed earlier in the episode is not sent again."""
+        if step.kind != REGRASP:
+            return True
+        return not any(np.allclose(step.regrasp[:6], f, atol=1e-6) for f in ep.failed_regrasps)
 
     def _regrasp_alternatives(self, step: Step, ep: EpisodeState) -> list[list[Step]]:
         """An executable regrasp for a refused step: straight to the goal, else the plan's.
@@ -227,7 +241,7 @@ class DmgExpertPolicy:
         goal6 = np.concatenate([g.contact_in_object, g.finger_direction_in_object])
         firsts = [goal6, step.regrasp[6:12].copy()] if step.kind == REGRASP else [goal6]
         firsts += near_goal_grasps(self.env, g.contact_in_object)
-        for a in executable_regrasps(self.env, firsts):
+        for a in executable_regrasps(self.env, firsts, ep.failed_regrasps):
             return [[Step(REGRASP, a[6:9].copy(), a[9:12].copy(), regrasp=a)]]
         return []
 

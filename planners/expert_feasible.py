@@ -87,22 +87,29 @@ def candidate_grasp6(env: Any, i: int) -> np.ndarray:
     return np.concatenate([p[:3, 3] - 0.5 * c.openings_m[i] * p[:3, 0], -p[:3, 2]])
 
 
-def executable_regrasps(env: Any, firsts: list[np.ndarray]) -> Iterator[np.ndarray]:
+def executable_regrasps(
+    env: Any, firsts: list[np.ndarray], avoid: list[np.ndarray] | None = None
+) -> Iterator[np.ndarray]:
     """(12,) regrasp actions the env accepts: a candidate second grasp, then a first grasp.
 
     The second gripper's grasp is one of the env's DMG grasp candidates (antipodal, free
     angle bin, clear of the gripper base), nearest to the object's centre of mass first
     (the object hangs still while it changes hands); for each
     first-gripper grasp of ``firsts`` ((6,) contact + direction, in order of preference)
-    the candidates are tried until ``regrasp_feasible`` accepts one.
+    the candidates are tried until ``regrasp_feasible`` accepts one. Second grasps in
+    ``avoid`` ((6,) each: ones that failed in this episode) are skipped.
     """
+    avoid = avoid or []
     poses = env.candidates.poses_in_object
     com = np.asarray(env.env_object.mesh.center_mass, dtype=np.float64)
     order = np.argsort(np.linalg.norm(poses[:, :3, 3] - com, axis=1), kind="stable")
     tried = order[:: max(1, -(-len(order) // REGRASP_TRIES))].tolist()
     for first in firsts:
         for s in tried:
-            a = np.concatenate([candidate_grasp6(env, int(s)), first])
+            second = candidate_grasp6(env, int(s))
+            if any(np.allclose(second, b, atol=1e-6) for b in avoid):
+                continue
+            a = np.concatenate([second, first])
             if env.regrasp_feasible(a):
                 yield a
 

@@ -124,31 +124,46 @@ class RegraspMixin:
             self._pusher_home()
             self.failure = "execution"
             return False
+        first_before, flip_before = self.grasp_pose(h), self.flipped
         ok = release_and_retreat(ctl, h, STANDOFF_M).success
         ctl.leave_push(h, STANDOFF_M)
-        # carry the object to where the first gripper's new grasp lies at its layout pose,
-        # with the second grasp as it actually landed (the take may shift it a little)
-        hold_f = self.hold_pose(f)
-        r_wo = hold_f[1] @ first_in_object[:3, :3].T
-        p_wo = hold_f[0] - r_wo @ first_in_object[:3, 3]
-        for attempt in range(REGRASP_ATTEMPTS):
-            taken = self.grasp_pose(p)
-            ctl.move_to(p, p_wo + r_wo @ taken[:3, 3], r_wo @ taken[:3, :3])
-            if attempt == 0:
-                self.set_flip(f, park=False)
-            hold = self.hold_pose()
-            if approach_and_grasp(ctl, h, *hold, approach_distance=STANDOFF_M).success:
-                break
-            # the first gripper missed (the object moved in the second one): back off and
-            # come again with the object re-placed
-            release_and_retreat(ctl, h, STANDOFF_M)
-        else:
-            self.failure = "execution"  # the object stays in the second gripper
-            return False
+        if not self._hand_back(first_in_object, f, REGRASP_ATTEMPTS):
+            # the first gripper missed its new grasp twice: give the object back at the
+            # grasp it had (reachable a moment ago), the regrasp itself failed
+            self.failure = "execution"
+            if self._hand_back(first_before, flip_before, 1):
+                release_and_retreat(ctl, p, STANDOFF_M)
+                self._pusher_home()
+                ctl.wait(0.2)
+            return False  # else the object stays in the second gripper
         ok = release_and_retreat(ctl, p, STANDOFF_M).success and ok
         self._pusher_home()
         ctl.wait(0.2)
         return ok and grasp_state(ctl, h).held
+
+    def _hand_back(self, first_in_object: FloatArray, flipped: bool, attempts: int) -> bool:
+        """Carry the object so ``first_in_object`` lies at the layout pose, grasp it there.
+
+        The second gripper carries the object with its grasp as it actually landed (a take
+        may shift it a little); the first gripper (wrist turned to ``flipped``) comes in and
+        grasps; a miss backs it off and, with ``attempts`` left, comes again with the object
+        re-placed.
+
+        Returns:
+            Whether the first gripper's fingertips both press the object.
+        """
+        ctl, h, p = self.ctl, self.holder, self.pusher
+        hold_f = self.hold_pose(flipped)
+        r_wo = hold_f[1] @ first_in_object[:3, :3].T
+        p_wo = hold_f[0] - r_wo @ first_in_object[:3, 3]
+        for _ in range(attempts):
+            taken = self.grasp_pose(p)
+            ctl.move_to(p, p_wo + r_wo @ taken[:3, 3], r_wo @ taken[:3, :3])
+            self.set_flip(flipped, park=False)
+            if approach_and_grasp(ctl, h, *self.hold_pose(), approach_distance=STANDOFF_M).success:
+                return True
+            release_and_retreat(ctl, h, STANDOFF_M)
+        return False
 
     def _approach_clear(self, side: Side, grasp: Pose) -> None:
         """Bring ``side`` to its grasp's stand-off pose around the object's bounding sphere."""
