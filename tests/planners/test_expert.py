@@ -244,3 +244,23 @@ def test_near_goal_grasps_stay_on_the_goal_component_nearest_first(env: gym.Env)
     assert len({int(c.states[i, 1]) for i in idx}) == len(idx)  # distinct nodes
     dist = [float(np.linalg.norm(contacts[i] - goal)) for i in idx]
     assert dist == sorted(dist)
+
+
+def test_a_regrasp_that_missed_is_not_sent_again(env: gym.Env, expert) -> None:
+    """After a regrasp that left the contact > 5 mm from its plan, its second grasp is out."""
+    from planners.expert import EpisodeState
+
+    obs, _ = env.reset(seed=0)
+    expert.reset()
+    ep: EpisodeState = expert.episodes[0]
+    a = np.arange(12, dtype=np.float64) * 0.01
+    off = obs["achieved_goal"][:3] + np.array([0.02, 0.0, 0.0])
+    missed = Step(REGRASP, off, np.zeros(3), regrasp=a)
+    assert DmgExpertPolicy._allowed(ep, missed)
+    ep.last, ep.plans = missed, 1
+    expert._act(ep, obs["observation"], obs["achieved_goal"])
+    assert len(ep.failed_regrasps) == 1 and np.allclose(ep.failed_regrasps[0], a[:6])
+    again = Step(REGRASP, np.zeros(3), np.zeros(3), regrasp=np.concatenate([a[:6], -a[6:]]))
+    assert not DmgExpertPolicy._allowed(ep, again)  # same second grasp, other first grasp
+    other = Step(REGRASP, np.zeros(3), np.zeros(3), regrasp=a + 0.001)
+    assert DmgExpertPolicy._allowed(ep, other)
