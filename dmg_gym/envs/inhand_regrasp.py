@@ -15,6 +15,7 @@ from dmg_gym.envs.pusher_volumes import FloatArray, Pose
 from dmg_gym.robot.handover import approach_and_grasp, grasp_state, release_and_retreat
 from dmg_gym.robot.kinematics import Side
 from dmg_gym.robot.motions import DualArmController, detour
+from dmg_gym.robot.primitive_execution import bounding_sphere
 
 #: Closest allowed distance between the two grippers' TCPs of a handover, m.
 MIN_TCP_GAP_M = 0.03
@@ -37,6 +38,7 @@ class RegraspMixin:
     pusher: Side
     flipped: bool
     failure: str
+    _scratch: mujoco.MjData
     hold_pose: Callable[..., Pose]
     grasp_pose: Callable[[Side], FloatArray]
     set_flip: Callable[..., None]
@@ -60,13 +62,13 @@ class RegraspMixin:
             return None
         ik = self.ctl.tracker.ik[self.pusher]
         data = self.ctl.data if start is None else start
-        qs = []
+        q = None
         for p in (pos, pos - STANDOFF_M * z):
             res = ik.solve(data, p, mat, pos_tol=1e-4, rot_tol=1e-3, max_iter=200)
             if not (res.pos_error < 1e-3 and res.rot_error < 0.02):
                 return None
-            qs.append(res.q)
-        q = qs[0]
+            q = res.q if q is None else q  # the grasp pose's solution
+        assert q is not None
         margin = float(np.minimum(q - ik.lower, ik.upper - q).min())
         return q if margin >= JOINT_LIMIT_MARGIN_RAD else None
 
@@ -88,7 +90,7 @@ class RegraspMixin:
         q_take = self._taker_ok(*take, self.hold_pose())
         if q_take is None:
             return None
-        start = mujoco.MjData(self.ctl.model)
+        start = self._scratch  # the IK reads qpos only (ArmIK.solve copies it)
         start.qpos[:] = self.ctl.data.qpos
         start.qpos[self.ctl.tracker.ik[self.pusher].qpos_adr] = q_take
         for f in (self.flipped, not self.flipped):
@@ -167,10 +169,8 @@ class RegraspMixin:
 
     def _approach_clear(self, side: Side, grasp: Pose) -> None:
         """Bring ``side`` to its grasp's stand-off pose around the object's bounding sphere."""
-        o_pos, o_mat = self.ctl.object_pose()
-        lo, hi = np.asarray(self.obj.mesh.bounds, dtype=np.float64)
-        centre = o_pos + o_mat @ (0.5 * (lo + hi))
-        radius = 0.5 * float(np.linalg.norm(hi - lo)) + self.ctl.params.clearance
+        centre, radius = bounding_sphere(self.ctl, self.obj.mesh)
+        radius += self.ctl.params.clearance
         pre = grasp[0] - STANDOFF_M * grasp[1][:, 2]
         for via in detour(self.ctl.tracker.pos_des[side], pre, centre, radius)[:-1]:
             self.ctl.move_to(side, via, grasp[1])

@@ -195,6 +195,7 @@ class ArmIK:
         self.params = params
         self._jacp = np.zeros((3, model.nv))
         self._jacr = np.zeros((3, model.nv))
+        self._scratch = mujoco.MjData(model)  # solve()'s working state, reused
 
     def q(self, data: mujoco.MjData) -> FloatArray:
         """(n,) current joint angles, rad."""
@@ -258,7 +259,7 @@ class ArmIK:
         Returns:
             The :class:`IKResult` (``q`` is the best iterate).
         """
-        scratch = mujoco.MjData(self.model)
+        scratch = self._scratch
         scratch.qpos[:] = data.qpos
         tp = np.asarray(target_pos, dtype=np.float64)
         tm = np.asarray(target_mat, dtype=np.float64).reshape(3, 3)

@@ -22,7 +22,7 @@ def _frames(ctl: DualArmController, holder: Side) -> tuple[FloatArray, FloatArra
     return pos, mat, mat.T @ tcp_mat
 
 
-def _bounding_sphere(ctl: DualArmController, mesh: trimesh.Trimesh) -> tuple[FloatArray, float]:
+def bounding_sphere(ctl: DualArmController, mesh: trimesh.Trimesh) -> tuple[FloatArray, float]:
     """Centre (world) and radius of a sphere about the object's bounding box, m."""
     pos, mat = ctl.object_pose()
     lo, hi = np.asarray(mesh.bounds, dtype=np.float64)
@@ -45,7 +45,7 @@ def _approach_face(
         -(mat @ pp.normal),
         mat @ tcp_in_obj[:, 0],
         standoff=standoff,
-        avoid=_bounding_sphere(ctl, mesh),
+        avoid=bounding_sphere(ctl, mesh),
     )
 
 
