@@ -84,20 +84,26 @@ class PushApproach:
 
 
 def detour(
-    start: npt.ArrayLike, goal: npt.ArrayLike, centre: npt.ArrayLike, radius: float
+    start: npt.ArrayLike,
+    goal: npt.ArrayLike,
+    centre: npt.ArrayLike,
+    radius: float,
+    depth: int = 4,
 ) -> list[FloatArray]:
     """Waypoints from ``start`` to ``goal`` (the last one) keeping out of a sphere.
 
-    If the straight segment passes closer than ``radius`` to ``centre``, one via point is
-    inserted on the far side of the segment's closest point (at ``radius / cos 45``, so
-    both legs clear the sphere when the ends are outside it), else none. Ends inside the
-    sphere are the caller's business.
+    If the straight segment passes closer than ``radius`` to ``centre``, a via point is put
+    on the far side of the segment's closest point, ``radius * sqrt(2)`` from the centre,
+    and each leg is treated the same way (at most ``depth`` levels, so ends at or just
+    outside the sphere get their legs split again). Ends inside the sphere are the
+    caller's business.
 
     Args:
         start: (3,) start point, m.
         goal: (3,) end point, m.
         centre: (3,) sphere centre, m.
         radius: Sphere radius, m.
+        depth: Levels of splitting.
 
     Returns:
         The points to move through, ``goal`` last.
@@ -106,8 +112,11 @@ def detour(
     d = b - a
     s = float(np.clip((c - a) @ d / max(float(d @ d), 1e-12), 0.0, 1.0))
     away = a + s * d - c
-    if float(np.linalg.norm(away)) >= radius:
+    if float(np.linalg.norm(away)) >= radius - 1e-9 or depth <= 0:
         return [b]
     if float(np.linalg.norm(away)) < 1e-6:  # through the centre: go over the top
         away = np.array([0.0, 0.0, 1.0]) - d * (d[2] / max(float(d @ d), 1e-12))
-    return [c + away / np.linalg.norm(away) * radius * np.sqrt(2.0), b]
+        if float(np.linalg.norm(away)) < 1e-6:  # a vertical segment: go round sideways
+            away = np.array([1.0, 0.0, 0.0])
+    via = c + away / np.linalg.norm(away) * radius * np.sqrt(2.0)
+    return [*detour(a, via, c, radius, depth - 1), *detour(via, b, c, radius, depth - 1)]

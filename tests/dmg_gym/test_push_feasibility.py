@@ -36,6 +36,22 @@ def test_detour_legs_keep_out_of_the_sphere(start: tuple, goal: tuple) -> None:
         assert _segment_distance(p, q, centre) >= radius - 1e-9
 
 
+def test_detour_keeps_clear_when_the_ends_touch_the_sphere() -> None:
+    """Ends on or just outside the sphere (the pusher's far point is on it): no leg cuts it."""
+    rng = np.random.default_rng(0)
+    centre, radius = np.zeros(3), 0.1
+    for _ in range(500):
+        u, v = rng.normal(size=(2, 3))
+        a = u / np.linalg.norm(u) * radius * rng.uniform(1.0, 1.2)
+        b = v / np.linalg.norm(v) * radius * rng.uniform(1.0, 1.2)
+        points = [a, *detour(a, b, centre, radius)]
+        for p, q in itertools.pairwise(points):
+            assert _segment_distance(p, q, centre) >= radius - 1e-6
+    # straight up through the centre: round the side
+    up = detour(np.array([0, 0, -0.2]), np.array([0, 0, 0.2]), centre, radius)
+    assert len(up) >= 2 and np.linalg.norm(up[0]) >= radius
+
+
 def test_detour_is_direct_when_the_segment_misses() -> None:
     a, b = np.array([-0.3, 0.5, 0.0]), np.array([0.3, 0.5, 0.0])
     (only,) = detour(a, b, np.zeros(3), 0.1)
@@ -50,6 +66,8 @@ def test_flat_patch_on_a_face_not_at_an_edge_nor_on_a_curved_face() -> None:
     assert flat_patch(box, top, np.array([0.0, 0.0, 1.0]))
     edge = np.array([hi[0] - 0.002, centre[1], hi[2]])  # 2 mm from the edge: half off
     assert not flat_patch(box, edge, np.array([0.0, 0.0, 1.0]))
+    far = top + np.array([0.0, 0.0, 0.5])  # nowhere near the surface
+    assert not flat_patch(box, far, np.array([0.0, 0.0, 1.0]))
     cyl = env_object("cylinder")  # radius 20 mm: +-5 mm around the side turns the normal 14 deg
     side = np.array([0.02, 0.0, 0.03])
     assert not flat_patch(cyl, side, np.array([1.0, 0.0, 0.0]))
