@@ -22,6 +22,7 @@ import gymnasium as gym
 import numpy as np
 
 import dmg_gym  # noqa: F401  (registers the ids)
+from planners.expert_feasible import candidate_grasp6
 
 OBJECTS = ("box", "stairs", "two-posts", "cylinder", "mug")
 DIRECTIONS = [np.array([0.0, np.sin(a), np.cos(a)]) for a in np.radians(np.arange(-90, 91, 30))]
@@ -38,12 +39,6 @@ def _action(kind: int, t: Any = (0.0, 0.0, 0.0), gamma: float = 0.0, regrasp: An
 
 def _angle(goal: np.ndarray) -> float:
     return float(np.arctan2(goal[6], goal[7]))
-
-
-def _grasp6(u: Any, i: int) -> np.ndarray:
-    c = u.candidates
-    p = c.poses_in_object[i]
-    return np.concatenate([p[:3, 3] - 0.5 * c.openings_m[i] * p[:3, 0], -p[:3, 2]])
 
 
 def _translation(u: Any) -> dict[str, Any] | None:
@@ -66,7 +61,7 @@ def _regrasp(u: Any) -> dict[str, Any] | None:
     cur = u.executor.grasp_pose(u.first)[:3, 3]
     order = np.argsort(-np.linalg.norm(poses[:, :3, 3] - cur, axis=1))
     for s in order[:200:5]:
-        a = np.concatenate([_grasp6(u, int(s)), _grasp6(u, u.goal_index)])
+        a = np.concatenate([candidate_grasp6(u, int(s)), candidate_grasp6(u, u.goal_index)])
         if u.regrasp_feasible(a):
             return _action(2, regrasp=a)
     return None

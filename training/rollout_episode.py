@@ -111,11 +111,9 @@ def run_episode(env: Any, expert: DmgExpertPolicy, index: int, seed: int) -> Epi
     infos = [{**_reset_info(obs), "expert_status": RUNNING}]
     status = RUNNING
     env_failures: list[str] = []
-    while True:
-        action, st = expert.predict(obs)
-        status = int(st[0])
-        if status != RUNNING:
-            break
+
+    def record(action: dict[str, Any]) -> tuple[Any, bool, bool, dict[str, Any]]:
+        """Step the env and append the transition (with the expert's current status)."""
         obs, reward, term, trunc, info = env.step(action)
         observations.append(obs)
         actions.append(action)
@@ -123,6 +121,14 @@ def run_episode(env: Any, expert: DmgExpertPolicy, index: int, seed: int) -> Epi
         terms.append(bool(term))
         truncs.append(bool(trunc))
         infos.append({**{k: info[k] for k in INFO_KEYS[:-1]}, "expert_status": status})
+        return obs, bool(term), bool(trunc), info
+
+    while True:
+        action, st = expert.predict(obs)
+        status = int(st[0])
+        if status != RUNNING:
+            break
+        obs, term, trunc, info = record(action)
         env_failures.append(str(info.get("failure", "")))
         if term or trunc:
             break
@@ -130,13 +136,7 @@ def run_episode(env: Any, expert: DmgExpertPolicy, index: int, seed: int) -> Epi
         infos[-1]["expert_status"] = status
     timed_out = bool(truncs and truncs[-1] and not infos[-1]["sim_unstable"])
     if not actions:  # stopped before any step: record one no-op so the episode is valid
-        obs, reward, term, trunc, info = env.step(action)
-        observations.append(obs)
-        actions.append(action)
-        rewards.append(float(reward))
-        terms.append(bool(term))
-        truncs.append(bool(trunc))
-        infos.append({**{k: info[k] for k in INFO_KEYS[:-1]}, "expert_status": status})
+        record(action)
     if not (terms[-1] or truncs[-1]):
         truncs[-1] = True
     last = infos[-1]

@@ -189,13 +189,11 @@ class PushFeasibility:
             if any(float(np.linalg.norm(leg)) < 1e-3 for leg in legs):
                 continue
             moved = pose.copy()
-            ok = True
             for leg in legs:
                 if not self.push_feasible(leg, opening_m, moved):
-                    ok = False
                     break
                 moved[:3, 3] = moved[:3, 3] + moved[:3, :3] @ leg
-            if ok:
+            else:
                 return legs
         return None
 
@@ -249,16 +247,17 @@ class PushFeasibility:
         pose = self.grasp_pose(self.holder)
         ahead = float(((self.obj.hull_vertices - pose[:3, 3]) @ pose[:3, 2]).max())
         first = [min(ARC_LEVER_M, 0.6 * ahead) * f for f in (1.0, 0.7, 0.45)]
+        flip = self.rotation_flip(object_angle)
+        opening = self.ctl.tracker.grippers[self.holder].width(self.ctl.data)
         for d_p in first + [x for x in FALLBACK_LEVERS_M if x <= 0.8 * ahead]:
             origin = pose[:3, 3] + d_p * pose[:3, 2]
             if float(self.obj.ctx.rays.closest_surface_point(origin[None])[1][0]) < 1e-3:
                 continue  # the push line would start on the surface: no stable push point
             try:
-                poses = self.rotation_poses(object_angle, d_p, self.rotation_flip(object_angle))
+                poses = self.rotation_poses(object_angle, d_p, flip)
             except InvalidParameterError:
                 continue
-            opening = self.ctl.tracker.grippers[self.holder].width(self.ctl.data)
-            if self.pusher_reachable(poses, self.rotation_flip(object_angle), opening):
+            if self.pusher_reachable(poses, flip, opening):
                 return d_p
         return None
 
@@ -272,6 +271,8 @@ class PushFeasibility:
         o_pos, o_mat = self.ctl.object_pose()
         reach = float(np.linalg.norm(o_pos + self.obj.hull_vertices @ o_mat.T - c, axis=1).max())
         d = np.asarray(pusher_pos, dtype=np.float64) - c
-        if float(np.linalg.norm(d)) >= reach + PARK_MARGIN_M:
+        dist = float(np.linalg.norm(d))
+        if dist >= reach + PARK_MARGIN_M:
             return None
-        return c + d / np.linalg.norm(d) * (reach + PARK_MARGIN_M)
+        up = np.array([0.0, 0.0, 1.0])
+        return c + (d / dist if dist > 1e-9 else up) * (reach + PARK_MARGIN_M)

@@ -150,11 +150,7 @@ class PrimitiveExecutor(PushFeasibility, RegraspMixin):
         self.flipped = flipped
 
     def _park_pusher(self) -> None:
-        """Move the pusher out of the sphere the object sweeps when the wrist turns.
-
-        The sphere is centred at the holder's TCP with the object's farthest hull vertex
-        as radius, plus :data:`PARK_MARGIN_M` for the pusher's own fingers and base.
-        """
+        """Move the pusher out of the sphere the object sweeps when the wrist turns."""
         p = self.ctl.tracker.pos_des[self.pusher]
         q = self.parked(p)
         if q is not None:
@@ -220,8 +216,10 @@ class PrimitiveExecutor(PushFeasibility, RegraspMixin):
         if lever is None:
             self.failure = "no_push_point"
             return False
-        self.set_flip(self.rotation_flip(-gamma))
-        lever = self.rotation_lever(-gamma) or lever  # the flip may shift the grasp a little
+        flip = self.rotation_flip(-gamma)
+        if flip != self.flipped:
+            self.set_flip(flip)
+            lever = self.rotation_lever(-gamma) or lever  # the flip may shift the grasp
         try:
             if self.push is not None:
                 return self._learned(
