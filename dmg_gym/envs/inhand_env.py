@@ -232,10 +232,14 @@ class YumiInHandEnv(YumiSceneEnv):
     def translation_feasible(self, t_in_tcp: npt.ArrayLike) -> bool:
         """Whether a translation action (holder TCP frame, m) is executable from here.
 
+        Non-finite input is not executable (``False``).
+
         The pusher works from above and from its own side: ``t_z >= 0`` (contacts toward
         the palm or none), either sign of ``t_y`` (the holder's wrist flips half a turn if
         needed), and the grasp must stay on its faces and clear of the gripper base.
         """
+        if not np.isfinite(np.asarray(t_in_tcp, dtype=np.float64)).all():
+            return False
         o = self._get_obs()["observation"]
         return self.executor.translation_feasible(
             t_in_tcp, float(o[11 if self.first == "left" else 12])
@@ -247,6 +251,8 @@ class YumiInHandEnv(YumiSceneEnv):
         Either sign is reachable (the holder's wrist flips half a turn when the top-face
         push of the current state turns the other way).
         """
+        if not np.isfinite(rotation_rad):
+            return False
         return abs(rotation_rad) >= 1e-3 and self.executor.rotation_lever(rotation_rad) is not None
 
     def regrasp_feasible(self, regrasp: npt.ArrayLike) -> bool:
@@ -256,7 +262,10 @@ class YumiInHandEnv(YumiSceneEnv):
         coming closer than 30 mm to the first gripper's TCP, both now and at the object pose
         that puts the first gripper's new grasp at the layout's holding pose.
         """
-        poses = self._regrasp_poses(np.asarray(regrasp, dtype=np.float64).reshape(-1))
+        a = np.asarray(regrasp, dtype=np.float64).reshape(-1)
+        if a.shape != (12,) or not np.isfinite(a).all():
+            return False
+        poses = self._regrasp_poses(a)
         return poses is not None and self.executor.regrasp_plan(*poses) is not None
 
     def step(  # type: ignore[override]

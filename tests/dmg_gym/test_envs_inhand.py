@@ -51,6 +51,18 @@ def test_non_finite_action_raises_before_touching_sim(env: gym.Env) -> None:
     assert env.unwrapped.data.time == t0
 
 
+def test_feasibility_queries_refuse_bad_input(env: gym.Env) -> None:
+    env.reset(seed=0)
+    u = env.unwrapped
+    for t in ([0.0, np.nan, 0.0], [0.0, 0.0, np.inf], [0.0, 0.0, 0.0], [0.0, 0.0, 1e9]):
+        assert not u.translation_feasible(t)  # non-finite, empty or far beyond the object
+    assert not u.rotation_feasible(float("nan"))
+    assert not u.rotation_feasible(0.0)
+    assert not u.regrasp_feasible(np.full(12, np.nan))
+    assert not u.regrasp_feasible(np.zeros(5))  # wrong length
+    assert not u.regrasp_feasible(np.full(12, 1e6))  # nowhere near the object
+
+
 #: Grasp-plane directions tried for a 20 mm translation (holder TCP frame, t_z >= 0).
 DIRECTIONS = [np.array([0.0, np.sin(a), np.cos(a)]) for a in np.radians(np.arange(-90, 91, 30))]
 OBJECTS = ["box", "stairs", "two-posts", "cylinder", "mug"]
