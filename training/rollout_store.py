@@ -38,7 +38,7 @@ def dataset_dir(dataset_id: str) -> Path:
 
     try:
         parse_dataset_id(dataset_id)
-    except ValueError as exc:
+    except (ValueError, TypeError) as exc:  # minari raises TypeError without "-v<version>"
         raise InvalidParameterError(
             f"--dataset-id {dataset_id!r} is malformed: use (namespace/)name-v<version>, "
             "e.g. dmg-gym/stairs-in-hand-expert-v0"

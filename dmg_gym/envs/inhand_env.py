@@ -20,6 +20,7 @@ from dmg_gym.envs.inhand_goals import (
     sample_start_goal,
 )
 from dmg_gym.envs.inhand_primitives import REAR_CLEARANCE_M, PrimitiveExecutor
+from dmg_gym.envs.inhand_queries import FeasibilityQueries
 from dmg_gym.envs.object_cache import env_object
 from dmg_gym.envs.poses import arm_ik, other_side, solve_tcp
 from dmg_gym.envs.push_geometry import grasp_candidates
@@ -28,8 +29,7 @@ from dmg_gym.robot.kinematics import Side
 from dmg_gym.robot.motions import DualArmController
 from dmg_gym.sim.held_scene import hold_tcp_pose
 from dmg_gym.sim.object_body import ObjectPhysics
-from planners.errors import DmgError, InvalidParameterError
-from planners.grasp_map import InfeasibleGrasp, map_grasp
+from planners.errors import InvalidParameterError
 from planners.params import DmgParams
 
 FloatArray = npt.NDArray[np.float64]
@@ -39,11 +39,14 @@ TRANSLATE, ROTATE, REGRASP = 0, 1, 2
 #: direction, no push point, no handover poses), it ran but failed (``execution``), the
 #: object was dropped, or the simulation diverged.
 FAILURES = ("unreachable", "no_push_point", "no_handover", "execution", "drop", "sim_unstable")
-#: Narrowest grasp opening of objects without a candidate of 10 mm or more, m.
-MIN_THIN_OPENING_M = 0.008
+#: Narrowest grasp opening of objects without a candidate of 10 mm or more (a cup's
+#: 4 mm wall, the mug's 9 mm handle), m.
+MIN_THIN_OPENING_M = 0.003
+#: Start grasps sampled at most per reset until the gripper keeps the object.
+RESET_TRIES = 10
 
 
-class YumiInHandEnv(YumiSceneEnv):
+class YumiInHandEnv(FeasibilityQueries, YumiSceneEnv):
     """Primitive-level grasp reconfiguration of an object held by the first gripper.
 
     Action ``Dict``: ``type`` ``Discrete(3)`` (0 translation, 1 rotation, 2 regrasp);
@@ -90,7 +93,15 @@ class YumiInHandEnv(YumiSceneEnv):
     :meth:`rotation_feasible` and :meth:`regrasp_feasible` tell without simulating; an
     infeasible primitive returns ``info["primitive_ok"] = False`` and leaves the grasp.
     Objects without two grasp candidates of 10 mm or more (the mug: its 9 mm handle) use
-    candidates down to 8 mm.
+    candidates down to 3 mm. A start grasp the gripper does not keep through the settling
+    at reset is sampled again (:data:`RESET_TRIES`).
+
+    ``wall_grasps``: also hold walls across their thickness with one finger in a cavity
+    (a cup's rim, one of two posts) where the open gripper can come in
+    (:func:`~dmg_gym.envs.push_geometry.grasp_candidates` ``wall_pairs``). Off by default:
+    on the mug the rim grasps all approach along the cup's axis, so no handover between
+    two of them passes the taker's checks and their push points lie 90 mm away or on the
+    curved wall (measured in docs/expert.md).
 
     ``info``: ``is_success``, ``contact_error_m``, ``angle_error_rad``, ``primitive_ok``,
     ``held``, ``sim_unstable``, ``sim_time_s``, ``failure`` (``""`` when the primitive ran
@@ -116,6 +127,7 @@ class YumiInHandEnv(YumiSceneEnv):
         height: int = 480,
         camera_name: str = "grasp",
         push_policy: str | None = None,
+        wall_grasps: bool = False,
     ) -> None:
         if task not in FAMILIES:
             raise InvalidParameterError(f"task must be one of {FAMILIES}, got {task!r}")
@@ -123,10 +135,15 @@ class YumiInHandEnv(YumiSceneEnv):
         self.first: Side = holding_side
         self.settle_steps = settle_steps
         obj = env_object(object, dmg_params)
-        self.candidates = grasp_candidates(obj, rear_clearance_m=REAR_CLEARANCE_M)
-        if len(self.candidates.openings_m) < 2:  # thin parts only (the mug's 9 mm handle)
+        self.candidates = grasp_candidates(
+            obj, rear_clearance_m=REAR_CLEARANCE_M, wall_pairs=wall_grasps
+        )
+        if len(self.candidates.openings_m) < 2:  # thin parts only (a cup's wall and handle)
             self.candidates = grasp_candidates(
-                obj, min_opening_m=MIN_THIN_OPENING_M, rear_clearance_m=REAR_CLEARANCE_M
+                obj,
+                min_opening_m=MIN_THIN_OPENING_M,
+                rear_clearance_m=REAR_CLEARANCE_M,
+                wall_pairs=wall_grasps,
             )
         if len(self.candidates.openings_m) < 2:
             raise InvalidParameterError(f"object {object!r} has too few graspable DMG grasps")
@@ -171,20 +188,38 @@ class YumiInHandEnv(YumiSceneEnv):
         self.homes: dict[Side, tuple[FloatArray, FloatArray]] = {}
 
     def reset_model(self) -> dict[str, FloatArray]:  # type: ignore[override]
-        """Sample start and goal grasps (task family) and hold the object at the start grasp."""
-        m, d, rng = self.model, self.data, self.np_random
+        """Sample start and goal grasps (task family) and hold the object at the start grasp.
+
+        A start grasp the gripper does not keep through the settling (both fingertips
+        pressing) is sampled again, up to :data:`RESET_TRIES` times, from ``np_random``.
+        """
+        rng = self.np_random
         self.randomizer.reset(DomainRandomization(), rng)
-        s, g = sample_start_goal(rng, self.env_object, self.candidates, self.task)
+        for _ in range(RESET_TRIES):
+            s, g = sample_start_goal(rng, self.env_object, self.candidates, self.task)
+            if self._hold_at(s):
+                break
         self._desired = candidate_vector(self.env_object, self.candidates, g)
         self.goal_index = g
         self.start_index = s
-        h = self.first
+        self.homes = {side: self.ctl.tracker.tcp_pose(side) for side in ("left", "right")}
+        self.executor.homes = self.homes
+        return self._get_obs()
+
+    def _hold_at(self, start: int) -> bool:
+        """Arms home, the object in the first gripper at candidate ``start``, settled.
+
+        Returns:
+            Whether both fingertips of the holding gripper press the object afterwards.
+        """
+        m, d, h = self.model, self.data, self.first
+        mujoco.mj_resetData(m, d)
         self.set_home()
         d.qpos[self.arm_qpos_adr[h]] = self.q_hold
-        t_og = self.candidates.poses_in_object[s]
+        t_og = self.candidates.poses_in_object[start]
         r_wo = self.hold_mat0 @ t_og[:3, :3].T
         self.set_object_pose(self.hold_pos0 - r_wo @ t_og[:3, 3], r_wo)
-        d.qpos[self.finger_qpos_adr[h]] = 0.5 * float(self.candidates.openings_m[s]) + 5e-4
+        d.qpos[self.finger_qpos_adr[h]] = 0.5 * float(self.candidates.openings_m[start]) + 5e-4
         mujoco.mj_forward(m, d)
         self.ctl.tracker.sync()
         self.executor.home_qpos = np.array(d.qpos)
@@ -193,9 +228,8 @@ class YumiInHandEnv(YumiSceneEnv):
         self.ctl.grasp(h)
         mujoco.mj_step(m, d, nstep=self.settle_steps)
         self.ctl.tracker.sync()
-        self.homes = {side: self.ctl.tracker.tcp_pose(side) for side in ("left", "right")}
-        self.executor.homes = self.homes
-        return self._get_obs()
+        forces = self.sensors[h].forces(d)
+        return bool(forces[HOLD_TIP_PRINCIPAL] > 0.0 and forces[HOLD_TIP_SECONDARY] > 0.0)
 
     def _clear_other_arm(self) -> None:
         """Start the other arm outside the sphere the held object sweeps (large objects)."""
@@ -217,56 +251,6 @@ class YumiInHandEnv(YumiSceneEnv):
             "goal_node": node,
             "goal_component": int(self.env_object.graph.node_component[node]),
         }
-
-    def _regrasp_poses(self, regrasp: FloatArray) -> tuple[FloatArray, FloatArray] | None:
-        """``T_O_G`` (4x4) of the second and first grippers' grasps of a regrasp action."""
-        ctx = self.env_object.ctx
-        try:
-            return tuple(  # type: ignore[return-value]
-                map_grasp(ctx, v[:3], direction_in_object=v[3:6]).grasp.pose_in_object()
-                for v in (regrasp[:6], regrasp[6:12])
-            )
-        except (InfeasibleGrasp, DmgError, ValueError):
-            return None
-
-    def translation_feasible(self, t_in_tcp: npt.ArrayLike) -> bool:
-        """Whether a translation action (holder TCP frame, m) is executable from here.
-
-        Non-finite input is not executable (``False``).
-
-        The pusher works from above and from its own side: ``t_z >= 0`` (contacts toward
-        the palm or none), either sign of ``t_y`` (the holder's wrist flips half a turn if
-        needed), and the grasp must stay on its faces and clear of the gripper base.
-        """
-        if not np.isfinite(np.asarray(t_in_tcp, dtype=np.float64)).all():
-            return False
-        o = self._get_obs()["observation"]
-        return self.executor.translation_feasible(
-            t_in_tcp, float(o[11 if self.first == "left" else 12])
-        )
-
-    def rotation_feasible(self, rotation_rad: float) -> bool:
-        """Whether a rotation action (``gamma``, rad) has an arc push point from here.
-
-        Either sign is reachable (the holder's wrist flips half a turn when the top-face
-        push of the current state turns the other way).
-        """
-        if not np.isfinite(rotation_rad):
-            return False
-        return abs(rotation_rad) >= 1e-3 and self.executor.rotation_lever(rotation_rad) is not None
-
-    def regrasp_feasible(self, regrasp: npt.ArrayLike) -> bool:
-        """Whether a regrasp action (12,) is executable from here (no simulation).
-
-        The second gripper must reach its grasp from above or from its own side, without
-        coming closer than 30 mm to the first gripper's TCP, both now and at the object pose
-        that puts the first gripper's new grasp at the layout's holding pose.
-        """
-        a = np.asarray(regrasp, dtype=np.float64).reshape(-1)
-        if a.shape != (12,) or not np.isfinite(a).all():
-            return False
-        poses = self._regrasp_poses(a)
-        return poses is not None and self.executor.regrasp_plan(*poses) is not None
 
     def step(  # type: ignore[override]
         self, action: dict[str, Any]

@@ -45,12 +45,19 @@ def grasp_candidates(
     min_opening_m: float = 0.01,
     rear_clearance_m: float = 0.018,
     bin_stride: int = 1,
+    wall_pairs: bool = False,
 ) -> GraspCandidates:
     """Antipodal grasps whose object stays clear of the gripper base.
 
     A grasp is kept if its pair is antipodal (:func:`planners.antipodal.antipodal_pairs`),
     its angle bin is free for both fingers, the opening is in range, and no hull vertex lies
     more than ``rear_clearance_m`` behind the TCP (``z_G >= -rear_clearance_m``).
+
+    With ``wall_pairs``, pairs whose secondary contact is not the ray's last exit (a wall
+    held across its thickness, one finger inside a cavity: a cup's rim, one post of two)
+    are kept too where their normals are antipodal (eq. 10 with the default tolerance) and
+    the open gripper can come in to the grasp without touching the object
+    (:func:`fingers_clear`, which replaces the outward-ray test of eq. 10's pairs).
 
     Args:
         obj: The env object.
@@ -59,13 +66,15 @@ def grasp_candidates(
         rear_clearance_m: Allowed object depth behind the TCP, below
             :data:`BASE_FACE_BEHIND_TCP_M`.
         bin_stride: Keep every ``bin_stride``-th angle bin (fewer, more distinct grasps).
+        wall_pairs: Also keep reachable pairs whose secondary is not the last ray exit.
 
     Returns:
         The candidates, in DMG order (deterministic).
     """
     t = obj.ctx.table
+    wall = _wall_pairs(obj) if wall_pairs else np.zeros_like(obj.antipodal)
     poses, openings, states = [], [], []
-    for pair in np.flatnonzero(obj.antipodal).tolist():
+    for pair in np.flatnonzero(obj.antipodal | wall).tolist():
         opening = float(t.opening_m[pair])
         if not min_opening_m <= opening <= max_opening_m:
             continue
@@ -77,6 +86,8 @@ def grasp_candidates(
             v_g = (obj.hull_vertices - pose[:3, 3]) @ pose[:3, :3]
             if v_g[:, 2].min() < -rear_clearance_m:
                 continue
+            if wall[pair] and not fingers_clear(obj, pose):
+                continue
             poses.append(pose)
             openings.append(opening)
             states.append((st.pair, st.node, st.secondary_node, st.bin))
@@ -85,6 +96,16 @@ def grasp_candidates(
         np.asarray(openings, dtype=np.float64),
         np.asarray(states, dtype=np.int64).reshape(-1, 4),
     )
+
+
+def _wall_pairs(obj: EnvObject, delta_c: float = 0.4) -> npt.NDArray[np.bool_]:
+    """(P,) bool: pairs with antipodal normals whose secondary is not the last ray exit."""
+    g, t = obj.ctx.graph, obj.ctx.table
+    n1 = g.node_normals_in_object[t.principal]
+    n2 = g.node_normals_in_object[t.secondary]
+    cross = np.linalg.norm(np.cross(n1, n2), axis=1)
+    dot = np.einsum("ij,ij->i", n1, n2)
+    return np.asarray(~t.outermost & (cross < delta_c) & (dot < 0), dtype=bool)
 
 
 def last_exit(

@@ -90,9 +90,9 @@ TRANSLATION_CASES = [
     pytest.param(
         "mug",
         marks=_geometry_xfail(
-            "the mug's only grasp candidates are its 8.8 mm handle grasps: no 20 mm slide "
-            "stays on the handle (rim grasps across the 4 mm wall are not antipodal pairs of "
-            "planners.antipodal, whose secondary contact is the far side of the cup)"
+            "the mug's default candidates are its 8.8 mm handle grasps: no 20 mm slide "
+            "stays on the handle; its rim grasps (wall_grasps=True) have their push points "
+            "90 mm away (the cup's bottom) or on the curved wall, so no slide is feasible"
         ),
     ),
 ]
@@ -123,19 +123,16 @@ def test_infeasible_translation_is_refused_without_moving(env: gym.Env) -> None:
 
 MUG_ROTATION_XFAIL = _geometry_xfail(
     "mug held by its 8.8 mm handle: the cup (60-70 mm lever) swings about the thin handle "
-    "during the arc push; +30 deg drops it, -30 deg turns it by 35 deg or more"
+    "during the arc push; -30 deg turns it by 35 deg or more"
 )
 
 
-@pytest.mark.parametrize("sign", [1.0, -1.0])
 @pytest.mark.parametrize(
-    "obj",
+    ("obj", "sign"),
     [
-        "box",
-        "stairs",
-        "two-posts",
-        "cylinder",
-        pytest.param("mug", marks=MUG_ROTATION_XFAIL),
+        *((o, s) for o in ("box", "stairs", "two-posts", "cylinder") for s in (1.0, -1.0)),
+        ("mug", 1.0),
+        pytest.param("mug", -1.0, marks=MUG_ROTATION_XFAIL),
     ],
 )
 def test_rotation_primitive_turns_finger_30deg(obj: str, sign: float) -> None:

@@ -158,3 +158,11 @@ def test_ray_local_instance_gives_the_same_episodes(one_worker) -> None:
         for k in r.actions:
             assert np.array_equal(r.actions[k], ep.actions[k])
         assert np.array_equal(r.rewards, ep.rewards)
+
+
+@pytest.mark.parametrize("bad_id", ["rt/no-version", "rt/bad-vx"])
+def test_malformed_dataset_id_is_one_error_line(datasets, capsys, bad_id) -> None:
+    code = main([*ARGS, "--episodes", "1", "--dataset-id", bad_id])
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith("error:") and err.count("\n") == 1
+    assert "-v<version>" in err and not (dataset_dir("rt/one-v0").parent / "no-version").exists()
