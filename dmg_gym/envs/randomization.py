@@ -81,6 +81,8 @@ class ModelRandomizer:
         self.mass0 = float(model.body_mass[object_body])
         self.inertia0 = model.body_inertia[object_body].copy()
         self.forcerange0 = model.actuator_forcerange[extra_restore].copy()
+        self._scratch = mujoco.MjData(model)
+        self._mass_changed = False
 
     def reset(self, dr: DomainRandomization, rng: np.random.Generator) -> dict[str, float]:
         """Restore, then sample and apply ``dr``; returns the sampled values."""
@@ -99,6 +101,12 @@ class ModelRandomizer:
             m.body_mass[self.body] = mass
             m.body_inertia[self.body] = self.inertia0 * (mass / self.mass0)
             out["object_mass_kg"] = mass
+        if dr.mass_range_kg is not None or self._mass_changed:
+            # the derived constants (subtree masses, dof_invweight0 that scales the
+            # constraint impedance) must follow the mass, else a heavier object than the
+            # compiled one drives the contacts unstable
+            mujoco.mj_setConst(m, self._scratch)
+        self._mass_changed = dr.mass_range_kg is not None
         return out
 
 

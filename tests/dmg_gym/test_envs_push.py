@@ -201,6 +201,26 @@ def test_domain_randomization_is_seeded_and_off_by_default() -> None:
     assert float(plain.model.body_mass[plain.object_body]) == pytest.approx(0.1)
 
 
+def test_sampled_mass_updates_the_derived_constants() -> None:
+    """A sampled mass reaches mj_setConst's constants (stale ones made 11 of 30 randomized
+    scripted pushes diverge: dof_invweight0 scales the contacts' impedance)."""
+    plain = gym.make(ENV_ID).unwrapped
+    dof = int(plain.model.body_dofadr[plain.object_body])
+    nominal = float(plain.model.dof_invweight0[dof]) * 0.1  # invweight x mass, 0.1 kg
+    e = gym.make(ENV_ID, mass_range_kg=(0.15, 0.2)).unwrapped
+    m, b = e.model, e.object_body
+    for seed in (0, 1):
+        e.reset(seed=seed)
+        mass = float(m.body_mass[b])
+        assert 0.15 <= mass <= 0.2
+        # a free body's translational inverse weight scales as 1 / mass
+        assert float(m.dof_invweight0[dof]) * mass == pytest.approx(nominal, rel=1e-6)
+        assert float(m.body_subtreemass[0]) == pytest.approx(float(m.body_mass.sum()))
+    e.randomization = plain.randomization  # back to nominal: constants restored too
+    e.reset(seed=2)
+    assert float(m.dof_invweight0[dof]) * 0.1 == pytest.approx(nominal, rel=1e-6)
+
+
 def test_scripted_push_policy_solves_most_nominal_goals() -> None:
     for task in ("translation", "rotation"):
         e = gym.make(ENV_ID, task=task)
