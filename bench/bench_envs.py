@@ -22,6 +22,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import dmg_gym  # noqa: F401
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import robotics_compat
+
 
 class _TimedMujoco:
     """Stand-in for the ``mujoco`` module inside push_env that times ``mj_step`` calls."""
@@ -79,6 +82,7 @@ def hand_block_rate(steps: int) -> dict[str, object]:
     try:
         import gymnasium_robotics
 
+        patched = robotics_compat.patch()  # its joint helpers fail on MuJoCo 4's enums
         gym.register_envs(gymnasium_robotics)
         env = gym.make("HandManipulateBlock-v1")
     except Exception as exc:
@@ -94,7 +98,12 @@ def hand_block_rate(steps: int) -> dict[str, object]:
         _, _, term, trunc, _ = env.step(env.action_space.sample())
         if term or trunc:
             env.reset()
-    return {"status": "ok", "env_steps_per_s": steps / (time.perf_counter() - t0)}
+    return {
+        "status": "ok",
+        "env_steps_per_s": steps / (time.perf_counter() - t0),
+        "dt_s": float(env.unwrapped.dt),
+        "mujoco_utils_patched": patched,
+    }
 
 
 def primitive_seconds(k: int) -> dict[str, Any]:

@@ -3,9 +3,10 @@
 For each object, resets with seeds ``seed, seed + 1, ...`` and, at each state where the env
 reports the primitive feasible, runs one of: a 20 mm translation (first feasible direction
 of seven in the grasp plane), a +-30 deg rotation, a regrasp (far second grasp first, the
-episode's goal as the first gripper's new grasp). It reports per object and primitive the
-number of trials, how many met the issue's tolerance (20 +- 2 mm, 30 +- 3 deg, held at the
-planned grasp within 5 mm), drops, and the measured values' median / worst error.
+episode's goal as the first gripper's new grasp), that regrasp with a 10 mm slide of the
+object in the second gripper (S2). It reports per object and primitive the number of
+trials, how many met the issue's tolerance (20 +- 2 mm, 30 +- 3 deg, held at the planned
+grasp within 5 mm; S2: also its slide 10 +- 2 mm), drops, and the measured values.
 
     MUJOCO_GL=egl python bench/bench_inhand_accuracy.py --trials 10 --max-seeds 200
 """
@@ -67,6 +68,22 @@ def _regrasp(u: Any) -> dict[str, Any] | None:
     return None
 
 
+#: S2 slides tried with the regrasp of :func:`_regrasp` (second TCP frame, m).
+S2_SLIDES = [0.01 * d for d in DIRECTIONS]
+
+
+def _regrasp_s2(u: Any) -> dict[str, Any] | None:
+    """The regrasp of :func:`_regrasp` with a 10 mm slide in the second gripper (S2)."""
+    base = _regrasp(u)
+    if base is None:
+        return None
+    for t in S2_SLIDES:
+        a = np.concatenate([base["regrasp"][:12], t, [0.0]])
+        if u.regrasp_feasible(a):
+            return _action(2, regrasp=a)
+    return None
+
+
 def _measure(kind: str, before: dict, after: dict, info: dict) -> tuple[float, bool]:
     if kind == "translation":
         moved = float(np.linalg.norm(after["achieved_goal"][:3] - before["achieved_goal"][:3]))
@@ -77,6 +94,8 @@ def _measure(kind: str, before: dict, after: dict, info: dict) -> tuple[float, b
         target = 30.0 if kind.endswith("+") else -30.0
         return turned, abs(turned - target) <= 3.0
     err = 1e3 * float(info["contact_error_m"])
+    if kind == "regrasp_s2":  # held at the planned grasp and the S2 slide 10 +- 2 mm
+        return err, err < 5.0 and abs(float(info["s2_slide_m"]) - 0.01) <= 0.002
     return err, err < 5.0
 
 
@@ -122,6 +141,7 @@ def main() -> None:
         "rotation+": _rotation(1.0),
         "rotation-": _rotation(-1.0),
         "regrasp": _regrasp,
+        "regrasp_s2": _regrasp_s2,
     }
     out: dict[str, Any] = {"trials": args.trials, "seed": args.seed, "results": {}}
     for obj in args.objects:

@@ -10,6 +10,7 @@ import numpy.typing as npt
 
 from planners.context import PlannerContext
 from planners.expert_grasp import direction_at
+from planners.grasp_map import map_grasp
 from planners.plan_types import GraspConfig, InHandSequence, Plan
 from planners.primitives import Rotation, Translation
 
@@ -26,6 +27,8 @@ MAX_ROTATION_RAD = math.radians(35.0)
 #: would overshoot; they stay within the expert's angle tolerance instead.
 MIN_TRANSLATION_M = 1e-3
 MIN_ROTATION_RAD = math.radians(3.0)
+#: Length of the env's regrasp action (two grasps, the ``S2`` slide and turn).
+REGRASP_ACTION_DIM = 16
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,8 +39,9 @@ class Step:
         kind: :data:`TRANSLATE`, :data:`ROTATE` or :data:`REGRASP`.
         translation_in_object: (3,) fingertip displacement, object frame, m (translations).
         rotation_rad: Finger rotation in the DMG component frame, rad (rotations).
-        regrasp: (12,) second grasp (contact m, direction) then first regrasp (contact,
-            direction), object frame (regrasps).
+        regrasp: (16,) second grasp (contact m, direction) then first regrasp (contact,
+            direction), object frame, then the ``S2`` slide (3, m, second TCP frame) and
+            turn (rad) (regrasps; 12 values mean no ``S2``).
         expected_contact: (3,) principal contact after the step, object frame, m.
         expected_direction: (3,) unit finger direction after the step, object frame.
     """
@@ -66,7 +70,9 @@ class Step:
         elif self.kind == ROTATE:
             out["rotation_rad"] = np.array([self.rotation_rad])
         else:
-            out["regrasp"] = self.regrasp.copy()
+            regrasp = np.zeros(REGRASP_ACTION_DIM)
+            regrasp[: self.regrasp.shape[0]] = self.regrasp
+            out["regrasp"] = regrasp
         return out
 
 
@@ -76,7 +82,7 @@ def noop_action() -> dict[str, FloatArray | int]:
         "type": TRANSLATE,
         "translation_m": np.zeros(3),
         "rotation_rad": np.zeros(1),
-        "regrasp": np.zeros(12),
+        "regrasp": np.zeros(REGRASP_ACTION_DIM),
     }
 
 
@@ -114,10 +120,36 @@ def _sequence_steps(
     return out
 
 
-def _grasp_vector12(second: GraspConfig, first: GraspConfig) -> FloatArray:
-    return np.concatenate(
+def _regrasp_vector(ctx: PlannerContext, plan: Plan) -> FloatArray:
+    """(16,) regrasp action of a regrasp plan: its two grasps and its ``S2`` motion.
+
+    ``S2`` (the second gripper's in-hand motion of the VI-D fallback) is sent as one slide
+    (the sum of its translations, in the second gripper's TCP frame at ``grasp_second``)
+    then one turn (the sum of its rotations); exact for a pure slide or turn, and the
+    first gripper's new grasp is in the object frame, so it does not depend on it.
+    """
+    second, first = plan.grasps["grasp_second"], plan.grasps["grasp_first"]
+    out = np.zeros(REGRASP_ACTION_DIM)
+    out[:12] = np.concatenate(
         [second.contact_m, second.finger_direction, first.contact_m, first.finger_direction]
-    ).astype(np.float64)
+    )
+    seq = plan.sequences["S2"]
+    slide = sum(
+        (p.vector_in_object for p in seq.primitives if isinstance(p, Translation)), np.zeros(3)
+    )
+    turn = sum(p.angle_rad for p in seq.primitives if isinstance(p, Rotation))
+    if float(np.linalg.norm(slide)) > 0.0:
+        out[12:15] = _tcp_rotation(ctx, second).T @ slide
+    out[15] = float(turn)
+    return out
+
+
+def _tcp_rotation(ctx: PlannerContext, grasp: GraspConfig) -> FloatArray:
+    """(3, 3) ``R_O_G`` of a plan grasp (TCP axes in the object frame)."""
+    mapped = map_grasp(
+        ctx, np.asarray(grasp.contact_m), direction_in_object=np.asarray(grasp.finger_direction)
+    )
+    return np.asarray(mapped.grasp.pose_in_object()[:3, :3])
 
 
 def plan_steps(
@@ -134,22 +166,21 @@ def plan_steps(
 
     Returns:
         In-hand: one step per (split) primitive. Regrasp: ``S0``, one regrasp step
-        (second gripper at ``grasp_second``, first gripper at ``grasp_first``), ``S1``.
-        ``S2`` (the second gripper's own in-hand motion, only in the VI-D fallback) has no
-        env action and is skipped.
+        (second gripper at ``grasp_second``, its ``S2`` motion, first gripper at
+        ``grasp_first``), ``S1``.
     """
     if plan.kind == "in-hand":
         return _sequence_steps(ctx, plan.in_hand, start_contact, start_node, start_angle)
     if plan.kind != "regrasp":
         return []
     steps = _sequence_steps(ctx, plan.sequences["S0"], start_contact, start_node, start_angle)
-    g2, g1 = plan.grasps["grasp_second"], plan.grasps["grasp_first"]
+    g1 = plan.grasps["grasp_first"]
     steps.append(
         Step(
             REGRASP,
             np.array(g1.contact_m),
             np.array(g1.finger_direction),
-            regrasp=_grasp_vector12(g2, g1),
+            regrasp=_regrasp_vector(ctx, plan),
         )
     )
     a1 = math.radians(g1.angle_deg)

@@ -21,6 +21,7 @@ from dmg_gym.envs.inhand_goals import (
 )
 from dmg_gym.envs.inhand_primitives import REAR_CLEARANCE_M, PrimitiveExecutor
 from dmg_gym.envs.inhand_queries import FeasibilityQueries
+from dmg_gym.envs.inhand_second_motion import REGRASP_DIM
 from dmg_gym.envs.object_cache import env_object
 from dmg_gym.envs.poses import arm_ik, other_side, solve_tcp
 from dmg_gym.envs.push_geometry import grasp_candidates
@@ -58,9 +59,13 @@ class YumiInHandEnv(FeasibilityQueries, YumiSceneEnv):
     component frame (paper V-D), rad, i.e. the change of the angle in ``achieved_goal``
     (the finger turns by ``-gamma`` about the TCP closing axis, which points into the
     object, opposite to the contact's outward normal; larger turns take several
-    primitives); ``regrasp`` ``Box(-1, 1, (12,))``: second
+    primitives); ``regrasp`` ``Box(-1, 1, (16,))``: second
     gripper grasp (principal contact (3) m, finger direction (3)) then the first gripper's
-    regrasp (contact (3), direction (3)), object frame. Only the field of ``type`` is used.
+    regrasp (contact (3), direction (3)), object frame, then the optional in-hand motion
+    in the second gripper (``S2``, paper VI-D) between the first gripper's release and its
+    regrasp: a slide (3, m, the second TCP frame; its ``y, z`` part) and a turn (1, rad,
+    the ``rotation_rad`` convention), zeros for none (a 12-value regrasp is accepted as
+    one without ``S2``). Only the field of ``type`` is used.
 
     Observation ``Dict``: ``observation`` (17,) float64: object position (3, m) and rotation
     columns x, y (6) in the holding TCP frame, holding side one-hot (left, right) (2),
@@ -105,8 +110,10 @@ class YumiInHandEnv(FeasibilityQueries, YumiSceneEnv):
 
     ``info``: ``is_success``, ``contact_error_m``, ``angle_error_rad``, ``primitive_ok``,
     ``held``, ``sim_unstable``, ``sim_time_s``, ``failure`` (``""`` when the primitive ran
-    and the object is held, else one of :data:`FAILURES`), ``goal_node`` (the desired
-    grasp's principal DMG node) and ``goal_component`` (its DMG component).
+    and the object is held, else one of :data:`FAILURES`), ``s2_slide_m`` / ``s2_turn_rad``
+    (how far the second gripper's grasp moved and turned on the object in this step's
+    ``S2``, measured; 0 without), ``goal_node`` (the desired grasp's principal DMG node)
+    and ``goal_component`` (its DMG component).
 
     ``push_policy``: path of a ``model.zip`` trained on ``YumiPush-v0`` by ``dmg-gym train``;
     its policy then executes the translation and rotation pushes instead of the scripted
@@ -155,7 +162,7 @@ class YumiInHandEnv(FeasibilityQueries, YumiSceneEnv):
                 "type": spaces.Discrete(3),
                 "translation_m": spaces.Box(-1.0, 1.0, (3,), dtype=np.float64),
                 "rotation_rad": spaces.Box(-1.0, 1.0, (1,), dtype=np.float64),
-                "regrasp": spaces.Box(-1.0, 1.0, (12,), dtype=np.float64),
+                "regrasp": spaces.Box(-1.0, 1.0, (REGRASP_DIM,), dtype=np.float64),
             }
         )
         self._fields = dict(self.action_space.spaces)
@@ -263,6 +270,10 @@ class YumiInHandEnv(FeasibilityQueries, YumiSceneEnv):
             k: np.asarray(action[k], dtype=np.float64).reshape(-1)
             for k in ("translation_m", "rotation_rad", "regrasp")
         }
+        if fields["regrasp"].shape[0] == 12:  # no S2 (the action before S2 was added)
+            fields["regrasp"] = np.concatenate([fields["regrasp"], np.zeros(4)])
+        if fields["regrasp"].shape[0] != REGRASP_DIM:
+            raise ValueError(f"action['regrasp'] has 12 or {REGRASP_DIM} values")
         if kind not in (0, 1, 2) or not all(np.isfinite(v).all() for v in fields.values()):
             raise ValueError("action type must be 0, 1 or 2 and every field finite (no NaN/inf)")
         for k, v in fields.items():
@@ -272,14 +283,15 @@ class YumiInHandEnv(FeasibilityQueries, YumiSceneEnv):
         t *= min(1.0, 0.05 / max(float(np.linalg.norm(t)), 1e-12))
         ok = True
         self.executor.failure = ""
+        self.executor.s2_measured = (0.0, 0.0)
         if kind == TRANSLATE:
             ok = self.executor.translate(fields["translation_m"])
         elif kind == ROTATE:
             ok = self.executor.rotate(-float(fields["rotation_rad"][0]))
         else:
-            poses = self._regrasp_poses(fields["regrasp"])
-            ok = poses is not None and self.executor.regrasp(*poses)
-            if poses is None:
+            args = self._regrasp_args(fields["regrasp"])
+            ok = args is not None and self.executor.regrasp(*args)
+            if args is None:
                 self.executor.failure = "no_handover"
         unstable = self.diverged()
         obs = self._get_obs()
@@ -348,6 +360,8 @@ class YumiInHandEnv(FeasibilityQueries, YumiSceneEnv):
             "sim_unstable": bool(unstable),
             "sim_time_s": float(self.data.time),
             "failure": "",
+            "s2_slide_m": float(self.executor.s2_measured[0]),
+            "s2_turn_rad": float(self.executor.s2_measured[1]),
             **self._get_reset_info(),
         }
 

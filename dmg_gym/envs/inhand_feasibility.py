@@ -123,10 +123,15 @@ class PushFeasibility:
             (pos + travel, mat),
         ]
 
-    def rotation_poses(self, object_angle: float, lever: float, flipped: bool) -> list[Pose]:
-        """Pusher TCP poses of an arc push: stand-off, contact, end of the arc (world)."""
-        o_pos, o_mat = self.object_pose_at(flipped)
-        g = self.grasp_pose(self.holder)
+    def rotation_poses(
+        self, object_angle: float, lever: float, flipped: bool, grasp: FloatArray | None = None
+    ) -> list[Pose]:
+        """Pusher TCP poses of an arc push: stand-off, contact, end of the arc (world).
+
+        ``grasp``: the holder's ``T_O_G`` (4x4) to assume (default: the current one).
+        """
+        g = self.grasp_pose(self.holder) if grasp is None else grasp
+        o_pos, o_mat = self.object_pose_at(flipped, g)
         r = g[:3, :3]
         pp = rotation_push_point(self.obj.mesh, g[:3, 3], r[:, 0], r[:, 2], object_angle, lever)
         if not flat_patch(self.obj, pp.point, pp.normal):
@@ -162,18 +167,19 @@ class PushFeasibility:
         return self.translation_legs(t_in_tcp, opening_m) is not None
 
     def translation_legs(
-        self, t_in_tcp: npt.ArrayLike, opening_m: float
+        self, t_in_tcp: npt.ArrayLike, opening_m: float, grasp: FloatArray | None = None
     ) -> list[FloatArray] | None:
         """Pushes (holder TCP frame, m) that make the translation, or ``None``.
 
         One push along ``t`` if :meth:`push_feasible`; else two, along the grasp-plane part
         of the pushed face's normal and across it, in either order (a box held across two
-        faces slides diagonally in two pushes).
+        faces slides diagonally in two pushes). ``grasp``: the holder's ``T_O_G`` (4x4) to
+        assume (default: the current one).
         """
         t = np.array([0.0, *np.asarray(t_in_tcp, dtype=np.float64).reshape(-1)[1:3]])
         if float(np.linalg.norm(t)) < 1e-4:
             return None
-        pose = self.grasp_pose(self.holder)
+        pose = self.grasp_pose(self.holder) if grasp is None else grasp.copy()
         if self.push_feasible(t, opening_m, pose):
             return [t]
         hit = last_exit(self.obj, pose[:3, 3], pose[:3, :3] @ (t / np.linalg.norm(t)))
@@ -236,25 +242,35 @@ class PushFeasibility:
                 return f
         return self.flipped
 
-    def rotation_lever(self, object_angle: float) -> float | None:
+    def rotation_lever(
+        self,
+        object_angle: float,
+        grasp: FloatArray | None = None,
+        opening_m: float | None = None,
+    ) -> float | None:
         """Longest lever (<= :data:`ARC_LEVER_M`) with an arc push point, or ``None``.
 
         The line of Fig. 10b, ``d_p`` along the finger, must meet the object on the side
         that turns it by the sign of ``object_angle`` (shorter levers are tried on short or
         stepped objects, then :data:`FALLBACK_LEVERS_M` up to 80 % of the object's length
-        beyond the grasp centre).
+        beyond the grasp centre). ``grasp`` / ``opening_m``: the holder's ``T_O_G`` and
+        opening to assume (default: the current ones).
         """
-        pose = self.grasp_pose(self.holder)
+        pose = self.grasp_pose(self.holder) if grasp is None else grasp
         ahead = float(((self.obj.hull_vertices - pose[:3, 3]) @ pose[:3, 2]).max())
         first = [min(ARC_LEVER_M, 0.6 * ahead) * f for f in (1.0, 0.7, 0.45)]
         flip = self.rotation_flip(object_angle)
-        opening = self.ctl.tracker.grippers[self.holder].width(self.ctl.data)
+        opening = (
+            self.ctl.tracker.grippers[self.holder].width(self.ctl.data)
+            if opening_m is None
+            else opening_m
+        )
         for d_p in first + [x for x in FALLBACK_LEVERS_M if x <= 0.8 * ahead]:
             origin = pose[:3, 3] + d_p * pose[:3, 2]
             if float(self.obj.ctx.rays.closest_surface_point(origin[None])[1][0]) < 1e-3:
                 continue  # the push line would start on the surface: no stable push point
             try:
-                poses = self.rotation_poses(object_angle, d_p, flip)
+                poses = self.rotation_poses(object_angle, d_p, flip, pose)
             except InvalidParameterError:
                 continue
             if self.pusher_reachable(poses, flip, opening):

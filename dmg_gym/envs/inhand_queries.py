@@ -8,6 +8,7 @@ import numpy as np
 import numpy.typing as npt
 
 from dmg_gym.envs.inhand_primitives import PrimitiveExecutor
+from dmg_gym.envs.inhand_second_motion import REGRASP_DIM, split_regrasp
 from dmg_gym.envs.object_cache import EnvObject
 from dmg_gym.robot.kinematics import Side
 from planners.errors import DmgError
@@ -27,16 +28,22 @@ class FeasibilityQueries:
     first: Side
     _get_obs: Any
 
-    def _regrasp_poses(self, regrasp: FloatArray) -> tuple[FloatArray, FloatArray] | None:
-        """``T_O_G`` (4x4) of the second and first grippers' grasps of a regrasp action."""
+    def _regrasp_args(self, regrasp: FloatArray) -> tuple[Any, ...] | None:
+        """Arguments of the executor's regrasp for a regrasp action (12 or 16 values).
+
+        ``(T_O_G second (4, 4), T_O_G first (4, 4), S2 slide (3,) m, S2 turn rad, second
+        opening m)``, or ``None`` if a grasp does not map to the DMG or the length is wrong.
+        """
         ctx = self.env_object.ctx
         try:
-            return tuple(  # type: ignore[return-value]
-                map_grasp(ctx, v[:3], direction_in_object=v[3:6]).grasp.pose_in_object()
-                for v in (regrasp[:6], regrasp[6:12])
+            second, first, t2, gamma2 = split_regrasp(regrasp)
+            g2, g1 = (
+                map_grasp(ctx, v[:3], direction_in_object=v[3:6]).grasp for v in (second, first)
             )
         except (InfeasibleGrasp, DmgError, ValueError):
             return None
+        opening = float(np.linalg.norm(g2.secondary_contact_in_object - g2.contact_in_object))
+        return g2.pose_in_object(), g1.pose_in_object(), t2, gamma2, opening
 
     def translation_feasible(self, t_in_tcp: npt.ArrayLike) -> bool:
         """Whether a translation action (holder TCP frame, m) is executable from here.
@@ -65,14 +72,16 @@ class FeasibilityQueries:
         return abs(rotation_rad) >= 1e-3 and self.executor.rotation_lever(rotation_rad) is not None
 
     def regrasp_feasible(self, regrasp: npt.ArrayLike) -> bool:
-        """Whether a regrasp action (12,) is executable from here (no simulation).
+        """Whether a regrasp action (16 values, or 12 without ``S2``) is executable from here.
 
-        The second gripper must reach its grasp from above or from its own side, without
-        coming closer than 30 mm to the first gripper's TCP, both now and at the object pose
-        that puts the first gripper's new grasp at the layout's holding pose.
+        No simulation. The second gripper must reach its grasp from above or from its own
+        side, without coming closer than 30 mm to the first gripper's TCP, both now and at
+        the object pose that puts the first gripper's new grasp at the layout's holding
+        pose; an ``S2`` motion must have feasible pushes with the roles swapped.
+        Non-finite or wrong-length input is not executable (``False``).
         """
         a = np.asarray(regrasp, dtype=np.float64).reshape(-1)
-        if a.shape != (12,) or not np.isfinite(a).all():
+        if a.shape not in ((12,), (REGRASP_DIM,)) or not np.isfinite(a).all():
             return False
-        poses = self._regrasp_poses(a)
-        return poses is not None and self.executor.regrasp_plan(*poses) is not None
+        args = self._regrasp_args(a)
+        return args is not None and self.executor.regrasp_plan(*args) is not None

@@ -9,6 +9,12 @@ import mujoco
 import numpy as np
 
 from dmg_gym.envs.inhand_feasibility import STANDOFF_M
+from dmg_gym.envs.inhand_second_motion import (
+    grasp_change,
+    has_motion,
+    plan_second_motion,
+    run_second_motion,
+)
 from dmg_gym.envs.object_cache import EnvObject
 from dmg_gym.envs.push_geometry import fingers_clear
 from dmg_gym.envs.pusher_volumes import FloatArray, Pose
@@ -38,6 +44,8 @@ class RegraspMixin:
     pusher: Side
     flipped: bool
     failure: str
+    #: Slide (m) and turn (rad) of the second gripper's grasp measured over the last ``S2``.
+    s2_measured: tuple[float, float] = (0.0, 0.0)
     _scratch: mujoco.MjData
     hold_pose: Callable[..., Pose]
     grasp_pose: Callable[[Side], FloatArray]
@@ -73,13 +81,21 @@ class RegraspMixin:
         return q if margin >= JOINT_LIMIT_MARGIN_RAD else None
 
     def regrasp_plan(
-        self, second_in_object: FloatArray, first_in_object: FloatArray
+        self,
+        second_in_object: FloatArray,
+        first_in_object: FloatArray,
+        s2_translation_m: FloatArray | None = None,
+        s2_rotation_rad: float = 0.0,
+        second_opening_m: float = 0.0,
     ) -> tuple[Pose, Pose, bool] | None:
         """Taker poses (now, at the final object pose) and final flip state, or ``None``.
 
         Args:
             second_in_object: (4, 4) ``T_O_G`` of the second gripper's grasp.
             first_in_object: (4, 4) ``T_O_G`` of the first gripper's new grasp.
+            s2_translation_m: (3,) ``S2`` slide in the second TCP frame, m (``None``: none).
+            s2_rotation_rad: ``S2`` turn, rad (plan convention).
+            second_opening_m: The second grasp's opening (for the ``S2`` pushes), m.
         """
         if not (
             fingers_clear(self.obj, second_in_object) and fingers_clear(self.obj, first_in_object)
@@ -90,6 +106,14 @@ class RegraspMixin:
         q_take = self._taker_ok(*take, self.hold_pose())
         if q_take is None:
             return None
+        t2 = np.zeros(3) if s2_translation_m is None else s2_translation_m
+        if has_motion(t2, s2_rotation_rad):
+            after = plan_second_motion(
+                self, second_in_object, second_opening_m, t2, s2_rotation_rad
+            )
+            if after is None or not fingers_clear(self.obj, first_in_object):
+                return None
+            second_in_object = after  # the grasp the second gripper hands back with
         start = self._scratch  # the IK reads qpos only (ArmIK.solve copies it)
         start.qpos[:] = self.ctl.data.qpos
         start.qpos[self.ctl.tracker.ik[self.pusher].qpos_adr] = q_take
@@ -102,14 +126,26 @@ class RegraspMixin:
                 return take, give, f
         return None
 
-    def regrasp(self, second_in_object: FloatArray, first_in_object: FloatArray) -> bool:
+    def regrasp(
+        self,
+        second_in_object: FloatArray,
+        first_in_object: FloatArray,
+        s2_translation_m: FloatArray | None = None,
+        s2_rotation_rad: float = 0.0,
+        second_opening_m: float = 0.0,
+    ) -> bool:
         """Handover and back (VII-E): the object ends held by the holder at ``first``.
 
         The second gripper takes the object, the first releases and backs off, the second
+        optionally moves the object in its own hand (``S2``: it holds the object at its
+        layout pose and the first gripper pushes, :mod:`dmg_gym.envs.inhand_second_motion`),
         carries the object so that the first grasp lies at the layout pose, the first
-        grasps it there, the second releases and goes home.
+        grasps it there, the second releases and goes home. Arguments as
+        :meth:`regrasp_plan`.
         """
-        plan = self.regrasp_plan(second_in_object, first_in_object)
+        plan = self.regrasp_plan(
+            second_in_object, first_in_object, s2_translation_m, s2_rotation_rad, second_opening_m
+        )
         if plan is None:
             self.failure = "no_handover"
             return False
@@ -129,6 +165,20 @@ class RegraspMixin:
         first_before, flip_before = self.grasp_pose(h), self.flipped
         ok = release_and_retreat(ctl, h, STANDOFF_M).success
         ctl.leave_push(h, STANDOFF_M)
+        t2 = np.zeros(3) if s2_translation_m is None else s2_translation_m
+        if has_motion(t2, s2_rotation_rad):
+            before = self.grasp_pose(p)
+            moved = run_second_motion(self, t2, s2_rotation_rad)
+            self.s2_measured = grasp_change(before, self.grasp_pose(p))
+            self._approach_clear(h, self.hold_pose())
+            if not moved:  # S2 failed: the first gripper takes the object back as it is
+                failure = self.failure
+                if self._hand_back(first_before, flip_before, 1):
+                    release_and_retreat(ctl, p, STANDOFF_M)
+                    self._pusher_home()
+                    ctl.wait(0.2)
+                self.failure = failure
+                return False
         if not self._hand_back(first_in_object, f, REGRASP_ATTEMPTS):
             # the first gripper missed its new grasp twice: give the object back at the
             # grasp it had (reachable a moment ago), the regrasp itself failed

@@ -55,3 +55,39 @@ def test_wall_pairs_change_nothing_on_convex_objects() -> None:
     box = env_object("box", None)
     a, b = grasp_candidates(box), grasp_candidates(box, wall_pairs=True)
     np.testing.assert_array_equal(a.states, b.states)
+
+
+def test_no_20mm_slide_exists_on_the_mug() -> None:
+    """Why the mug has no 20 mm translation (its xfail): checked on every candidate.
+
+    Handle grasps: no 20 mm slide in any grasp-plane direction keeps both fingers on the
+    8.8 mm handle with the opening and normals the env's slides need. Rim grasps (4 mm
+    wall, approach down into the cup): a slide 20 mm deeper puts the rim more than the
+    gripper's 20.5 mm rear clearance behind the TCP; one 20 mm up leaves the rim; one
+    20 mm along the rim turns the wall normal by more than the slides' 20 deg.
+    """
+    from dmg_gym.envs.inhand_feasibility import SLIDE_MAX_NORMAL_ANGLE_RAD, SLIDE_WIDTH_TOL_M
+    from dmg_gym.envs.push_geometry import contact_stays_on_face, rear_clear_after
+
+    mug = env_object("mug", None)
+    c = grasp_candidates(mug, min_opening_m=0.003, rear_clearance_m=0.0205, wall_pairs=True)
+    dirs = [np.array([0.0, np.sin(a), np.cos(a)]) for a in np.radians(np.arange(0, 360, 15))]
+    rim_top = float(mug.mesh.vertices[:, 2].max())
+    for pose, opening in zip(c.poses_in_object, c.openings_m, strict=True):
+        if opening > 0.006:  # handle
+            assert not any(
+                contact_stays_on_face(
+                    mug,
+                    pose,
+                    0.02 * d,
+                    opening,
+                    width_tol_m=SLIDE_WIDTH_TOL_M,
+                    max_normal_angle_rad=SLIDE_MAX_NORMAL_ANGLE_RAD,
+                )
+                for d in dirs
+            )
+            continue
+        assert not rear_clear_after(mug, pose, np.array([0.0, 0.0, 0.02]), 0.0, 0.0205)
+        assert pose[2, 3] + 0.02 > rim_top - 0.001  # 20 mm up: at or past the rim
+        radius = float(np.linalg.norm(pose[:2, 3]))
+        assert 0.02 / radius > SLIDE_MAX_NORMAL_ANGLE_RAD  # along the rim

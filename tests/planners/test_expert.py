@@ -77,7 +77,8 @@ def test_step_actions_in_the_holding_frame() -> None:
     r = Step(ROTATE, c, d, rotation_rad=0.3).action(obs)
     assert r["type"] == ROTATE and np.allclose(r["rotation_rad"], [0.3])
     g = Step(REGRASP, c, d, regrasp=np.arange(12) / 100).action(obs)
-    assert g["type"] == REGRASP and np.allclose(g["regrasp"], np.arange(12) / 100)
+    assert g["type"] == REGRASP and np.allclose(g["regrasp"][:12], np.arange(12) / 100)
+    assert g["regrasp"].shape == (16,) and not np.any(g["regrasp"][12:])  # no S2
     n = noop_action()
     assert n["type"] == TRANSLATE and not np.any(n["translation_m"])
 

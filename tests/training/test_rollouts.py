@@ -98,7 +98,7 @@ def test_report_and_dataset_contents(one_worker) -> None:
     for ep in eps:
         t = len(ep.rewards)
         assert t >= 1 and ep.observations["achieved_goal"].shape == (t + 1, 8)
-        assert ep.actions["regrasp"].shape == (t, 12)
+        assert ep.actions["regrasp"].shape == (t, 16)
         assert bool(ep.terminations[-1] or ep.truncations[-1])
         assert set(ep.infos) >= {"is_success", "contact_error_m", "expert_status"}
 
