@@ -8,7 +8,7 @@ import numpy as np
 import numpy.typing as npt
 
 from dmg_gym.envs.inhand_primitives import PrimitiveExecutor
-from dmg_gym.envs.inhand_second_motion import REGRASP_DIM, split_regrasp
+from dmg_gym.envs.inhand_second_motion import REGRASP_DIM, S2Motion, split_regrasp
 from dmg_gym.envs.object_cache import EnvObject
 from dmg_gym.robot.kinematics import Side
 from planners.errors import DmgError
@@ -31,8 +31,8 @@ class FeasibilityQueries:
     def _regrasp_args(self, regrasp: FloatArray) -> tuple[Any, ...] | None:
         """Arguments of the executor's regrasp for a regrasp action (12 or 16 values).
 
-        ``(T_O_G second (4, 4), T_O_G first (4, 4), S2 slide (3,) m, S2 turn rad, second
-        opening m)``, or ``None`` if a grasp does not map to the DMG or the length is wrong.
+        ``(T_O_G second (4, 4), T_O_G first (4, 4), S2Motion)``, or ``None`` if a grasp
+        does not map to the DMG or the length is wrong.
         """
         ctx = self.env_object.ctx
         try:
@@ -43,7 +43,7 @@ class FeasibilityQueries:
         except (InfeasibleGrasp, DmgError, ValueError):
             return None
         opening = float(np.linalg.norm(g2.secondary_contact_in_object - g2.contact_in_object))
-        return g2.pose_in_object(), g1.pose_in_object(), t2, gamma2, opening
+        return g2.pose_in_object(), g1.pose_in_object(), S2Motion(t2, gamma2, opening)
 
     def translation_feasible(self, t_in_tcp: npt.ArrayLike) -> bool:
         """Whether a translation action (holder TCP frame, m) is executable from here.

@@ -10,8 +10,9 @@ import numpy as np
 
 from dmg_gym.envs.inhand_feasibility import STANDOFF_M
 from dmg_gym.envs.inhand_second_motion import (
+    NO_S2,
+    S2Motion,
     grasp_change,
-    has_motion,
     plan_second_motion,
     run_second_motion,
 )
@@ -81,21 +82,14 @@ class RegraspMixin:
         return q if margin >= JOINT_LIMIT_MARGIN_RAD else None
 
     def regrasp_plan(
-        self,
-        second_in_object: FloatArray,
-        first_in_object: FloatArray,
-        s2_translation_m: FloatArray | None = None,
-        s2_rotation_rad: float = 0.0,
-        second_opening_m: float = 0.0,
+        self, second_in_object: FloatArray, first_in_object: FloatArray, s2: S2Motion = NO_S2
     ) -> tuple[Pose, Pose, bool] | None:
         """Taker poses (now, at the final object pose) and final flip state, or ``None``.
 
         Args:
             second_in_object: (4, 4) ``T_O_G`` of the second gripper's grasp.
             first_in_object: (4, 4) ``T_O_G`` of the first gripper's new grasp.
-            s2_translation_m: (3,) ``S2`` slide in the second TCP frame, m (``None``: none).
-            s2_rotation_rad: ``S2`` turn, rad (plan convention).
-            second_opening_m: The second grasp's opening (for the ``S2`` pushes), m.
+            s2: The second gripper's in-hand motion between the first's release and regrasp.
         """
         if not (
             fingers_clear(self.obj, second_in_object) and fingers_clear(self.obj, first_in_object)
@@ -106,12 +100,9 @@ class RegraspMixin:
         q_take = self._taker_ok(*take, self.hold_pose())
         if q_take is None:
             return None
-        t2 = np.zeros(3) if s2_translation_m is None else s2_translation_m
-        if has_motion(t2, s2_rotation_rad):
-            after = plan_second_motion(
-                self, second_in_object, second_opening_m, t2, s2_rotation_rad
-            )
-            if after is None or not fingers_clear(self.obj, first_in_object):
+        if s2.moves:
+            after = plan_second_motion(self, second_in_object, s2)
+            if after is None:
                 return None
             second_in_object = after  # the grasp the second gripper hands back with
         start = self._scratch  # the IK reads qpos only (ArmIK.solve copies it)
@@ -127,12 +118,7 @@ class RegraspMixin:
         return None
 
     def regrasp(
-        self,
-        second_in_object: FloatArray,
-        first_in_object: FloatArray,
-        s2_translation_m: FloatArray | None = None,
-        s2_rotation_rad: float = 0.0,
-        second_opening_m: float = 0.0,
+        self, second_in_object: FloatArray, first_in_object: FloatArray, s2: S2Motion = NO_S2
     ) -> bool:
         """Handover and back (VII-E): the object ends held by the holder at ``first``.
 
@@ -143,9 +129,7 @@ class RegraspMixin:
         grasps it there, the second releases and goes home. Arguments as
         :meth:`regrasp_plan`.
         """
-        plan = self.regrasp_plan(
-            second_in_object, first_in_object, s2_translation_m, s2_rotation_rad, second_opening_m
-        )
+        plan = self.regrasp_plan(second_in_object, first_in_object, s2)
         if plan is None:
             self.failure = "no_handover"
             return False
@@ -165,10 +149,9 @@ class RegraspMixin:
         first_before, flip_before = self.grasp_pose(h), self.flipped
         ok = release_and_retreat(ctl, h, STANDOFF_M).success
         ctl.leave_push(h, STANDOFF_M)
-        t2 = np.zeros(3) if s2_translation_m is None else s2_translation_m
-        if has_motion(t2, s2_rotation_rad):
+        if s2.moves:
             before = self.grasp_pose(p)
-            moved = run_second_motion(self, t2, s2_rotation_rad)
+            moved = run_second_motion(self, s2)
             self.s2_measured = grasp_change(before, self.grasp_pose(p))
             self._approach_clear(h, self.hold_pose())
             if not moved:  # S2 failed: the first gripper takes the object back as it is

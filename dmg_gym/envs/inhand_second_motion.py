@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -17,14 +18,48 @@ MIN_SLIDE_M = 1e-4
 MIN_TURN_RAD = 1e-3
 
 
+@dataclass(frozen=True, eq=False)
+class S2Motion:
+    """The second gripper's in-hand motion of a regrasp: a slide, then a turn.
+
+    Attributes:
+        slide_m: (3,) slide of its contacts on the object in its own TCP frame, m (the
+            grasp-plane part ``y, z`` is used).
+        turn_rad: Turn ``gamma`` in the plan's convention (the env's ``rotation_rad``).
+        opening_m: The second grasp's opening, m (for the pushes' clearance checks).
+    """
+
+    slide_m: FloatArray = field(default_factory=lambda: np.zeros(3))
+    turn_rad: float = 0.0
+    opening_m: float = 0.0
+
+    @property
+    def slides(self) -> bool:
+        """Whether the slide is long enough to be executed."""
+        return float(np.linalg.norm(self.slide_m)) >= MIN_SLIDE_M
+
+    @property
+    def turns(self) -> bool:
+        """Whether the turn is large enough to be executed."""
+        return abs(self.turn_rad) >= MIN_TURN_RAD
+
+    @property
+    def moves(self) -> bool:
+        """Whether there is any motion."""
+        return self.slides or self.turns
+
+
+#: No ``S2``.
+NO_S2 = S2Motion()
+
+
 def split_regrasp(action: npt.ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray, float]:
     """The parts of a regrasp action (12 or 16 values; 12 means no ``S2``).
 
     Returns:
-        ``(second (6,), first (6,), s2_translation_m (3,), s2_rotation_rad)``: the grasps
-        as (contact, finger direction) in the object frame; the second gripper's slide in
-        its own TCP frame (grasp-plane part ``y, z`` used) and turn ``gamma`` in the plan's
-        convention (the env's ``rotation_rad``).
+        ``(second (6,), first (6,), s2_slide_m (3,), s2_turn_rad)``: the grasps as
+        (contact, finger direction) in the object frame; the second gripper's slide in its
+        own TCP frame (its ``x`` zeroed) and turn (see :class:`S2Motion`).
 
     Raises:
         ValueError: Not 12 or 16 values.
@@ -35,11 +70,6 @@ def split_regrasp(action: npt.ArrayLike) -> tuple[FloatArray, FloatArray, FloatA
     if a.shape[0] == 12:
         return a[:6].copy(), a[6:12].copy(), np.zeros(3), 0.0
     return a[:6].copy(), a[6:12].copy(), np.array([0.0, a[13], a[14]]), float(a[15])
-
-
-def has_motion(t_in_tcp: FloatArray, gamma: float) -> bool:
-    """Whether an ``S2`` slide or turn is large enough to be executed."""
-    return float(np.linalg.norm(t_in_tcp)) >= MIN_SLIDE_M or abs(gamma) >= MIN_TURN_RAD
 
 
 def moved_grasp(grasp: FloatArray, legs: list[FloatArray], gamma: float) -> FloatArray:
@@ -79,9 +109,7 @@ def second_executor(ex: Any) -> Any:
     return other
 
 
-def plan_second_motion(
-    ex: Any, second_in_object: FloatArray, opening_m: float, t_in_tcp: FloatArray, gamma: float
-) -> FloatArray | None:
+def plan_second_motion(ex: Any, second_in_object: FloatArray, s2: S2Motion) -> FloatArray | None:
     """The second gripper's grasp after ``S2`` if its pushes are feasible, else ``None``.
 
     The second gripper holds the object at its own layout pose (the mirror of the first's)
@@ -91,24 +119,22 @@ def plan_second_motion(
     Args:
         ex: The env's executor (first gripper holding).
         second_in_object: (4, 4) ``T_O_G`` of the second gripper's grasp before ``S2``.
-        opening_m: The second grasp's opening, m.
-        t_in_tcp: (3,) slide in the second TCP frame, m.
-        gamma: Turn, rad (plan convention).
+        s2: The motion.
     """
     ex2 = second_executor(ex)
     legs: list[FloatArray] = []
-    if float(np.linalg.norm(t_in_tcp)) >= MIN_SLIDE_M:
-        found = ex2.translation_legs(t_in_tcp, opening_m, second_in_object)
+    if s2.slides:
+        found = ex2.translation_legs(s2.slide_m, s2.opening_m, second_in_object)
         if found is None:
             return None
         legs = found
     slid = moved_grasp(second_in_object, legs, 0.0)
-    if abs(gamma) >= MIN_TURN_RAD and ex2.rotation_lever(gamma, slid, opening_m) is None:
+    if s2.turns and ex2.rotation_lever(s2.turn_rad, slid, s2.opening_m) is None:
         return None
-    return moved_grasp(second_in_object, legs, gamma)
+    return moved_grasp(second_in_object, legs, s2.turn_rad)
 
 
-def run_second_motion(ex: Any, t_in_tcp: FloatArray, gamma: float) -> bool:
+def run_second_motion(ex: Any, s2: S2Motion) -> bool:
     """Execute ``S2``: the first gripper pushes the object held by the second.
 
     The second gripper carries the object to its layout pose, the first pushes it there
@@ -120,10 +146,10 @@ def run_second_motion(ex: Any, t_in_tcp: FloatArray, gamma: float) -> bool:
     ex2._pusher_home()  # the first gripper out of the way
     ex.ctl.move_to(ex2.holder, *ex2.hold_pose(False))
     ok = True
-    if float(np.linalg.norm(t_in_tcp)) >= MIN_SLIDE_M:
-        ok = ex2.translate(t_in_tcp)
-    if ok and abs(gamma) >= MIN_TURN_RAD:
-        ok = ex2.rotate(-gamma)
+    if s2.slides:
+        ok = ex2.translate(s2.slide_m)
+    if ok and s2.turns:
+        ok = ex2.rotate(-s2.turn_rad)
     ex2.set_flip(False)
     if not ok:
         ex.failure = ex2.failure or "execution"
