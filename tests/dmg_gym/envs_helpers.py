@@ -41,6 +41,22 @@ def rollout(env_id: str, seed: int, steps: int, **kwargs: Any) -> np.ndarray:
     return np.stack(out)
 
 
+def rollout_digest_in_subprocess(env_id: str, seed: int, steps: int, **kwargs: Any) -> str:
+    """:func:`digest` of the same :func:`rollout` run in a fresh Python process."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    code = (
+        "import sys; sys.path.insert(0, 'tests/dmg_gym'); from envs_helpers import rollout, digest;"
+        f"print(digest(rollout({env_id!r}, seed={seed}, steps={steps}, **{kwargs!r})))"
+    )
+    root = Path(__file__).resolve().parents[2]
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=root)
+    assert out.returncode == 0, out.stderr
+    return out.stdout.strip()
+
+
 def digest(array: np.ndarray) -> str:
     return hashlib.sha256(np.ascontiguousarray(array, dtype=np.float64).tobytes()).hexdigest()
 

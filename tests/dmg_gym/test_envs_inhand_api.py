@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import pytest
-from envs_helpers import digest, flat, rollout
+from envs_helpers import digest, flat, rollout, rollout_digest_in_subprocess
 
 ENV_ID = "dmg_gym/YumiInHand-v0"
 ROOT = Path(__file__).resolve().parents[2]
@@ -25,13 +23,8 @@ def test_same_seed_same_50_step_rollout_in_process() -> None:
 
 
 def test_same_seed_same_50_step_rollout_across_processes() -> None:
-    code = (
-        "import sys; sys.path.insert(0, 'tests/dmg_gym'); from envs_helpers import rollout, digest;"
-        f"print(digest(rollout('{ENV_ID}', seed=5, steps=50, object='stairs')))"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == digest(rollout(ENV_ID, seed=5, steps=50, **KW))
+    other = rollout_digest_in_subprocess(ENV_ID, seed=5, steps=50, **KW)
+    assert other == digest(rollout(ENV_ID, seed=5, steps=50, **KW))
 
 
 @pytest.mark.parametrize("mode", ["sync", "async"])

@@ -10,7 +10,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
-from envs_helpers import checked, digest, flat, has_display, rollout
+from envs_helpers import checked, digest, flat, has_display, rollout, rollout_digest_in_subprocess
 
 from dmg_gym.envs.scripted_push import ScriptedPushPolicy
 
@@ -92,13 +92,8 @@ def test_same_seed_same_rollout_in_process() -> None:
 
 
 def test_same_seed_same_rollout_across_processes() -> None:
-    code = (
-        "import sys; sys.path.insert(0, 'tests/dmg_gym'); from envs_helpers import rollout, digest;"
-        f"print(digest(rollout('{ENV_ID}', seed=5, steps=50)))"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == digest(rollout(ENV_ID, seed=5, steps=50))
+    other = rollout_digest_in_subprocess(ENV_ID, seed=5, steps=50)
+    assert other == digest(rollout(ENV_ID, seed=5, steps=50))
 
 
 @pytest.mark.parametrize("mode", ["sync", "async"])
