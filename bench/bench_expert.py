@@ -1,0 +1,100 @@
+"""The DMG expert's success table: seeded tasks per object and task family (JSON + markdown).
+
+    MUJOCO_GL=egl python bench/bench_expert.py --episodes 50 --workers 2 [--markdown FILE]
+
+Runs :func:`training.rollouts.collect` (what ``dmg-gym rollouts`` runs; no dataset written)
+for every (object, task family) cell with reset seeds ``seed .. seed + episodes - 1`` and
+prints one JSON report: per cell the rollout summary (solved, infeasible, solved/feasible,
+mean final errors over the feasible episodes that ended held, failures by class with their
+episode indices) and totals. ``--markdown`` also writes the table of ``docs/expert.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import time
+from pathlib import Path
+from typing import Any
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from training.rollouts import RolloutConfig, collect, summarize
+
+COLUMNS = (
+    "| object | task | episodes | solved | infeasible | solved/feasible | solved/all | "
+    "mean final contact err (mm) | mean final angle err (deg) | slip | drop | timeout | "
+    "wall s |"
+)
+
+
+def _pct(x: float | None) -> str:
+    return "—" if x is None else f"{100 * x:.0f} %"
+
+
+def _num(x: Any) -> str:
+    return "—" if x is None else f"{float(x):.1f}"
+
+
+def cell(obj: str, task: str, episodes: int, seed: int, workers: int) -> dict[str, Any]:
+    """The rollout summary of one cell."""
+    cfg = RolloutConfig("dmg_gym/YumiInHand-v0", obj, task, episodes, seed)
+    t0 = time.perf_counter()
+    recs = collect(cfg, workers=workers)
+    return {"object": obj, "task": task, **summarize(recs, time.perf_counter() - t0)}
+
+
+def markdown(cells: list[dict[str, Any]]) -> str:
+    """The table rows of ``docs/expert.md``."""
+    rows = [COLUMNS, "|" + "---|" * COLUMNS.count(" | ") + "---|"]
+    for c in cells:
+        f = c["failures"]
+        rows.append(
+            f"| {c['object']} | {c['task']} | {c['episodes']} | {c['solved']} | "
+            f"{c['infeasible']} | {_pct(c['feasible_success_rate'])} | "
+            f"{_pct(c['success_rate'])} | {_num(c['mean_final_contact_error_mm'])} | "
+            f"{_num(c['mean_final_angle_error_deg'])} | {f['execution_slip']} | {f['drop']} | "
+            f"{f['timeout']} | {c['seconds']:.0f} |"
+        )
+    return "\n".join(rows) + "\n"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--objects", default="stairs,two-posts,mug")
+    ap.add_argument("--tasks", default="in-hand,regrasp")
+    ap.add_argument("--episodes", type=int, default=50)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--markdown", type=Path, default=None)
+    a = ap.parse_args()
+    cells = [
+        cell(o, t, a.episodes, a.seed, a.workers)
+        for o in a.objects.split(",")
+        for t in a.tasks.split(",")
+    ]
+    solved = sum(int(c["solved"]) for c in cells)
+    feasible = sum(int(c["episodes"]) - int(c["infeasible"]) for c in cells)
+    commit = subprocess.run(
+        ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=False
+    ).stdout.strip()
+    report = {
+        "bench": "expert",
+        "commit": commit,
+        "episodes_per_cell": a.episodes,
+        "seed": a.seed,
+        "solved": solved,
+        "episodes": sum(int(c["episodes"]) for c in cells),
+        "feasible": feasible,
+        "solved_of_feasible": solved / feasible if feasible else None,
+        "cells": cells,
+    }
+    if a.markdown is not None:
+        a.markdown.write_text(markdown(cells))
+    print(json.dumps(report, indent=1))
+
+
+if __name__ == "__main__":
+    main()
