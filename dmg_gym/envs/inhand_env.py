@@ -110,7 +110,12 @@ class YumiInHandEnv(FeasibilityQueries, YumiSceneEnv):
 
     ``info``: ``is_success``, ``contact_error_m``, ``angle_error_rad``, ``primitive_ok``,
     ``held``, ``sim_unstable``, ``sim_time_s``, ``failure`` (``""`` when the primitive ran
-    and the object is held, else one of :data:`FAILURES`), ``s2_slide_m`` / ``s2_turn_rad``
+    and the object is held, else one of :data:`FAILURES`), ``reward_success`` (the reward),
+    ``contact_slip_m`` (distance of the principal contact from where the step should have
+    left it: moved by the executed slide, kept by a turn or a refused step, at the planned
+    first grasp after a regrasp), the true grasp ``grasp_contact_in_object``,
+    ``grasp_secondary_contact_in_object``, ``grasp_finger_direction_in_object`` (object
+    frame; the env has no camera noise), ``s2_slide_m`` / ``s2_turn_rad``
     (how far the second gripper's grasp moved and turned on the object in this step's
     ``S2``, measured; 0 without), ``goal_node`` (the desired grasp's principal DMG node)
     and ``goal_component`` (its DMG component).
@@ -284,6 +289,7 @@ class YumiInHandEnv(FeasibilityQueries, YumiSceneEnv):
         ok = True
         self.executor.failure = ""
         self.executor.s2_measured = (0.0, 0.0)
+        before = self._get_obs()
         if kind == TRANSLATE:
             ok = self.executor.translate(fields["translation_m"])
         elif kind == ROTATE:
@@ -299,14 +305,25 @@ class YumiInHandEnv(FeasibilityQueries, YumiSceneEnv):
         held = o[13] > 0.0 and o[14] > 0.0
         dropped = not held and not unstable
         info = self._info(obs, ok, held, unstable)
+        expected = before["achieved_goal"][:3].copy()  # a turn or a refused step: no motion
+        if ok and kind == TRANSLATE:
+            x, y = before["observation"][3:6], before["observation"][6:9]
+            r_to = np.stack([x, y, np.cross(x, y)], axis=1)  # R_TCP_object
+            expected += r_to.T @ np.array([0.0, t[1], t[2]])
+        elif ok and kind == REGRASP:
+            expected = fields["regrasp"][6:9].copy()
+        info["contact_slip_m"] = float(np.linalg.norm(obs["achieved_goal"][:3] - expected))
         if unstable or dropped or not ok:
             info["failure"] = (
                 ("sim_unstable" if unstable else "drop" if dropped else "")
                 or self.executor.failure
                 or "execution"
             )
-        reward = float(info["is_success"]) - 1.0
-        return obs, reward, dropped, unstable, info
+        return obs, float(info["reward_success"]), dropped, unstable, info
+
+    def _true_direction(self) -> FloatArray:
+        """(3,) the holding gripper's finger direction in the object frame (zeros if diverged)."""
+        return np.zeros(3) if self.diverged() else self._tips(self.first)[2].copy()
 
     def _tips(self, side: Side) -> tuple[FloatArray, FloatArray, FloatArray]:
         d = self.data
@@ -360,6 +377,11 @@ class YumiInHandEnv(FeasibilityQueries, YumiSceneEnv):
             "sim_unstable": bool(unstable),
             "sim_time_s": float(self.data.time),
             "failure": "",
+            "reward_success": float(success) - 1.0,
+            "contact_slip_m": 0.0,
+            "grasp_contact_in_object": obs["achieved_goal"][:3].copy(),
+            "grasp_secondary_contact_in_object": obs["achieved_goal"][3:6].copy(),
+            "grasp_finger_direction_in_object": self._true_direction(),
             "s2_slide_m": float(self.executor.s2_measured[0]),
             "s2_turn_rad": float(self.executor.s2_measured[1]),
             **self._get_reset_info(),

@@ -52,3 +52,32 @@ def test_random_actions_10000_steps_no_exception_no_nan() -> None:
         if term or trunc:
             obs, _ = env.reset()
     env.close()
+
+
+def test_info_has_reward_terms_slip_and_the_true_grasp() -> None:
+    env = gym.make(ENV_ID, object="box")
+    u = env.unwrapped
+    dirs = [np.array([0.0, np.sin(a), np.cos(a)]) for a in np.radians(np.arange(-90, 91, 30))]
+    for seed in range(40):
+        obs, _ = env.reset(seed=seed)
+        feasible = [0.02 * d for d in dirs if u.translation_feasible(0.02 * d)]
+        if feasible:
+            t = feasible[0]
+            break
+    else:
+        pytest.fail("no feasible 20 mm translation in 40 seeded states")
+    action = {"type": 0, "translation_m": t, "rotation_rad": np.zeros(1), "regrasp": np.zeros(16)}
+    after, reward, _, _, info = env.step(action)
+    assert reward == info["reward_success"] == float(info["is_success"]) - 1.0
+    np.testing.assert_array_equal(info["grasp_contact_in_object"], after["achieved_goal"][:3])
+    np.testing.assert_array_equal(
+        info["grasp_secondary_contact_in_object"], after["achieved_goal"][3:6]
+    )
+    assert np.linalg.norm(info["grasp_finger_direction_in_object"]) == pytest.approx(1.0)
+    moved = np.linalg.norm(after["achieved_goal"][:3] - obs["achieved_goal"][:3])
+    assert moved == pytest.approx(0.02, abs=0.002) and info["contact_slip_m"] < 0.002
+    # a refused push leaves the grasp: no slip
+    assert not u.translation_feasible([0.0, 0.0, -0.02])  # a pull
+    _, _, _, _, info = env.step({**action, "translation_m": np.array([0.0, 0.0, -0.02])})
+    assert not info["primitive_ok"] and info["contact_slip_m"] < 1e-4
+    env.close()
