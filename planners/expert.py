@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, cast
@@ -15,14 +16,14 @@ from planners.errors import PlanningError
 from planners.expert_cache import load_or_build_graph
 from planners.expert_feasible import (
     alternatives,
-    executable_regrasps,
     expert_cost,
-    near_goal_grasps,
+    regrasp_alternative,
     step_feasible,
+    turns_before_slide,
 )
-from planners.expert_grasp import map_vector, vector_errors, vector_grasp
-from planners.expert_steps import REGRASP, Step, noop_action, plan_steps
-from planners.grasp_map import InfeasibleGrasp
+from planners.expert_grasp import map_vector, vector_errors
+from planners.expert_steps import REGRASP, TRANSLATE, Step, noop_action, plan_steps
+from planners.grasp_map import InfeasibleGrasp, MappedGrasp
 from planners.plan import plan
 from planners.plan_types import Plan
 
@@ -54,6 +55,8 @@ class EpisodeState:
     best: float = math.inf
     stalled: int = 0
     failed_regrasps: list[npt.NDArray[np.float64]] = field(default_factory=list)
+    visited: list[npt.NDArray[np.float64]] = field(default_factory=list)
+    start: MappedGrasp | None = None
 
 
 #: Distance of the contact from a regrasp's planned one beyond which it counts as failed, m.
@@ -80,8 +83,9 @@ class DmgExpertPolicy:
     holding TCP frame). Pull translations cost :data:`~planners.expert_feasible.
     PULL_PENALTY` times more (the env cannot execute them), and before a step is sent the
     env's ``translation_feasible`` / ``rotation_feasible`` / ``regrasp_feasible`` are asked;
-    a refused step is replaced by an alternative (the other way round, a shorter slide) or,
-    if none is accepted, the episode stops (:attr:`EpisodeState.refused`).
+    a refused step is replaced by an alternative (the other way round, a shorter slide, an
+    executable regrasp, the plan's next turns first) or, if none is accepted, the episode
+    stops (:attr:`EpisodeState.refused`).
 
     Giving up: on an infeasible plan, a drop, a refused step, a primitive that did not move
     the grasp, or no plan budget left, the episode's status (the returned ``state``) becomes
@@ -185,6 +189,8 @@ class DmgExpertPolicy:
             missed = float(np.linalg.norm(np.asarray(achieved)[:3] - ep.last.expected_contact))
             if missed > FAILED_REGRASP_M:  # do not send this second grasp again
                 ep.failed_regrasps.append(ep.last.regrasp[:6].copy())
+            else:  # an alternative regrasp does not lead back here
+                ep.visited.append(ep.last.regrasp[6:12].copy())
         pos, ang = vector_errors(achieved, ep.desired)
         if ep.plans and pos <= self.contact_tol_m and ang <= self.angle_tol_rad:
             return self._stop(ep, REACHED, "goal reached")
@@ -202,7 +208,7 @@ class DmgExpertPolicy:
         step = ep.steps.pop(0)
         action = step.action(o)
         if not self._allowed(ep, step) or not step_feasible(self.env, step, action):
-            for alt in [*alternatives(step, o), *self._regrasp_alternatives(step, ep)]:
+            for alt in self._alternatives(ep, step, o):
                 if self._allowed(ep, alt[0]) and step_feasible(self.env, alt[0], alt[0].action(o)):
                     step, action = alt[0], alt[0].action(o)
                     ep.steps = alt[1:] + ep.steps
@@ -217,33 +223,35 @@ class DmgExpertPolicy:
         ep.before = np.array(achieved, dtype=np.float64)
         return action
 
+    def _alternatives(self, ep: EpisodeState, step: Step, o: Any) -> Iterator[list[Step]]:
+        """Replacements of a refused step, lazily, best first.
+
+        The same step made otherwise (:func:`~planners.expert_feasible.alternatives`), an
+        executable regrasp (:func:`~planners.expert_feasible.regrasp_alternative`; first
+        grasps the episode's regrasps reached before, and the current grasp, are avoided),
+        and for a translation last the plan's next turns made first
+        (:func:`~planners.expert_feasible.turns_before_slide`; arc pushes risk more).
+        """
+        yield from alternatives(step, o)
+        if self.env is not None:
+            avoid = list(ep.visited)
+            if ep.start is not None:
+                g0 = ep.start.grasp
+                avoid.append(np.concatenate([g0.contact_in_object, g0.finger_direction_in_object]))
+            yield from regrasp_alternative(
+                self.env, self.ctx, ep.desired, step, avoid, ep.failed_regrasps
+            )
+        if step.kind == TRANSLATE and ep.start is not None:
+            turns = turns_before_slide(self.ctx, ep.start, ep.steps)
+            if turns:
+                yield turns
+
     @staticmethod
     def _allowed(ep: EpisodeState, step: Step) -> bool:
         """A regrasp whose second grasp failed earlier in the episode is not sent again."""
         if step.kind != REGRASP:
             return True
         return not any(np.allclose(step.regrasp[:6], f, atol=1e-6) for f in ep.failed_regrasps)
-
-    def _regrasp_alternatives(self, step: Step, ep: EpisodeState) -> list[list[Step]]:
-        """An executable regrasp for a refused step: straight to the goal, else the plan's.
-
-        The first gripper's new grasp is the goal grasp (then no ``S1`` is needed) or, for
-        a refused regrasp, the plan's ``grasp_first``; the second gripper's grasp is an env
-        grasp candidate (:func:`planners.expert_feasible.executable_regrasps`). A refused
-        in-hand primitive is thus replaced by a regrasp to the goal (the paper's fallback
-        when the in-hand path cannot be executed); failing that, the first gripper's new
-        grasp is one of the env's candidates nearest the goal on its DMG component, from
-        where the next plan slides / turns in-hand to the goal.
-        """
-        if self.env is None:
-            return []
-        g = vector_grasp(self.ctx, ep.desired)
-        goal6 = np.concatenate([g.contact_in_object, g.finger_direction_in_object])
-        firsts = [goal6, step.regrasp[6:12].copy()] if step.kind == REGRASP else [goal6]
-        firsts += near_goal_grasps(self.env, g.contact_in_object)
-        for a in executable_regrasps(self.env, firsts, ep.failed_regrasps):
-            return [[Step(REGRASP, a[6:9].copy(), a[9:12].copy(), regrasp=a)]]
-        return []
 
     def _stop(self, ep: EpisodeState, status: int, reason: str) -> dict[str, Any]:
         ep.status, ep.reason, ep.steps = status, reason, []
@@ -280,6 +288,7 @@ class DmgExpertPolicy:
         if result.kind == "infeasible":
             self._stop(ep, INFEASIBLE if first else GAVE_UP, result.reason)
             return
+        ep.start = start
         ep.steps = plan_steps(
             self.ctx, result, start.grasp.contact_in_object, start.state.node, start.angle_rad
         )

@@ -9,7 +9,19 @@ from typing import Any
 
 import numpy as np
 
-from planners.expert_steps import MAX_ROTATION_RAD, MIN_TRANSLATION_M, ROTATE, TRANSLATE, Step
+from planners.angles import angle_to_bin
+from planners.context import PlannerContext
+from planners.expert_grasp import direction_at, vector_grasp
+from planners.expert_steps import (
+    MAX_ROTATION_RAD,
+    MIN_ROTATION_RAD,
+    MIN_TRANSLATION_M,
+    REGRASP,
+    ROTATE,
+    TRANSLATE,
+    Step,
+)
+from planners.grasp_map import MappedGrasp
 from planners.inhand import CostModel
 
 #: Cost factor of "pull" translations (fingertip toward the gripper base): YumiInHand-v0
@@ -75,6 +87,44 @@ def alternatives(step: Step, observation: Any = None) -> Iterator[list[Step]]:
                 yield [replace(step, translation_in_object=v, expected_contact=c)]
 
 
+def turns_before_slide(ctx: PlannerContext, start: MappedGrasp, rest: list[Step]) -> list[Step]:
+    """The plan's next turns made at the start grasp, before its slides, if the DMG allows.
+
+    ``rest`` are the plan's steps after a refused translation; the rotations of the first
+    run of rotations before any regrasp are summed and turned at the start state (its
+    DMG pair: principal and secondary contact stay where they are), if every angle bin
+    swept is free for both fingers there. The next plan then slides from the turned grasp.
+
+    Returns:
+        The turn split into steps of at most :data:`MAX_ROTATION_RAD`, or ``[]``.
+    """
+    total, seen = 0.0, False
+    for s in rest:
+        if s.kind == ROTATE:
+            total, seen = total + s.rotation_rad, True
+        elif seen or s.kind == REGRASP:
+            break
+    if abs(total) < MIN_ROTATION_RAD:
+        return []
+    k = ctx.graph.params.n_angles
+    n_sweep = max(2, math.ceil(abs(total) / (2.0 * math.pi / k)) * 2 + 1)
+    sweep = start.angle_rad + np.linspace(0.0, total, n_sweep)
+    if not ctx.table.joint[start.state.pair, angle_to_bin(sweep, k)].all():
+        return []
+    n = max(1, math.ceil(abs(total) / MAX_ROTATION_RAD))
+    c = np.asarray(start.grasp.contact_in_object, dtype=np.float64)
+    node = start.state.node
+    return [
+        Step(
+            ROTATE,
+            c.copy(),
+            direction_at(ctx, node, start.angle_rad + total * (i + 1) / n, c),
+            rotation_rad=total / n,
+        )
+        for i in range(n)
+    ]
+
+
 #: Second-gripper candidates tried for an executable regrasp (nearest to the object's
 #: centre of mass first, ``REGRASP_TRIES`` of them spread evenly over that order).
 REGRASP_TRIES = 120
@@ -96,22 +146,26 @@ def executable_regrasps(
     angle bin, clear of the gripper base), nearest to the object's centre of mass first
     (the object hangs still while it changes hands); for each
     first-gripper grasp of ``firsts`` ((6,) contact + direction, in order of preference)
-    the candidates are tried until ``regrasp_feasible`` accepts one. Second grasps in
-    ``avoid`` ((6,) each: ones that failed in this episode) are skipped.
+    the candidates are tried until ``regrasp_feasible`` accepts one, first
+    :data:`REGRASP_TRIES` of them spread over that order, then (if none is accepted with
+    any first grasp) all the others. Second grasps in ``avoid`` ((6,) each: ones that
+    failed in this episode) are skipped.
     """
     avoid = avoid or []
     poses = env.candidates.poses_in_object
     com = np.asarray(env.env_object.mesh.center_mass, dtype=np.float64)
     order = np.argsort(np.linalg.norm(poses[:, :3, 3] - com, axis=1), kind="stable")
     tried = order[:: max(1, -(-len(order) // REGRASP_TRIES))].tolist()
-    for first in firsts:
-        for s in tried:
-            second = candidate_grasp6(env, int(s))
-            if any(np.allclose(second, b, atol=1e-6) for b in avoid):
-                continue
-            a = np.concatenate([second, first])
-            if env.regrasp_feasible(a):
-                yield a
+    rest = [int(i) for i in order.tolist() if i not in set(tried)]
+    for seconds in (tried, rest):
+        for first in firsts:
+            for s in seconds:
+                second = candidate_grasp6(env, int(s))
+                if any(np.allclose(second, b, atol=1e-6) for b in avoid):
+                    continue
+                a = np.concatenate([second, first])
+                if env.regrasp_feasible(a):
+                    yield a
 
 
 #: Candidate grasps near the goal tried as the first gripper's new grasp of a regrasp.
@@ -143,3 +197,51 @@ def near_goal_grasps(env: Any, goal_contact_in_object: np.ndarray) -> list[np.nd
         if len(out) >= NEAR_GOAL_TRIES:
             break
     return out
+
+
+def same_grasp(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether two (6,) grasps (contact m, direction) agree within 2 mm and 5 deg."""
+    cos = float(np.clip(np.dot(a[3:6], b[3:6]), -1.0, 1.0))
+    return float(np.linalg.norm(a[:3] - b[:3])) < 2e-3 and math.acos(cos) < math.radians(5.0)
+
+
+def regrasp_firsts(
+    env: Any, goal6: np.ndarray, plan_first: np.ndarray | None, avoid: list[np.ndarray]
+) -> list[np.ndarray]:
+    """First-gripper grasps of an alternative regrasp, in order of preference.
+
+    The goal grasp ``goal6``, the plan's ``grasp_first`` (if any), then
+    :func:`near_goal_grasps`; but for the goal, grasps near one of ``avoid`` (:func:`
+    same_grasp`: the current grasp, and those the episode's regrasps reached before, from
+    where the next step was refused again) are left out, so that alternatives do not loop.
+    """
+    rest = [] if plan_first is None else [plan_first]
+    rest += near_goal_grasps(env, goal6[:3])
+    return [goal6] + [f for f in rest if not any(same_grasp(f, v) for v in avoid)]
+
+
+def regrasp_alternative(
+    env: Any,
+    ctx: PlannerContext,
+    desired: np.ndarray,
+    step: Step,
+    avoid: list[np.ndarray],
+    failed: list[np.ndarray],
+) -> Iterator[list[Step]]:
+    """An executable regrasp for a refused step (one at most): to the goal, else the plan's.
+
+    The first gripper's new grasp is the goal grasp of the (8,) ``desired`` goal vector
+    (then no ``S1`` is needed) or, for a refused regrasp, the plan's ``grasp_first``; the
+    second gripper's grasp is an env grasp candidate (:func:`executable_regrasps`, second
+    grasps in ``failed`` skipped). A refused in-hand primitive is thus replaced by a
+    regrasp to the goal (the paper's fallback when the in-hand path cannot be executed);
+    failing that, the first gripper's new grasp is one of the env's candidates nearest
+    the goal on its DMG component, from where the next plan slides / turns in-hand to the
+    goal (:func:`regrasp_firsts`, grasps near ``avoid`` left out).
+    """
+    g = vector_grasp(ctx, desired)
+    goal6 = np.concatenate([g.contact_in_object, g.finger_direction_in_object])
+    plan_first = step.regrasp[6:12].copy() if step.kind == REGRASP else None
+    for a in executable_regrasps(env, regrasp_firsts(env, goal6, plan_first, avoid), failed):
+        yield [Step(REGRASP, a[6:9].copy(), a[9:12].copy(), regrasp=a)]
+        return

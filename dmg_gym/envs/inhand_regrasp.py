@@ -11,7 +11,7 @@ import numpy as np
 from dmg_gym.envs.inhand_feasibility import STANDOFF_M
 from dmg_gym.envs.object_cache import EnvObject
 from dmg_gym.envs.push_geometry import fingers_clear
-from dmg_gym.envs.pusher_volumes import FloatArray, Pose
+from dmg_gym.envs.pusher_volumes import FloatArray, Pose, gripper_bases_meet
 from dmg_gym.robot.handover import approach_and_grasp, grasp_state, release_and_retreat
 from dmg_gym.robot.kinematics import Side
 from dmg_gym.robot.motions import DualArmController, detour
@@ -45,9 +45,19 @@ class RegraspMixin:
     _pusher_home: Callable[[], None]
 
     def _taker_ok(
-        self, pos: FloatArray, mat: FloatArray, hold: Pose, start: Any = None
+        self,
+        pos: FloatArray,
+        mat: FloatArray,
+        hold: Pose,
+        start: Any = None,
+        approach: bool = True,
     ) -> FloatArray | None:
         """Taker pose reachable without meeting the holder: from above or its own side.
+
+        With ``approach``, the two grippers' base boxes must stay apart at the grasp pose
+        and along the approach from the stand-off
+        (:func:`~dmg_gym.envs.pusher_volumes.gripper_bases_meet`: a taker whose base runs
+        into the holder's stops short of its grasp and closes on nothing).
 
         Returns the taker's joint angles there (``None`` if not reachable). The IK starts
         from ``start`` (an ``MjData``; default the current state) so that a chain of
@@ -59,6 +69,10 @@ class RegraspMixin:
         if z[2] > 0.3 or float(z @ z_h) > 0.3:
             return None
         if float(np.linalg.norm(pos - hold[0])) < MIN_TCP_GAP_M:
+            return None
+        if approach and any(
+            gripper_bases_meet((pos - f * STANDOFF_M * z, mat), hold) for f in (0.0, 0.5, 1.0)
+        ):
             return None
         ik = self.ctl.tracker.ik[self.pusher]
         data = self.ctl.data if start is None else start
@@ -98,7 +112,13 @@ class RegraspMixin:
             r_wo = hold[1] @ first_in_object[:3, :3].T
             p_wo = hold[0] - r_wo @ first_in_object[:3, 3]
             give = (p_wo + r_wo @ second_in_object[:3, 3], r_wo @ second_in_object[:3, :3])
-            if self._taker_ok(*give, hold, start) is not None:
+            # the taker holds the object there, the first gripper comes in to its grasp
+            if self._taker_ok(*give, hold, start, approach=False) is None:
+                continue
+            if not any(
+                gripper_bases_meet(give, (hold[0] - f * STANDOFF_M * hold[1][:, 2], hold[1]))
+                for f in (0.0, 0.5, 1.0)
+            ):
                 return take, give, f
         return None
 

@@ -44,6 +44,27 @@ def pusher_hits_holder(pusher: Pose, holder: Pose, opening_m: float) -> bool:
     )
 
 
+def gripper_bases_meet(a: Pose, b: Pose) -> bool:
+    """Whether two grippers' base boxes come within :data:`GRIPPER_MARGIN_M` (world TCP poses).
+
+    Used for the two grippers of a handover: a taker whose base runs into the holder's
+    stops short of its grasp and closes on nothing. Fingers near the other gripper are
+    allowed (both pairs close on the same object, and their boxes are a coarse envelope).
+    """
+    c, h = _holder_boxes(0.0)
+    return bool(
+        sat_overlap(
+            a[1],
+            a[0] + c[-1:] @ a[1].T,
+            h[-1:],
+            b[1],
+            b[0] + c[-1:] @ b[1].T,
+            h[-1:],
+            GRIPPER_MARGIN_M,
+        ).any()
+    )
+
+
 def axis_rotation(axis: FloatArray, angle: float) -> FloatArray:
     """(3, 3) rotation by ``angle`` rad about the unit ``axis`` (Rodrigues)."""
     k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])

@@ -9,7 +9,7 @@ import pytest
 
 from dmg_gym.envs.object_cache import env_object
 from dmg_gym.envs.push_geometry import contact_stays_on_face, fingers_clear, flat_patch
-from dmg_gym.envs.pusher_volumes import axis_rotation, pusher_hits_holder
+from dmg_gym.envs.pusher_volumes import axis_rotation, gripper_bases_meet, pusher_hits_holder
 from dmg_gym.robot.motions import detour
 
 
@@ -103,6 +103,20 @@ def test_pusher_volume_meets_the_holder_only_when_they_overlap() -> None:
     # pusher facing the holder's fingertips from 20 mm ahead: its fingers end 14 mm ahead
     facing = (np.array([0.0, 0.0, 0.02]), axis_rotation(np.array([1.0, 0.0, 0.0]), np.pi))
     assert not pusher_hits_holder(facing, holder, 0.03)
+
+
+def test_gripper_bases_meet_only_when_the_base_boxes_come_close() -> None:
+    eye = np.eye(3)
+    holder = (np.zeros(3), eye)
+    # base boxes 80 x 50 x 76 mm, 23.5 mm behind each TCP
+    assert gripper_bases_meet((np.array([0.07, 0.0, 0.0]), eye), holder)
+    assert not gripper_bases_meet((np.array([0.09, 0.0, 0.0]), eye), holder)
+    # face to face 60 mm apart: the fingers overlap, the bases (23.5 mm back each) do not
+    facing = (np.array([0.0, 0.0, 0.03]), axis_rotation(np.array([1.0, 0.0, 0.0]), np.pi))
+    assert not gripper_bases_meet(facing, holder)
+    # the same, but one gripper turned a quarter about its approach axis beside the other
+    beside = (np.array([0.0, 0.06, -0.06]), axis_rotation(np.array([0.0, 0.0, 1.0]), np.pi / 2))
+    assert gripper_bases_meet(beside, holder)
 
 
 def test_curved_slide_accepted_only_with_the_curved_face_tolerances() -> None:

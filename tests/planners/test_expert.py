@@ -264,3 +264,97 @@ def test_a_regrasp_that_missed_is_not_sent_again(env: gym.Env, expert) -> None:
     assert not DmgExpertPolicy._allowed(ep, again)  # same second grasp, other first grasp
     other = Step(REGRASP, np.zeros(3), np.zeros(3), regrasp=a + 0.001)
     assert DmgExpertPolicy._allowed(ep, other)
+
+
+def test_turns_before_slide_only_through_free_bins(env: gym.Env, expert) -> None:
+    """A refused slide's next turns are made first only where the DMG has them free."""
+    from planners.expert_feasible import turns_before_slide
+
+    obs, _ = env.reset(seed=6)  # stairs: start pair free from 175 to 240 deg only
+    start = map_vector(expert.ctx, obs["achieved_goal"])
+    free = np.flatnonzero(expert.ctx.table.joint[start.state.pair])
+    k = expert.ctx.graph.params.n_angles
+    lo, hi = free.min() * 2 * math.pi / k, free.max() * 2 * math.pi / k
+    assert lo + 0.1 < start.angle_rad < hi - 0.1
+    c, d = np.zeros(3), np.array([1.0, 0.0, 0.0])
+    slide = Step(TRANSLATE, c, d, translation_in_object=np.array([0.01, 0.0, 0.0]))
+    inside = -0.5 * (start.angle_rad - lo)  # stays in the free range, split in two turns
+    half = Step(ROTATE, c, d, rotation_rad=inside / 2)
+    rest = [slide, half, half]
+    turns = turns_before_slide(expert.ctx, start, rest)
+    assert turns and sum(s.rotation_rad for s in turns) == pytest.approx(inside)
+    assert all(s.kind == ROTATE for s in turns)
+    assert np.allclose(turns[0].expected_contact, start.grasp.contact_in_object)
+    beyond = Step(ROTATE, c, d, rotation_rad=(hi - start.angle_rad) + 0.3)  # into blocked bins
+    assert turns_before_slide(expert.ctx, start, [slide, beyond]) == []
+    regrasp = Step(REGRASP, c, d)  # turns after a regrasp belong to the next grasp
+    assert turns_before_slide(expert.ctx, start, [regrasp, half]) == []
+
+
+def test_alternative_regrasps_avoid_grasps_already_reached(env: gym.Env, monkeypatch) -> None:
+    """Besides the goal, first grasps the episode reached (or holds now) are not offered."""
+    import planners.expert_feasible as feasible
+
+    u = env.unwrapped
+    obs, _ = env.reset(seed=8)
+    goal = obs["desired_goal"][:3]
+    near = feasible.near_goal_grasps(u, goal)
+    assert len(near) >= 2
+    seen: list[list[np.ndarray]] = []
+    monkeypatch.setattr(
+        feasible, "executable_regrasps", lambda env, firsts, avoid: seen.append(firsts) or iter(())
+    )
+    c, d = np.zeros(3), np.zeros(3)
+    list(
+        feasible.regrasp_alternative(
+            u,
+            DmgExpertPolicy(env).ctx,
+            obs["desired_goal"],
+            Step(TRANSLATE, c, d),
+            [near[0].copy()],
+            [],
+        )
+    )
+    firsts = seen[-1]
+    assert np.allclose(firsts[0][:3], goal, atol=1e-3)  # the goal grasp first, always
+    assert not any(feasible.same_grasp(f, near[0]) for f in firsts)
+    assert any(feasible.same_grasp(f, near[1]) for f in firsts)
+    assert feasible.regrasp_firsts(u, firsts[0], None, [firsts[0]])[0] is firsts[0]
+
+
+def test_executable_regrasps_try_all_candidates_after_the_spread() -> None:
+    """A second grasp outside the first spread of candidates is still found."""
+    from types import SimpleNamespace
+
+    import planners.expert_feasible as feasible
+
+    n = 3 * feasible.REGRASP_TRIES
+    poses = np.repeat(np.eye(4)[None], n, axis=0)
+    poses[:, 0, 3] = np.arange(n) * 1e-3  # farther from the centre of mass one by one
+    target = 1  # the spread takes every third candidate: 0, 3, 6, ...
+    fake = SimpleNamespace(
+        candidates=SimpleNamespace(poses_in_object=poses, openings_m=np.zeros(n)),
+        env_object=SimpleNamespace(mesh=SimpleNamespace(center_mass=np.zeros(3))),
+        regrasp_feasible=lambda a: bool(abs(a[0] - target * 1e-3) < 1e-9),
+    )
+    first = np.arange(6, dtype=np.float64)
+    found = list(feasible.executable_regrasps(fake, [first]))
+    assert len(found) == 1 and found[0][0] == pytest.approx(target * 1e-3)
+    assert np.allclose(found[0][6:], first)
+
+
+def test_regrasp_refused_when_the_taker_base_meets_the_holder(env: gym.Env) -> None:
+    """Stairs seed 7: the taker's base ran into the holder's and closed on nothing."""
+    import dmg_gym.envs.inhand_regrasp as regrasp
+
+    u = env.unwrapped
+    env.reset(seed=7)
+    a = np.array([0.00458333, 0.02, 0.01375, -0.17364818, 0.0, -0.98480775])
+    a = np.concatenate([a, [0.04444444, 0.035, 0.0, 1.0, 0.0, 0.0]])
+    assert not u.regrasp_feasible(a)
+    real = regrasp.gripper_bases_meet
+    try:
+        regrasp.gripper_bases_meet = lambda *args: False
+        assert u.regrasp_feasible(a)  # refused for the bases only
+    finally:
+        regrasp.gripper_bases_meet = real
