@@ -15,7 +15,13 @@ from dmg_gym.envs.push_geometry import (
     last_exit,
     rear_clear_after,
 )
-from dmg_gym.envs.pusher_volumes import FloatArray, Pose, axis_rotation, pusher_hits_holder
+from dmg_gym.envs.pusher_volumes import (
+    PUSHER_FINGER_POINTS,
+    FloatArray,
+    Pose,
+    axis_rotation,
+    pusher_hits_holder,
+)
 from dmg_gym.robot.kinematics import Side
 from dmg_gym.robot.motions import DualArmController
 from dmg_gym.robot.push_points import (
@@ -140,6 +146,23 @@ class PushFeasibility:
         ends = [(centre + turn @ (pos - centre), turn @ mat) for turn in arc]
         return [(pos - STANDOFF_M * mat[:, 2], mat), (pos, mat), *ends]
 
+    def approach_clear(self, standoff: Pose, contact: Pose, object_pose: Pose) -> bool:
+        """Whether the pusher's closed fingers stay out of the object on the way in.
+
+        From the stand-off to the contact pose (world TCP poses, same rotation) the finger
+        points (:data:`PUSHER_FINGER_POINTS`) must lie outside the object at ``object_pose``
+        (world): a push point beside a higher step or wall passes the flat-patch test, but
+        the 20 mm wide fingers would land on the step and push the object out of the
+        grasp before touching the push point.
+        """
+        o_pos, o_mat = object_pose
+        pts = [
+            (1.0 - f) * standoff[0] + f * contact[0] + PUSHER_FINGER_POINTS @ contact[1].T
+            for f in (0.0, 0.25, 0.5, 0.75, 1.0)
+        ]
+        local = (np.concatenate(pts) - o_pos) @ o_mat
+        return not bool(np.any(self.obj.mesh.contains(local)))
+
     def _down_in_tcp(self, flipped: bool) -> FloatArray:
         return self.hold_pose(flipped)[1].T @ _DOWN
 
@@ -202,8 +225,9 @@ class PushFeasibility:
 
         The push point (Fig. 10a) must be at most :data:`MAX_PUSH_LEVER_M` from the grasp
         centre on a face whose normal is within :data:`MAX_PUSH_OBLIQUITY_RAD` of ``t`` (a
-        flat pusher on an oblique face slips sideways), the pusher must reach its poses
-        clear of the holding gripper, and the grasp must stay on its faces and clear of the
+        flat pusher on an oblique face slips sideways), the pusher must come in clear of the
+        object (:meth:`approach_clear`) and reach its poses clear of the holding gripper,
+        and the grasp must stay on its faces and clear of the
         gripper base.
         """
         flip = self.translation_flip(t)
@@ -225,7 +249,10 @@ class PushFeasibility:
         )
         if not (on_face and rear_clear_after(self.obj, pose, t, 0.0, REAR_CLEARANCE_M)):
             return False
-        return self.pusher_reachable(self.translation_poses(t, flip, pose), flip, opening_m)
+        poses = self.translation_poses(t, flip, pose)
+        if not self.approach_clear(poses[0], poses[1], self.object_pose_at(flip, pose)):
+            return False
+        return self.pusher_reachable(poses, flip, opening_m)
 
     def rotation_flip(self, object_angle: float) -> bool:
         """Flip state in which a top-face arc push turns the object by ``object_angle``."""
@@ -257,7 +284,9 @@ class PushFeasibility:
                 poses = self.rotation_poses(object_angle, d_p, flip)
             except InvalidParameterError:
                 continue
-            if self.pusher_reachable(poses, flip, opening):
+            if self.approach_clear(
+                poses[0], poses[1], self.object_pose_at(flip)
+            ) and self.pusher_reachable(poses, flip, opening):
                 return d_p
         return None
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from dmg_gym.robot.push_points import FINGER_END_OFFSET
 from planners.gripper_model import sat_overlap
 
 FloatArray = npt.NDArray[np.float64]
@@ -16,6 +17,18 @@ Pose = tuple[FloatArray, FloatArray]
 #: 80 x 50 x 76 mm starting 23.5 mm behind the TCP). Rows: centres / half sizes.
 _PUSHER_CENTRES = np.array([[0.0, 0.0, -0.014], [0.0, 0.0, -0.0615]])
 _PUSHER_HALF = np.array([[0.010, 0.010, 0.020], [0.040, 0.025, 0.038]])
+#: Points of the pusher's closed fingers in its TCP frame, m: 12 mm across both fingers,
+#: 19 mm wide, from 1.5 mm short of their end faces 38.5 mm back (finger 6 x 20 x 40 mm,
+#: assets/yumi/yumi.xml); the end faces themselves touch the push point.
+PUSHER_FINGER_POINTS = np.stack(
+    np.meshgrid(
+        np.linspace(-0.006, 0.006, 3),
+        np.linspace(-0.0095, 0.0095, 5),
+        np.linspace(FINGER_END_OFFSET - 0.0015, FINGER_END_OFFSET - 0.04, 6),
+        indexing="ij",
+    ),
+    axis=-1,
+).reshape(-1, 3)
 #: Margin kept between the pusher and the holding gripper, m.
 GRIPPER_MARGIN_M = 0.003
 

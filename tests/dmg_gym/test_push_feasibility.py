@@ -119,6 +119,29 @@ def test_gripper_bases_meet_only_when_the_base_boxes_come_close() -> None:
     assert gripper_bases_meet(beside, holder)
 
 
+def test_push_approach_refused_where_the_fingers_land_on_a_higher_step() -> None:
+    """Stairs: a push point on the low step 6 mm from the tall block's wall (x = 30 mm)."""
+    from types import SimpleNamespace
+
+    from dmg_gym.envs.inhand_feasibility import PushFeasibility
+    from dmg_gym.robot.push_points import fingertip_push_pose
+
+    stairs = env_object("stairs")
+    fake = SimpleNamespace(obj=stairs)
+    here = (np.zeros(3), np.eye(3))  # object frame = world
+    down, across = np.array([0.0, 0.0, -1.0]), np.array([0.0, 1.0, 0.0])
+
+    def clear(x: float) -> bool:
+        contact = fingertip_push_pose(np.array([x, 0.035, 0.01]), down, across)
+        standoff = (contact[0] - 0.05 * contact[1][:, 2], contact[1])
+        return PushFeasibility.approach_clear(fake, standoff, contact, here)  # type: ignore[arg-type]
+
+    near = np.array([0.036, 0.035, 0.01])
+    assert flat_patch(stairs, near, np.array([0.0, 0.0, 1.0]))  # the patch test passes
+    assert not clear(0.036)  # the 19 mm wide fingers reach over the wall
+    assert clear(0.045)
+
+
 def test_curved_slide_accepted_only_with_the_curved_face_tolerances() -> None:
     cyl = env_object("cylinder")  # diameter 40 mm, axis z from 0 to 60 mm
     # closing across the diameter (x), approach radial (+y): G's y axis is -z (the axis)
