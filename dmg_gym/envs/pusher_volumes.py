@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from dmg_gym.robot.push_points import FINGER_END_OFFSET
 from planners.gripper_model import sat_overlap
 
 FloatArray = npt.NDArray[np.float64]
@@ -16,6 +17,18 @@ Pose = tuple[FloatArray, FloatArray]
 #: 80 x 50 x 76 mm starting 23.5 mm behind the TCP). Rows: centres / half sizes.
 _PUSHER_CENTRES = np.array([[0.0, 0.0, -0.014], [0.0, 0.0, -0.0615]])
 _PUSHER_HALF = np.array([[0.010, 0.010, 0.020], [0.040, 0.025, 0.038]])
+#: Points of the pusher's closed fingers in its TCP frame, m: 12 mm across both fingers,
+#: 19 mm wide, from 1.5 mm short of their end faces 38.5 mm back (finger 6 x 20 x 40 mm,
+#: assets/yumi/yumi.xml); the end faces themselves touch the push point.
+PUSHER_FINGER_POINTS = np.stack(
+    np.meshgrid(
+        np.linspace(-0.006, 0.006, 3),
+        np.linspace(-0.0095, 0.0095, 5),
+        np.linspace(FINGER_END_OFFSET - 0.0015, FINGER_END_OFFSET - 0.04, 6),
+        indexing="ij",
+    ),
+    axis=-1,
+).reshape(-1, 3)
 #: Margin kept between the pusher and the holding gripper, m.
 GRIPPER_MARGIN_M = 0.003
 
@@ -39,6 +52,27 @@ def pusher_hits_holder(pusher: Pose, holder: Pose, opening_m: float) -> bool:
             holder[1],
             holder[0] + hc @ holder[1].T,
             hh,
+            GRIPPER_MARGIN_M,
+        ).any()
+    )
+
+
+def gripper_bases_meet(a: Pose, b: Pose) -> bool:
+    """Whether two grippers' base boxes come within :data:`GRIPPER_MARGIN_M` (world TCP poses).
+
+    Used for the two grippers of a handover: a taker whose base runs into the holder's
+    stops short of its grasp and closes on nothing. Fingers near the other gripper are
+    allowed (both pairs close on the same object, and their boxes are a coarse envelope).
+    """
+    c, h = _holder_boxes(0.0)
+    return bool(
+        sat_overlap(
+            a[1],
+            a[0] + c[-1:] @ a[1].T,
+            h[-1:],
+            b[1],
+            b[0] + c[-1:] @ b[1].T,
+            h[-1:],
             GRIPPER_MARGIN_M,
         ).any()
     )

@@ -9,7 +9,7 @@ import pytest
 
 from dmg_gym.envs.object_cache import env_object
 from dmg_gym.envs.push_geometry import contact_stays_on_face, fingers_clear, flat_patch
-from dmg_gym.envs.pusher_volumes import axis_rotation, pusher_hits_holder
+from dmg_gym.envs.pusher_volumes import axis_rotation, gripper_bases_meet, pusher_hits_holder
 from dmg_gym.robot.motions import detour
 
 
@@ -103,6 +103,43 @@ def test_pusher_volume_meets_the_holder_only_when_they_overlap() -> None:
     # pusher facing the holder's fingertips from 20 mm ahead: its fingers end 14 mm ahead
     facing = (np.array([0.0, 0.0, 0.02]), axis_rotation(np.array([1.0, 0.0, 0.0]), np.pi))
     assert not pusher_hits_holder(facing, holder, 0.03)
+
+
+def test_gripper_bases_meet_only_when_the_base_boxes_come_close() -> None:
+    eye = np.eye(3)
+    holder = (np.zeros(3), eye)
+    # base boxes 80 x 50 x 76 mm, 23.5 mm behind each TCP
+    assert gripper_bases_meet((np.array([0.07, 0.0, 0.0]), eye), holder)
+    assert not gripper_bases_meet((np.array([0.09, 0.0, 0.0]), eye), holder)
+    # face to face 60 mm apart: the fingers overlap, the bases (23.5 mm back each) do not
+    facing = (np.array([0.0, 0.0, 0.03]), axis_rotation(np.array([1.0, 0.0, 0.0]), np.pi))
+    assert not gripper_bases_meet(facing, holder)
+    # the same, but one gripper turned a quarter about its approach axis beside the other
+    beside = (np.array([0.0, 0.06, -0.06]), axis_rotation(np.array([0.0, 0.0, 1.0]), np.pi / 2))
+    assert gripper_bases_meet(beside, holder)
+
+
+def test_push_approach_refused_where_the_fingers_land_on_a_higher_step() -> None:
+    """Stairs: a push point on the low step 6 mm from the tall block's wall (x = 30 mm)."""
+    from types import SimpleNamespace
+
+    from dmg_gym.envs.inhand_feasibility import PushFeasibility
+    from dmg_gym.robot.push_points import fingertip_push_pose
+
+    stairs = env_object("stairs")
+    fake = SimpleNamespace(obj=stairs)
+    here = (np.zeros(3), np.eye(3))  # object frame = world
+    down, across = np.array([0.0, 0.0, -1.0]), np.array([0.0, 1.0, 0.0])
+
+    def clear(x: float) -> bool:
+        contact = fingertip_push_pose(np.array([x, 0.035, 0.01]), down, across)
+        standoff = (contact[0] - 0.05 * contact[1][:, 2], contact[1])
+        return PushFeasibility.approach_clear(fake, standoff, contact, here)  # type: ignore[arg-type]
+
+    near = np.array([0.036, 0.035, 0.01])
+    assert flat_patch(stairs, near, np.array([0.0, 0.0, 1.0]))  # the patch test passes
+    assert not clear(0.036)  # the 19 mm wide fingers reach over the wall
+    assert clear(0.045)
 
 
 def test_curved_slide_accepted_only_with_the_curved_face_tolerances() -> None:
