@@ -8,6 +8,7 @@ import numpy as np
 import numpy.typing as npt
 
 from dmg_gym.envs.inhand_primitives import PrimitiveExecutor
+from dmg_gym.envs.inhand_regrasp import approach_width
 from dmg_gym.envs.inhand_second_motion import REGRASP_DIM, S2Motion, split_regrasp
 from dmg_gym.envs.object_cache import EnvObject
 from dmg_gym.robot.kinematics import Side
@@ -31,8 +32,10 @@ class FeasibilityQueries:
     def _regrasp_args(self, regrasp: FloatArray) -> tuple[Any, ...] | None:
         """Arguments of the executor's regrasp for a regrasp action (12 or 16 values).
 
-        ``(T_O_G second (4, 4), T_O_G first (4, 4), S2Motion)``, or ``None`` if a grasp
-        does not map to the DMG or the length is wrong.
+        ``(T_O_G second (4, 4), T_O_G first (4, 4), S2Motion, (second, first) approach
+        openings m)``, or ``None`` if a grasp does not map to the DMG, the length is wrong,
+        or a gripper cannot come in to its grasp even narrowed
+        (:func:`~dmg_gym.envs.inhand_regrasp.approach_width`).
         """
         ctx = self.env_object.ctx
         try:
@@ -42,8 +45,15 @@ class FeasibilityQueries:
             )
         except (InfeasibleGrasp, DmgError, ValueError):
             return None
-        opening = float(np.linalg.norm(g2.secondary_contact_in_object - g2.contact_in_object))
-        return g2.pose_in_object(), g1.pose_in_object(), S2Motion(t2, gamma2, opening)
+        p2, p1 = g2.pose_in_object(), g1.pose_in_object()
+        o2, o1 = (
+            float(np.linalg.norm(g.secondary_contact_in_object - g.contact_in_object))
+            for g in (g2, g1)
+        )
+        w2, w1 = approach_width(self.env_object, p2, o2), approach_width(self.env_object, p1, o1)
+        if w2 is None or w1 is None:
+            return None
+        return p2, p1, S2Motion(t2, gamma2, o2), (w2, w1)
 
     def translation_feasible(self, t_in_tcp: npt.ArrayLike) -> bool:
         """Whether a translation action (holder TCP frame, m) is executable from here.

@@ -28,8 +28,26 @@ from dmg_gym.robot.primitive_execution import bounding_sphere
 MIN_TCP_GAP_M = 0.03
 #: Least distance of a taker's IK solution from its joint limits, rad.
 JOINT_LIMIT_MARGIN_RAD = 0.05
+#: Opening of a gripper coming in to a grasp, m (the widest; narrower where it would
+#: touch the object, :func:`approach_width`).
+OPEN_WIDTH_M = 0.05
+#: Clearance of each fingertip from its contact when a gripper comes in narrowed, m.
+NARROW_CLEARANCE_M = 0.006
 #: Tries of the first gripper's grasp at the end of a regrasp.
 REGRASP_ATTEMPTS = 2
+
+
+def approach_width(obj: EnvObject, pose_in_object: FloatArray, opening_m: float) -> float | None:
+    """Opening a gripper can come in with to a grasp without touching the object, or ``None``.
+
+    Fully open (:data:`OPEN_WIDTH_M`) if :func:`fingers_clear` allows it, else narrowed to
+    ``opening_m`` plus :data:`NARROW_CLEARANCE_M` per fingertip (a grasp next to a step
+    or in a corner, where the open fingers would land on the neighbouring face).
+    """
+    for width in (OPEN_WIDTH_M, opening_m + 2.0 * NARROW_CLEARANCE_M):
+        if width <= OPEN_WIDTH_M and fingers_clear(obj, pose_in_object, width):
+            return width
+    return None
 
 
 class RegraspMixin:
@@ -96,7 +114,11 @@ class RegraspMixin:
         return q if margin >= JOINT_LIMIT_MARGIN_RAD else None
 
     def regrasp_plan(
-        self, second_in_object: FloatArray, first_in_object: FloatArray, s2: S2Motion = NO_S2
+        self,
+        second_in_object: FloatArray,
+        first_in_object: FloatArray,
+        s2: S2Motion = NO_S2,
+        widths_m: tuple[float, float] = (OPEN_WIDTH_M, OPEN_WIDTH_M),
     ) -> tuple[Pose, Pose, bool] | None:
         """Taker poses (now, at the final object pose) and final flip state, or ``None``.
 
@@ -104,9 +126,11 @@ class RegraspMixin:
             second_in_object: (4, 4) ``T_O_G`` of the second gripper's grasp.
             first_in_object: (4, 4) ``T_O_G`` of the first gripper's new grasp.
             s2: The second gripper's in-hand motion between the first's release and regrasp.
+            widths_m: Openings of the second and the first gripper as they come in, m.
         """
         if not (
-            fingers_clear(self.obj, second_in_object) and fingers_clear(self.obj, first_in_object)
+            fingers_clear(self.obj, second_in_object, widths_m[0])
+            and fingers_clear(self.obj, first_in_object, widths_m[1])
         ):
             return None
         o_pos, o_mat = self.ctl.object_pose()
@@ -138,7 +162,11 @@ class RegraspMixin:
         return None
 
     def regrasp(
-        self, second_in_object: FloatArray, first_in_object: FloatArray, s2: S2Motion = NO_S2
+        self,
+        second_in_object: FloatArray,
+        first_in_object: FloatArray,
+        s2: S2Motion = NO_S2,
+        widths_m: tuple[float, float] = (OPEN_WIDTH_M, OPEN_WIDTH_M),
     ) -> bool:
         """Handover and back (VII-E): the object ends held by the holder at ``first``.
 
@@ -149,7 +177,7 @@ class RegraspMixin:
         grasps it there, the second releases and goes home. Arguments as
         :meth:`regrasp_plan`.
         """
-        plan = self.regrasp_plan(second_in_object, first_in_object, s2)
+        plan = self.regrasp_plan(second_in_object, first_in_object, s2, widths_m)
         if plan is None:
             self.failure = "no_handover"
             return False
@@ -157,12 +185,14 @@ class RegraspMixin:
         ctl, h, p = self.ctl, self.holder, self.pusher
         self._approach_clear(p, take)
         if not (
-            approach_and_grasp(ctl, p, *take, approach_distance=STANDOFF_M).success
+            approach_and_grasp(
+                ctl, p, *take, approach_distance=STANDOFF_M, width=widths_m[0]
+            ).success
             and grasp_state(ctl, p).tip_forces[0] > 0.5
             and grasp_state(ctl, h).tip_forces[0] > 0.5
         ):
             # the second gripper did not get the object: the first keeps it
-            release_and_retreat(ctl, p, STANDOFF_M)
+            release_and_retreat(ctl, p, STANDOFF_M, widths_m[0])
             self._pusher_home()
             self.failure = "execution"
             return False
@@ -182,7 +212,7 @@ class RegraspMixin:
                     ctl.wait(0.2)
                 self.failure = failure
                 return False
-        if not self._hand_back(first_in_object, f, REGRASP_ATTEMPTS):
+        if not self._hand_back(first_in_object, f, REGRASP_ATTEMPTS, widths_m[1]):
             # the first gripper missed its new grasp twice: give the object back at the
             # grasp it had (reachable a moment ago), the regrasp itself failed
             self.failure = "execution"
@@ -191,18 +221,24 @@ class RegraspMixin:
                 self._pusher_home()
                 ctl.wait(0.2)
             return False  # else the object stays in the second gripper
-        ok = release_and_retreat(ctl, p, STANDOFF_M).success and ok
+        ok = release_and_retreat(ctl, p, STANDOFF_M, widths_m[0]).success and ok
         self._pusher_home()
         ctl.wait(0.2)
         return ok and grasp_state(ctl, h).held
 
-    def _hand_back(self, first_in_object: FloatArray, flipped: bool, attempts: int) -> bool:
+    def _hand_back(
+        self,
+        first_in_object: FloatArray,
+        flipped: bool,
+        attempts: int,
+        width_m: float = OPEN_WIDTH_M,
+    ) -> bool:
         """Carry the object so ``first_in_object`` lies at the layout pose, grasp it there.
 
         The second gripper carries the object with its grasp as it actually landed (a take
         may shift it a little); the first gripper (wrist turned to ``flipped``) comes in and
-        grasps; a miss backs it off and, with ``attempts`` left, comes again with the object
-        re-placed.
+        grasps (opened to ``width_m`` on the way in); a miss backs it off and, with
+        ``attempts`` left, comes again with the object re-placed.
 
         Returns:
             Whether the first gripper's fingertips both press the object.
@@ -215,9 +251,12 @@ class RegraspMixin:
             taken = self.grasp_pose(p)
             ctl.move_to(p, p_wo + r_wo @ taken[:3, 3], r_wo @ taken[:3, :3])
             self.set_flip(flipped, park=False)
-            if approach_and_grasp(ctl, h, *self.hold_pose(), approach_distance=STANDOFF_M).success:
+            hold = self.hold_pose()
+            if approach_and_grasp(
+                ctl, h, *hold, approach_distance=STANDOFF_M, width=width_m
+            ).success:
                 return True
-            release_and_retreat(ctl, h, STANDOFF_M)
+            release_and_retreat(ctl, h, STANDOFF_M, width_m)
         return False
 
     def _approach_clear(self, side: Side, grasp: Pose) -> None:

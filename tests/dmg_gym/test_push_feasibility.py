@@ -154,3 +154,28 @@ def test_curved_slide_accepted_only_with_the_curved_face_tolerances() -> None:
     assert contact_stays_on_face(cyl, grasp, np.array(off_axis), 0.04, **curved)
     # 10 mm off: an 11 mm shorter chord and normals 44 deg off the closing axis
     assert not contact_stays_on_face(cyl, grasp, np.array(far_off), 0.04, **curved)
+
+
+def test_grippers_come_in_narrowed_where_the_open_fingers_would_touch() -> None:
+    """A grasp next to the stairs' step: the fingers opened to 50 mm land on the step."""
+    from dmg_gym.envs.inhand_regrasp import NARROW_CLEARANCE_M, OPEN_WIDTH_M, approach_width
+    from dmg_gym.envs.object_cache import env_object
+    from dmg_gym.envs.push_geometry import fingers_clear, grasp_candidates
+
+    stairs = env_object("stairs", None)
+    c = grasp_candidates(stairs, rear_clearance_m=0.0205)
+    widths = [
+        approach_width(stairs, p, w) for p, w in zip(c.poses_in_object, c.openings_m, strict=True)
+    ]
+    narrowed = [i for i, w in enumerate(widths) if w is not None and w < OPEN_WIDTH_M]
+    assert narrowed and sum(w == OPEN_WIDTH_M for w in widths) > len(narrowed)
+    for i in narrowed[:: max(1, len(narrowed) // 10)]:
+        p, w = c.poses_in_object[i], float(c.openings_m[i])
+        assert not fingers_clear(stairs, p, OPEN_WIDTH_M) and fingers_clear(stairs, p, widths[i])
+        assert widths[i] == pytest.approx(w + 2 * NARROW_CLEARANCE_M)
+    box = env_object("box", None)
+    b = grasp_candidates(box)
+    assert all(
+        approach_width(box, p, w) == OPEN_WIDTH_M
+        for p, w in zip(b.poses_in_object[::20], b.openings_m[::20], strict=True)
+    )
