@@ -11,14 +11,8 @@ from gymnasium import spaces
 
 from dmg_gym.envs.base import YumiSceneEnv
 from dmg_gym.envs.contacts import HOLD_TIP_PRINCIPAL, HOLD_TIP_SECONDARY, ContactSensor
-from dmg_gym.envs.inhand_goals import (
-    FAMILIES,
-    GRASP_GOAL_DIM,
-    candidate_vector,
-    goal_errors,
-    grasp_vector,
-    sample_start_goal,
-)
+from dmg_gym.envs.inhand_goals import FAMILIES, GRASP_GOAL_DIM, candidate_vector, sample_start_goal
+from dmg_gym.envs.inhand_observation import OBS_DIM, InHandObservation
 from dmg_gym.envs.inhand_primitives import REAR_CLEARANCE_M, PrimitiveExecutor
 from dmg_gym.envs.inhand_queries import FeasibilityQueries
 from dmg_gym.envs.inhand_second_motion import REGRASP_DIM
@@ -34,7 +28,6 @@ from planners.errors import InvalidParameterError
 from planners.params import DmgParams
 
 FloatArray = npt.NDArray[np.float64]
-OBS_DIM = 17
 TRANSLATE, ROTATE, REGRASP = 0, 1, 2
 #: ``info["failure"]`` values: the primitive was refused before any motion (unreachable
 #: direction, no push point, no handover poses), it ran but failed (``execution``), the
@@ -47,7 +40,7 @@ MIN_THIN_OPENING_M = 0.003
 RESET_TRIES = 10
 
 
-class YumiInHandEnv(FeasibilityQueries, YumiSceneEnv):
+class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
     """Primitive-level grasp reconfiguration of an object held by the first gripper.
 
     Action ``Dict``: ``type`` ``Discrete(3)`` (0 translation, 1 rotation, 2 regrasp);
@@ -320,76 +313,3 @@ class YumiInHandEnv(FeasibilityQueries, YumiSceneEnv):
                 or "execution"
             )
         return obs, float(info["reward_success"]), dropped, unstable, info
-
-    def _true_direction(self) -> FloatArray:
-        """(3,) the holding gripper's finger direction in the object frame (zeros if diverged)."""
-        return np.zeros(3) if self.diverged() else self._tips(self.first)[2].copy()
-
-    def _tips(self, side: Side) -> tuple[FloatArray, FloatArray, FloatArray]:
-        d = self.data
-        mat = d.site_xmat[self.tcp_site[side]].reshape(3, 3)
-        o_pos, o_mat = d.xpos[self.object_body], d.xmat[self.object_body].reshape(3, 3)
-        r = self.fingertip_radius
-        a, b = (d.geom_xpos[g] for g in self.fingertip_geoms[side])
-        return (
-            o_mat.T @ (a + r * mat[:, 0] - o_pos),
-            o_mat.T @ (b - r * mat[:, 0] - o_pos),
-            -(o_mat.T @ mat[:, 2]),
-        )
-
-    def _get_obs(self) -> dict[str, FloatArray]:
-        d, h = self.data, self.first
-        o = np.zeros(OBS_DIM)
-        if not self.diverged():
-            t_pos, t_mat = (
-                d.site_xpos[self.tcp_site[h]],
-                d.site_xmat[self.tcp_site[h]].reshape(3, 3),
-            )
-            o[0:3] = t_mat.T @ (d.xpos[self.object_body] - t_pos)
-            o[3:9] = (t_mat.T @ d.xmat[self.object_body].reshape(3, 3)[:, :2]).T.reshape(-1)
-            o[9 if h == "left" else 10] = 1.0
-            o[11], o[12] = (d.ten_length[self.opening_tendon[s]] for s in ("left", "right"))
-            fh, fo = self.sensors[h].forces(d).copy(), self.sensors[other_side(h)].forces(d)
-            o[13:17] = (
-                fh[HOLD_TIP_PRINCIPAL],
-                fh[HOLD_TIP_SECONDARY],
-                fo[HOLD_TIP_PRINCIPAL],
-                fo[HOLD_TIP_SECONDARY],
-            )
-            achieved = grasp_vector(self.env_object, *self._tips(h))
-        else:
-            achieved = np.zeros(GRASP_GOAL_DIM)
-        return {"observation": o, "achieved_goal": achieved, "desired_goal": self._desired.copy()}
-
-    def _info(
-        self, obs: dict[str, FloatArray], ok: bool, held: bool, unstable: bool
-    ) -> dict[str, Any]:
-        pos_err, ang_err = (
-            float(e) for e in goal_errors(obs["achieved_goal"], obs["desired_goal"])
-        )
-        success = pos_err < 0.005 and ang_err < np.radians(10.0) and held and not unstable
-        return {
-            "is_success": bool(success),
-            "contact_error_m": pos_err,
-            "angle_error_rad": ang_err,
-            "primitive_ok": bool(ok),
-            "held": bool(held),
-            "sim_unstable": bool(unstable),
-            "sim_time_s": float(self.data.time),
-            "failure": "",
-            "reward_success": float(success) - 1.0,
-            "contact_slip_m": 0.0,
-            "grasp_contact_in_object": obs["achieved_goal"][:3].copy(),
-            "grasp_secondary_contact_in_object": obs["achieved_goal"][3:6].copy(),
-            "grasp_finger_direction_in_object": self._true_direction(),
-            "s2_slide_m": float(self.executor.s2_measured[0]),
-            "s2_turn_rad": float(self.executor.s2_measured[1]),
-            **self._get_reset_info(),
-        }
-
-    def compute_reward(
-        self, achieved_goal: npt.ArrayLike, desired_goal: npt.ArrayLike, info: Any
-    ) -> Any:
-        """Sparse reward of goal batches: 0 within 5 mm and 10 deg, else -1 (``(B,)``)."""
-        pos, ang = goal_errors(achieved_goal, desired_goal)
-        return ((pos < 0.005) & (ang < np.radians(10.0))).astype(np.float64) - 1.0
