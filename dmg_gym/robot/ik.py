@@ -128,9 +128,25 @@ def joint_velocity(
     ratio = float(np.max(np.abs(qdot) / vmax))
     if ratio > 1.0:
         qdot = qdot / ratio
-    lo = (np.asarray(lower) + params.limit_margin - qv) / dt
-    hi = (np.asarray(upper) - params.limit_margin - qv) / dt
-    return np.clip(qdot, np.minimum(lo, 0.0), np.maximum(hi, 0.0))
+    lo = np.minimum((np.asarray(lower) + params.limit_margin - qv) / dt, 0.0)
+    hi = np.maximum((np.asarray(upper) - params.limit_margin - qv) / dt, 0.0)
+    # a joint clipped at its limit is locked there and the twist re-solved with the others
+    # (the arm is redundant), else the TCP leaves its path by what the locked joint lacks
+    free = np.ones(j.shape[1], dtype=bool)
+    for _ in range(3):
+        clipped = free & ((qdot < lo - 1e-12) | (qdot > hi + 1e-12))
+        if not clipped.any():
+            break
+        qdot = np.clip(qdot, lo, hi)
+        free &= ~clipped
+        if free.sum() < 6:
+            break
+        rest = x - j[:, ~free] @ qdot[~free]
+        qdot[free] = dls(j[:, free], rest, params.damping)
+        ratio = float(np.max(np.abs(qdot) / vmax))
+        if ratio > 1.0:
+            qdot = qdot / ratio
+    return np.clip(qdot, lo, hi)
 
 
 @dataclass(frozen=True)

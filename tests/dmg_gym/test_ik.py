@@ -73,3 +73,32 @@ def test_dls_is_least_squares_when_undamped() -> None:
     jac = rng.normal(size=(6, 7))
     rhs = rng.normal(size=6)
     np.testing.assert_allclose(jac @ dls(jac, rhs, 0.0), rhs, atol=1e-9)
+
+
+def test_joint_at_its_limit_is_locked_and_the_twist_kept_by_the_others() -> None:
+    """7 joints, a 6-D twist: with joint 0 pinned at its limit the other six still make it.
+
+    (Clipping joint 0 alone left the twist short: the taking arm of a handover left its
+    approach line by 43 mm with joint 1 at -2.92 rad.)
+    """
+    rng = np.random.default_rng(0)
+    jac = rng.normal(size=(6, 7))
+    lower, upper = -np.ones(7), np.ones(7)
+    q = np.zeros(7)
+    q[0] = lower[0] + 1e-4  # at its limit (inside the 1e-3-ish margin)
+    params = IKParams(nullspace_gain=0.0, damping=1e-4, rot_weight=1.0)
+    free = np.linalg.lstsq(jac, np.ones(6), rcond=None)[0]
+    twist = jac @ free if free[0] < 0 else -(jac @ free)  # needs joint 0 to go down
+    qdot = joint_velocity(
+        jac,
+        twist,
+        q,
+        q_home=q,
+        lower=lower,
+        upper=upper,
+        max_speed=np.full(7, 1e3),
+        dt=0.002,
+        params=params,
+    )
+    assert qdot[0] >= 0.0  # joint 0 does not go further past its limit
+    np.testing.assert_allclose(jac @ qdot, twist, atol=1e-3 * np.linalg.norm(twist))
