@@ -11,6 +11,21 @@ from dmg_gym.robot.kinematics import arm_fk, arm_joints
 from dmg_gym.robot.model import arm_names, load_yumi_model
 
 
+def _qdot(jac, twist, q, lower, upper, speed: float, params: IKParams) -> np.ndarray:
+    """``joint_velocity`` with ``q`` as home, one speed limit for all joints, dt = 2 ms."""
+    return joint_velocity(
+        jac,
+        twist,
+        q,
+        q_home=q,
+        lower=lower,
+        upper=upper,
+        max_speed=np.full(len(q), speed),
+        dt=0.002,
+        params=params,
+    )
+
+
 def _arm(model: mujoco.MjModel, side: str) -> ArmIK:
     names = arm_names(side)  # type: ignore[arg-type]
     speeds = [j.max_speed for j in arm_joints(side)]  # type: ignore[arg-type]
@@ -54,17 +69,7 @@ def test_joint_velocity_respects_speed_and_position_limits() -> None:
     assert np.max(np.abs(qdot)) <= 0.5 + 1e-12
     # a joint at its upper limit may not move further up
     q_at = np.full(7, 1.0)
-    qdot = joint_velocity(
-        jac,
-        jac @ np.ones(7),
-        q_at,
-        q_home=q_at,
-        lower=lower,
-        upper=upper,
-        max_speed=np.full(7, 10.0),
-        dt=0.002,
-        params=IKParams(limit_margin=0.0),
-    )
+    qdot = _qdot(jac, jac @ np.ones(7), q_at, lower, upper, 10.0, IKParams(limit_margin=0.0))
     assert np.all(qdot <= 1e-12)
 
 
@@ -89,16 +94,6 @@ def test_joint_at_its_limit_is_locked_and_the_twist_kept_by_the_others() -> None
     params = IKParams(nullspace_gain=0.0, damping=1e-4, rot_weight=1.0)
     free = np.linalg.lstsq(jac, np.ones(6), rcond=None)[0]
     twist = jac @ free if free[0] < 0 else -(jac @ free)  # needs joint 0 to go down
-    qdot = joint_velocity(
-        jac,
-        twist,
-        q,
-        q_home=q,
-        lower=lower,
-        upper=upper,
-        max_speed=np.full(7, 1e3),
-        dt=0.002,
-        params=params,
-    )
+    qdot = _qdot(jac, twist, q, lower, upper, 1e3, params)
     assert qdot[0] >= 0.0  # joint 0 does not go further past its limit
     np.testing.assert_allclose(jac @ qdot, twist, atol=1e-3 * np.linalg.norm(twist))
