@@ -118,3 +118,32 @@ def test_expert_sends_a_plans_s2_in_the_second_tcp_frame() -> None:
     np.testing.assert_allclose(r_og @ step.regrasp[12:15], 2 * v, atol=1e-6)
     assert step.regrasp[15] == pytest.approx(-0.3)
     env.close()
+
+
+def test_non_finite_s2_is_refused_before_touching_the_simulation() -> None:
+    env = gym.make(ENV_ID, object="box")
+    env.reset(seed=0)
+    u = env.unwrapped
+    a = np.concatenate([candidate_grasp6(u, 0), candidate_grasp6(u, u.goal_index), np.zeros(4)])
+    for i, bad in ((13, np.nan), (15, np.inf)):
+        b = a.copy()
+        b[i] = bad
+        assert not u.regrasp_feasible(b)
+        t0 = u.data.time
+        with pytest.raises(ValueError, match="finite"):
+            env.step(_regrasp_action(b))
+        assert u.data.time == t0
+    env.close()
+
+
+def test_approach_width_refuses_grasps_too_wide_to_narrow() -> None:
+    from dmg_gym.envs.inhand_regrasp import OPEN_WIDTH_M, approach_width
+    from dmg_gym.envs.object_cache import env_object
+    from dmg_gym.envs.push_geometry import fingers_clear, grasp_candidates
+
+    stairs = env_object("stairs", None)
+    c = grasp_candidates(stairs, rear_clearance_m=0.0205)
+    blocked = next(p for p in c.poses_in_object if not fingers_clear(stairs, p, OPEN_WIDTH_M))
+    # an opening that cannot be narrowed below the full 50 mm (or a huge one): no approach
+    assert approach_width(stairs, blocked, 0.045) is None
+    assert approach_width(stairs, blocked, 1e3) is None
