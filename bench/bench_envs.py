@@ -1,12 +1,18 @@
 """Env speed: YumiPush-v0 steps/s vs the raw mj_step bound, HandManipulateBlock-v1, primitives.
 
-Prints one JSON object. Run:
-``MUJOCO_GL=egl /work/venv/bin/python bench/bench_envs.py [--steps N] [--primitives K]``.
+YumiPush-v0 runs at its default (flat-layout) physics, 4 ms x 10, and at YumiInHand-v0's
+2 ms x 20 (the side layout's default), both a 40 ms env step, with the scripted push's
+success on the same seeded goals at each, in both layouts, so the speed of the coarser step
+is set against what it does to the pushes. Prints one JSON
+object. Run:
+``MUJOCO_GL=egl /work/venv/bin/python bench/bench_envs.py [--steps N] [--primitives K]
+[--push-episodes E]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import platform
 import sys
@@ -43,13 +49,20 @@ class _TimedMujoco:
             self.seconds += time.perf_counter() - t0
 
 
-def push_rate(steps: int) -> dict[str, float]:
+#: The two physics settings compared: YumiPush-v0's default and YumiInHand-v0's.
+PHYSICS = {
+    "4ms_x10": {"timestep_s": 0.004, "frame_skip": 10, "settle_steps": 50},
+    "2ms_x20": {"timestep_s": 0.002, "frame_skip": 20, "settle_steps": 100},
+}
+
+
+def push_rate(steps: int, kwargs: dict[str, Any]) -> dict[str, float]:
     """Env steps/s (step calls only) and the raw mj_step time of the very same steps."""
     from dmg_gym.envs import push_env
 
     timed = _TimedMujoco()
     push_env.mujoco = timed  # type: ignore[assignment]
-    env = gym.make("dmg_gym/YumiPush-v0")
+    env = gym.make("dmg_gym/YumiPush-v0", **kwargs)
     env.action_space.seed(0)
     env.reset(seed=0)
     u = env.unwrapped
@@ -74,8 +87,33 @@ def push_rate(steps: int) -> dict[str, float]:
         "bound_env_steps_per_s": bound,
         "fraction_of_bound": rate / bound,
         "frame_skip": u.frame_skip,
+        "timestep_s": float(u.model.opt.timestep),
         "resets_not_timed": resets,
     }
+
+
+def scripted_push_success(episodes: int, kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The scripted push on reset seeds 1000.. per layout and task: success at the last step."""
+    from dmg_gym.envs.scripted_push import ScriptedPushPolicy
+
+    out: dict[str, Any] = {}
+    for layout, task in itertools.product(("flat", "side"), ("translation", "rotation")):
+        env = gym.make("dmg_gym/YumiPush-v0", task=task, layout=layout, **kwargs)
+        policy = ScriptedPushPolicy(env)
+        wins, errors_mm = 0, []
+        for seed in range(1000, 1000 + episodes):
+            obs, _ = env.reset(seed=seed)
+            term = trunc = False
+            while not (term or trunc):
+                obs, _, term, trunc, info = env.step(policy.predict(obs)[0])
+            wins += bool(info["is_success"])
+            errors_mm.append(1e3 * float(info["pos_error_m"]))
+        env.close()
+        out[f"{layout}_{task}"] = {
+            "success": wins / episodes,
+            "median_final_error_mm": float(np.median(errors_mm)),
+        }
+    return out
 
 
 def hand_block_rate(steps: int) -> dict[str, object]:
@@ -137,13 +175,28 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--steps", type=int, default=5000)
     p.add_argument("--primitives", type=int, default=3)
+    p.add_argument("--push-episodes", type=int, default=20)
     args = p.parse_args()
+    push = push_rate(args.steps, {})
+    hand = hand_block_rate(min(args.steps, 2000))
     report = {
         "machine": platform.processor() or platform.machine(),
         "mujoco": mujoco.__version__,
         "gymnasium": gym.__version__,
-        "YumiPush-v0": push_rate(args.steps),
-        "HandManipulateBlock-v1": hand_block_rate(min(args.steps, 2000)),
+        "YumiPush-v0": push,
+        "HandManipulateBlock-v1": hand,
+        "YumiPush_over_HandManipulateBlock": (
+            push["env_steps_per_s"] / float(hand["env_steps_per_s"])  # type: ignore[arg-type]
+            if hand["status"] == "ok"
+            else None
+        ),
+        "YumiPush-v0_physics": {
+            name: {
+                "rate": push_rate(args.steps, kw),
+                "scripted_push": scripted_push_success(args.push_episodes, kw),
+            }
+            for name, kw in PHYSICS.items()
+        },
         "YumiInHand-v0": primitive_seconds(args.primitives),
     }
     print(json.dumps(report, indent=2))

@@ -13,7 +13,7 @@ import numpy.typing as npt
 
 from dmg_gym.envs.contacts import HOLD_TIP_PRINCIPAL, HOLD_TIP_SECONDARY, PUSHER, ContactSensor
 from dmg_gym.envs.poses import other_side, pusher_tcp_pose
-from dmg_gym.envs.push_env import OBS_DIM, YumiPushEnv
+from dmg_gym.envs.push_env import OBS_DIM, YumiPushEnv, push_physics
 from dmg_gym.envs.push_geometry import rotation_push_point, translation_push_point
 from dmg_gym.envs.twist_control import ArmTwistController
 from dmg_gym.robot.kinematics import Side
@@ -31,7 +31,8 @@ class PushSettings:
     """The YumiPush-v0 settings the policy was trained with (its action and goal scales).
 
     Attributes:
-        frame_skip: Physics steps per policy step.
+        frame_skip: Physics steps per policy step in the training env.
+        timestep_s: Physics timestep of the training env, s.
         max_linear_speed: m/s of a unit linear action.
         max_angular_speed: rad/s of a unit angular action.
         grip_force_range: ``(low, high)`` holding grip force of actions -1 and 1, N.
@@ -44,6 +45,7 @@ class PushSettings:
     """
 
     frame_skip: int
+    timestep_s: float
     max_linear_speed: float
     max_angular_speed: float
     grip_force_range: tuple[float, float]
@@ -53,6 +55,15 @@ class PushSettings:
     push_offset_m: float = 0.02
     task: str = "translation"
     layout: str = "flat"
+
+    @property
+    def step_s(self) -> float:
+        """Duration of one policy step, s (``timestep_s * frame_skip``)."""
+        return self.timestep_s * self.frame_skip
+
+    def physics_steps(self, timestep_s: float) -> int:
+        """Physics steps of ``timestep_s`` seconds that last one policy step (at least 1)."""
+        return max(1, round(self.step_s / timestep_s))
 
     def learned(self, kind: str) -> bool:
         """Whether the policy was trained on pushes of ``kind`` (translation / rotation)."""
@@ -66,8 +77,10 @@ class PushSettings:
         if v.get("alpha", 1.0) != 1.0:
             raise InvalidParameterError("the learned push supports alpha=1 policies only")
         tp = v.get("task_params")
+        timestep_s, frame_skip = push_physics(str(v["layout"]), v["timestep_s"], v["frame_skip"])
         return cls(
-            int(v["frame_skip"]),
+            frame_skip,
+            timestep_s,
             float(v["max_linear_speed"]),
             float(v["max_angular_speed"]),
             (float(v["grip_force_range"][0]), float(v["grip_force_range"][1])),
@@ -109,9 +122,10 @@ class LearnedPushPrimitive:
     holding gripper grips the object: :meth:`push` rebuilds the 30-d YumiPush observation
     (holding-TCP frame, fingertip/pusher forces, previous action) and goal, maps actions
     exactly as :meth:`YumiPushEnv.step` (pusher twist by per-step DLS, holder kept, grip
-    force from ``a[6]``) and steps ``frame_skip`` physics steps per action. :meth:`translate`
-    and :meth:`rotate` add the approach to the push point and the retreat with a
-    :class:`dmg_gym.robot.motions.DualArmController`, like the scripted executor.
+    force from ``a[6]``) and steps one training-env step (``timestep_s * frame_skip``) of
+    physics per action. :meth:`translate` and :meth:`rotate` add the approach to the push
+    point and the retreat with a :class:`dmg_gym.robot.motions.DualArmController`, like the
+    scripted executor.
 
     A residual model (``residual_scale`` in its run config, :mod:`training.residual`) runs
     as scripted action plus residual, exactly as in training. A push kind the model was not
@@ -258,7 +272,8 @@ class LearnedPushPrimitive:
         lo, span = s.grip_force_range[0], s.grip_force_range[1] - s.grip_force_range[0]
         act = env.gripper_act[holder]
         speed = np.array([s.max_linear_speed] * 3 + [s.max_angular_speed] * 3)
-        dt = float(m.opt.timestep) * s.frame_skip
+        nstep = s.physics_steps(float(m.opt.timestep))
+        dt = float(m.opt.timestep) * nstep
         last = np.zeros(7)
         no_grip, steps, dropped = 0, 0, False
         pos_err, rot_err = _errors(ref.achieved(), desired)
@@ -272,7 +287,7 @@ class LearnedPushPrimitive:
             force = lo + 0.5 * (a[6] + 1.0) * span
             m.actuator_forcerange[act] = (-force, force)
             last = a
-            mujoco.mj_step(m, d, nstep=s.frame_skip)
+            mujoco.mj_step(m, d, nstep=nstep)
             f = sensor.forces(d)
             no_grip = 0 if (f[HOLD_TIP_PRINCIPAL] > 0 or f[HOLD_TIP_SECONDARY] > 0) else no_grip + 1
             dropped = no_grip >= 3

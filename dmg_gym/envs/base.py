@@ -18,7 +18,7 @@ from dmg_gym.envs.object_cache import EnvObject
 from dmg_gym.robot.model import HOME_KEYFRAME, arm_names, yumi_scene_path
 from dmg_gym.sim.object_body import OBJECT_BODY, ObjectPhysics
 from dmg_gym.sim.scene import scene_spec
-from planners.errors import DmgError
+from planners.errors import DmgError, InvalidParameterError
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -67,6 +67,7 @@ class YumiSceneEnv(MujocoEnv):
         width: Render width, pixels.
         height: Render height, pixels.
         camera_name: Scene camera used for rendering (``grasp`` or ``overview``).
+        timestep_s: Physics timestep, s; ``None`` keeps the scene's (0.002 s).
     """
 
     metadata: dict[str, Any] = {"render_modes": RENDER_MODES, "render_fps": 25}  # noqa: RUF012
@@ -81,8 +82,12 @@ class YumiSceneEnv(MujocoEnv):
         width: int = 480,
         height: int = 480,
         camera_name: str = "grasp",
+        timestep_s: float | None = None,
     ) -> None:
         check_display(render_mode)
+        if timestep_s is not None and not 0.0 < timestep_s <= 0.01:
+            raise InvalidParameterError(f"timestep_s must be in (0, 0.01] s, got {timestep_s!r}")
+        self._timestep_s = timestep_s
         self.env_object = obj
         self._physics = physics
         self._frame_skip_init = int(frame_skip)
@@ -130,6 +135,8 @@ class YumiSceneEnv(MujocoEnv):
     def _initialize_simulation(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
         spec = scene_spec(self.env_object.sim_source, self._physics)
         model = spec.compile()
+        if self._timestep_s is not None:
+            model.opt.timestep = self._timestep_s
         model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
         model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
         dt = model.opt.timestep * self._frame_skip_init

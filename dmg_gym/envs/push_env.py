@@ -28,7 +28,7 @@ from planners.params import DmgParams
 
 FloatArray = npt.NDArray[np.float64]
 
-__all__ = ["LAYOUTS", "OBS_DIM", "YumiPushEnv"]
+__all__ = ["LAYOUTS", "LAYOUT_TIMESTEP_S", "OBS_DIM", "STEP_S", "YumiPushEnv", "push_physics"]
 
 #: Task samples tried per reset (64 were exhausted once in a 413k-step training run).
 _MAX_TRIES = 512
@@ -38,6 +38,29 @@ LAYOUTS = ("flat", "side")
 #: Side layout: lowest world z of a push normal (the pusher works from above / its side).
 _SIDE_MIN_NORMAL_Z = -0.2
 _DOWN = np.array([0.0, 0.0, -1.0])
+
+
+#: Env step duration, s (YumiInHand-v0's 2 ms x 20).
+STEP_S = 0.04
+#: Default physics timestep per layout, s.
+LAYOUT_TIMESTEP_S = {"flat": 0.004, "side": 0.002}
+
+
+def push_physics(
+    layout: str, timestep_s: float | None = None, frame_skip: int | None = None
+) -> tuple[float, int]:
+    """Physics timestep (s) and steps per env step of a YumiPush-v0 env.
+
+    ``None`` picks the layout's default timestep (:data:`LAYOUT_TIMESTEP_S`) and the
+    ``frame_skip`` that makes the env step :data:`STEP_S` long.
+    """
+    ts = LAYOUT_TIMESTEP_S[layout] if timestep_s is None else float(timestep_s)
+    if not 0.0 < ts <= 0.01:
+        raise InvalidParameterError(f"timestep_s must be in (0, 0.01] s, got {timestep_s!r}")
+    fs = max(1, round(STEP_S / ts)) if frame_skip is None else int(frame_skip)
+    if fs < 1:
+        raise InvalidParameterError(f"frame_skip must be >= 1, got {frame_skip!r}")
+    return ts, fs
 
 
 class YumiPushEnv(PushObservation):
@@ -56,6 +79,12 @@ class YumiPushEnv(PushObservation):
     holding grip force in ``grip_force_range`` (N). NaN/inf raises ``ValueError``; the rest
     is clipped.
 
+    Physics (:func:`push_physics`): one env step is 40 ms. The flat layout steps 4 ms x 10,
+    where the scripted push succeeds as often as at 2 ms for half the ``mj_step`` calls; the
+    side layout, which mirrors YumiInHand-v0 for policies that transfer to it, keeps that
+    env's 2 ms x 20 (at 4 ms its scripted push lost 4 of 50 seeded goals).
+    ``bench/bench_envs.py`` measures both. ``timestep_s`` / ``frame_skip`` override.
+
     Observation ``Dict``: ``observation`` (30,) float64 in ``H``: object position (0:3, m)
     and rotation matrix columns x, y (3:9) as seen by the (optionally noisy) camera, pusher
     TCP position (9:12, m) and rotation columns x, y (12:18), holding opening (18, m), grip
@@ -71,7 +100,7 @@ class YumiPushEnv(PushObservation):
         holding_side: Side = "right",
         alpha: float = 1.0,
         reward_type: str = "dense",
-        frame_skip: int = 20,
+        frame_skip: int | None = None,
         max_linear_speed: float = 0.05,
         max_angular_speed: float = 0.5,
         grip_force_range: tuple[float, float] = (2.0, 20.0),
@@ -79,7 +108,7 @@ class YumiPushEnv(PushObservation):
         success_pos_tol_m: float = 0.003,
         success_rot_tol_deg: float = 3.0,
         start_gap_m: float = 0.002,
-        settle_steps: int = 100,
+        settle_steps: int | None = None,
         friction_scale_range: tuple[float, float] | None = None,
         mass_range_kg: tuple[float, float] | None = None,
         camera_pos_noise_m: float = 0.0,
@@ -91,6 +120,7 @@ class YumiPushEnv(PushObservation):
         height: int = 480,
         camera_name: str = "grasp",
         layout: str = "flat",
+        timestep_s: float | None = None,
     ) -> None:
         if layout not in LAYOUTS:
             raise InvalidParameterError(f"layout must be one of {LAYOUTS}, got {layout!r}")
@@ -127,7 +157,9 @@ class YumiPushEnv(PushObservation):
         self.speed_scale = np.array([max_linear_speed] * 3 + [max_angular_speed] * 3)
         self.force_lo, self.force_span = lo, hi - lo
         self.start_gap_m = float(start_gap_m)
-        self.settle_steps = int(settle_steps)
+        timestep_s, frame_skip = push_physics(layout, timestep_s, frame_skip)
+        #: Physics steps of the grip settling at reset (0.2 s by default).
+        self.settle_steps = round(0.2 / timestep_s) if settle_steps is None else int(settle_steps)
         obj = env_object(object, dmg_params)
         self.candidates = grasp_candidates(obj, rear_clearance_m=self.task_params.rear_clearance_m)
         if len(self.candidates.openings_m) == 0:
@@ -148,6 +180,7 @@ class YumiPushEnv(PushObservation):
             width,
             height,
             camera_name,
+            timestep_s,
         )
         self._setup()
 

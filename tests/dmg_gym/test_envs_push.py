@@ -13,6 +13,7 @@ import pytest
 from envs_helpers import checked, digest, flat, has_display, rollout, rollout_digest_in_subprocess
 
 from dmg_gym.envs.scripted_push import ScriptedPushPolicy
+from planners.errors import InvalidParameterError
 
 ENV_ID = "dmg_gym/YumiPush-v0"
 ROOT = Path(__file__).resolve().parents[2]
@@ -47,7 +48,23 @@ def test_spaces_and_metadata(env: gym.Env) -> None:
     assert env.observation_space["desired_goal"].shape == (4,)
     assert u.metadata["render_modes"] == ["human", "rgb_array", "depth_array"]
     assert u.metadata["render_fps"] == round(1.0 / u.dt)
-    assert u.frame_skip == 20 and u.model is not None and u.data is not None
+    assert u.frame_skip == 10 and u.model is not None and u.data is not None
+    # flat layout: 4 ms x 10 = the 40 ms step of YumiInHand-v0's 2 ms x 20
+    assert u.model.opt.timestep == pytest.approx(0.004) and u.dt == pytest.approx(0.04)
+
+
+def test_side_layout_keeps_the_inhand_physics_and_timestep_kwarg_overrides() -> None:
+    side = gym.make(ENV_ID, layout="side").unwrapped
+    assert (side.model.opt.timestep, side.frame_skip) == (pytest.approx(0.002), 20)
+    assert side.settle_steps == 100 and side.metadata["render_fps"] == 25
+    e = gym.make(ENV_ID, timestep_s=0.002)
+    assert e.unwrapped.frame_skip == 20 and e.unwrapped.dt == pytest.approx(0.04)
+    e.close()
+    for bad in (0.0, -0.001, 0.02):
+        with pytest.raises(InvalidParameterError, match="timestep_s"):
+            gym.make(ENV_ID, timestep_s=bad)
+    with pytest.raises(InvalidParameterError, match="frame_skip"):
+        gym.make(ENV_ID, frame_skip=0)
 
 
 @pytest.mark.parametrize("mode", ["rgb_array", "depth_array"])

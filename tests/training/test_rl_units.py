@@ -106,6 +106,19 @@ def test_adapter_reproduces_the_push_env_rollout(tiny_model: Path) -> None:
     env.close()
 
 
+def test_push_settings_keep_the_training_step_duration_in_other_scenes() -> None:
+    """A policy trained at 4 ms x 10 (or 1 ms x 40) acts every 40 ms in the 2 ms in-hand scene."""
+    from training.learned_push import PushSettings
+
+    s = PushSettings.from_env_kwargs({"task": "translation"})
+    assert (s.frame_skip, s.timestep_s) == (10, 0.004)
+    assert s.physics_steps(0.002) == 20 and s.physics_steps(0.004) == 10
+    side = PushSettings.from_env_kwargs({"layout": "side"})
+    assert (side.frame_skip, side.timestep_s) == (20, 0.002)
+    fine = PushSettings.from_env_kwargs({"timestep_s": 0.001})
+    assert fine.frame_skip == 40 and fine.physics_steps(0.002) == 20
+
+
 def test_adapter_runs_a_translation_primitive_in_the_inhand_env(tiny_model: Path) -> None:
     prim = LearnedPushPrimitive(tiny_model, max_steps=5)
     env = gym.make("dmg_gym/YumiInHand-v0")
