@@ -33,7 +33,8 @@ _BOXES_MM: dict[str, tuple[tuple[_Range, _Range, _Range], ...]] = {
 _DESCRIPTIONS: dict[str, str] = {
     "stairs": "paper Table I row 1: union of 3 boxes, 50 x 50 x 40 mm, 36,000 mm^3",
     "two-posts": "paper Table I row 2: base slab with two posts, 100 x 80 x 50 mm, 184,000 mm^3",
-    "mug": "procedural mug of the YCB mug's size (107.2 x 87.8 x 104.8 mm) with a handle ring",
+    "mug": "procedural mug of the YCB mug's size (107.2 x 87.8 x 104.8 mm), 4 mm wall, D-shaped "
+    "handle loop 14 mm wide with planar sides",
     "box": "plain box 60 x 40 x 30 mm, corner at the origin",
     "cylinder": "cylinder of diameter 40 mm and height 60 mm, axis z, base at z = 0",
 }
@@ -47,9 +48,17 @@ _MUG_OUTER_RADIUS_MM = 43.9
 _MUG_HEIGHT_MM = 104.8
 _MUG_WALL_MM = 4.0
 _MUG_BOTTOM_MM = 5.0
-_MUG_HANDLE_REACH_MM = 107.2 - 2 * 43.9  # how far the handle sticks out of the wall
-_MUG_HANDLE_MAJOR_MM = 25.0  # radius of the handle ring's centre line
-_MUG_HANDLE_TUBE_MM = 4.5  # radius of the handle's cross-section
+# Handle: a D-shaped loop in the xz plane with a rectangular cross-section, its outer bar
+# the mug's +x extreme. Its two side faces (normals +-y) are planar: the gripper holds it
+# across them (_MUG_HANDLE_WIDTH_MM apart) and slides along the straight outer bar.
+_MUG_HANDLE_OUTER_X_MM = 107.2 - 43.9  # 19.4 mm beyond the cup wall
+_MUG_HANDLE_WIDTH_MM = 14.0  # along y: the grasp opening across the side faces
+_MUG_HANDLE_BAR_MM = 11.0  # radial thickness of the outer bar
+_MUG_HANDLE_ARM_MM = 10.0  # vertical thickness of the top and bottom arms
+_MUG_HANDLE_BOTTOM_MM = 20.0  # z of the handle's underside
+_MUG_HANDLE_TOP_MM = 90.0  # z of the handle's top face
+_MUG_HANDLE_CORNER_MM = 6.0  # radius of the loop's two outer corners
+_MUG_HOLE_CORNER_MM = 3.0  # radius of the hole's two corners at the bar
 _SECTIONS = 64  # segments around each circle
 
 
@@ -171,18 +180,48 @@ def _mug() -> trimesh.Trimesh:
         radius=r_out - _MUG_WALL_MM * mm, height=cavity_h, sections=_SECTIONS
     )
     cavity.apply_translation([0.0, 0.0, _MUG_BOTTOM_MM * mm + cavity_h / 2])
-    # Handle: a torus in the xz plane whose outer edge is the mug's +x extreme.
-    major = _MUG_HANDLE_MAJOR_MM * mm
-    tube = _MUG_HANDLE_TUBE_MM * mm
-    centre_x = r_out + _MUG_HANDLE_REACH_MM * mm - major - tube
-    ring = trimesh.creation.torus(
-        major_radius=major, minor_radius=tube, major_sections=48, minor_sections=16
+    # Handle: the D-shaped loop (outer slab minus hole), rooted in the middle of the wall
+    # (clear of the cavity).
+    width = _MUG_HANDLE_WIDTH_MM * mm
+    outer_x = _MUG_HANDLE_OUTER_X_MM * mm
+    bottom, top = _MUG_HANDLE_BOTTOM_MM * mm, _MUG_HANDLE_TOP_MM * mm
+    arm = _MUG_HANDLE_ARM_MM * mm
+    outer = _rounded_slab(
+        r_out - 0.5 * _MUG_WALL_MM * mm, outer_x, bottom, top, _MUG_HANDLE_CORNER_MM * mm, width
     )
-    ring.apply_transform(trimesh.transformations.rotation_matrix(math.pi / 2, [1.0, 0.0, 0.0]))
-    ring.apply_translation([centre_x, 0.0, height * 0.55])
+    hole = _rounded_slab(
+        0.0,
+        outer_x - _MUG_HANDLE_BAR_MM * mm,
+        bottom + arm,
+        top - arm,
+        _MUG_HOLE_CORNER_MM * mm,
+        width + 0.002,  # pokes out of both side faces
+    )
+    ring = trimesh.boolean.difference([outer, hole], engine="manifold")
     solid = trimesh.boolean.union([body, ring], engine="manifold")
     mug = trimesh.boolean.difference([solid, cavity], engine="manifold")
     return _finish(mug)
+
+
+def _rounded_slab(
+    x0: float, x1: float, z0: float, z1: float, radius: float, width: float
+) -> trimesh.Trimesh:
+    """Prism across y (``|y| <= width / 2``) over the xz rectangle ``[x0, x1] x [z0, z1]``.
+
+    Its two corners at ``x1`` are rounded with ``radius``; its faces at ``y = +-width / 2``
+    are planar. Metres.
+    """
+    angles = np.linspace(0.0, 2.0 * math.pi, _SECTIONS, endpoint=False)
+    ys = (-0.5 * width, 0.5 * width)
+    pts = [
+        (x1 - radius + radius * math.cos(a), y, zc + radius * math.sin(a))
+        for zc in (z0 + radius, z1 - radius)
+        for y in ys
+        for a in angles
+    ]
+    pts += [(x0, y, z) for z in (z0, z1) for y in ys]
+    hull: trimesh.Trimesh = trimesh.Trimesh(np.asarray(pts, dtype=np.float64)).convex_hull
+    return hull
 
 
 def _finish(mesh: trimesh.Trimesh) -> trimesh.Trimesh:

@@ -33,8 +33,8 @@ TRANSLATE, ROTATE, REGRASP = 0, 1, 2
 #: direction, no push point, no handover poses), it ran but failed (``execution``), the
 #: object was dropped, or the simulation diverged.
 FAILURES = ("unreachable", "no_push_point", "no_handover", "execution", "drop", "sim_unstable")
-#: Narrowest grasp opening of objects without a candidate of 10 mm or more (a cup's
-#: 4 mm wall, the mug's 9 mm handle), m.
+#: Narrowest grasp opening of objects without a candidate of 10 mm or more (e.g. a cup
+#: held only across its 4 mm wall), m.
 MIN_THIN_OPENING_M = 0.003
 #: Start grasps sampled at most per reset until the gripper keeps the object.
 RESET_TRIES = 10
@@ -90,7 +90,7 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
     the sphere the held object sweeps when the wrist turns. :meth:`translation_feasible`,
     :meth:`rotation_feasible` and :meth:`regrasp_feasible` tell without simulating; an
     infeasible primitive returns ``info["primitive_ok"] = False`` and leaves the grasp.
-    Objects without two grasp candidates of 10 mm or more (the mug: its 9 mm handle) use
+    Objects without two grasp candidates of 10 mm or more (a thin-walled cup) use
     candidates down to 3 mm. A start grasp the gripper does not keep through the settling
     at reset is sampled again (:data:`RESET_TRIES`).
 

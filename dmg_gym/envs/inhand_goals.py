@@ -70,8 +70,8 @@ def sample_start_goal(
     """Indices of a start and a goal candidate of the task family.
 
     ``in-hand``: the goal's principal node is in the start's DMG component (another node;
-    on objects where no component has candidates at two nodes, e.g. the mug's handle, the
-    same node at an angle bin at least :data:`MIN_INHAND_TURN_RAD` away: a pure rotation);
+    on objects where no component has candidates at two nodes, e.g. a thin round handle,
+    the same node at an angle bin at least :data:`MIN_INHAND_TURN_RAD` away: a pure rotation);
     ``regrasp``: in another component; ``any``: unconstrained (distinct candidates).
     """
     st = cands.states

@@ -38,7 +38,7 @@ def test_wall_pairs_add_rim_grasps_the_open_gripper_can_reach() -> None:
     mug = env_object("mug", None)
     default = grasp_candidates(mug, min_opening_m=0.003, rear_clearance_m=0.0205)
     walls = grasp_candidates(mug, min_opening_m=0.003, rear_clearance_m=0.0205, wall_pairs=True)
-    assert not np.any(default.openings_m < 0.006)  # outermost pairs only: handle, 8.8 mm
+    assert not np.any(default.openings_m < 0.006)  # outermost pairs only: the 14 mm handle
     rim = np.flatnonzero(walls.openings_m < 0.006)
     assert rim.size > 50
     # the mug's wall is 4 mm thick, its rim at z = 104.8 mm; the grasps straddle it
@@ -57,37 +57,63 @@ def test_wall_pairs_change_nothing_on_convex_objects() -> None:
     np.testing.assert_array_equal(a.states, b.states)
 
 
-def test_no_20mm_slide_exists_on_the_mug() -> None:
-    """Why the mug has no 20 mm translation (its xfail): checked on every candidate.
+#: The mug's handle as designed (mm): a D-shaped loop with planar side faces at
+#: y = +-7, its outer bar x 52.3..63.3 (the mug's +x extreme), solid z 20..90 there
+#: (outer corners rounded by 6 mm, the hole z 30..80 behind the bar).
+HANDLE_SIDE_Y_MM = 7.0
+BAR_X_MM = (52.3, 63.3)
 
-    Handle grasps: no 20 mm slide in any grasp-plane direction keeps both fingers on the
-    8.8 mm handle with the opening and normals the env's slides need. Rim grasps (4 mm
-    wall, approach down into the cup): a slide 20 mm deeper puts the rim more than the
-    gripper's 20.5 mm rear clearance behind the TCP; one 20 mm up leaves the rim; one
-    20 mm along the rim turns the wall normal by more than the slides' 20 deg.
+
+def test_a_20mm_slide_exists_on_the_mug_handle() -> None:
+    """A grasp across the handle's side faces slides 20 mm along the outer bar.
+
+    Geometry first, by plain ray casts on the mesh against the design numbers: at the
+    bar's middle (x = 57.8 mm) closing rays along y, 4 mm around the contact (the slide
+    check's margin) at the start (z = 45 mm) and the end (z = 65 mm), cross exactly the
+    two side faces, 14 mm apart, with normals along y; the fingertips (5.5 mm past the
+    contact, 1.5 mm margin) stay 6 mm clear of the cup wall (r = 43.9 mm). Then the env's
+    own slide checks accept such a slide for some default candidate.
     """
-    from dmg_gym.envs.inhand_feasibility import SLIDE_MAX_NORMAL_ANGLE_RAD, SLIDE_WIDTH_TOL_M
+    from dmg_gym.envs.inhand_feasibility import (
+        REAR_CLEARANCE_M,
+        SLIDE_MAX_NORMAL_ANGLE_RAD,
+        SLIDE_WIDTH_TOL_M,
+    )
     from dmg_gym.envs.push_geometry import contact_stays_on_face, rear_clear_after
 
     mug = env_object("mug", None)
-    c = grasp_candidates(mug, min_opening_m=0.003, rear_clearance_m=0.0205, wall_pairs=True)
-    dirs = [np.array([0.0, np.sin(a), np.cos(a)]) for a in np.radians(np.arange(0, 360, 15))]
-    rim_top = float(mug.mesh.vertices[:, 2].max())
-    for pose, opening in zip(c.poses_in_object, c.openings_m, strict=True):
-        if opening > 0.006:  # handle
-            assert not any(
-                contact_stays_on_face(
-                    mug,
-                    pose,
-                    0.02 * d,
-                    opening,
-                    width_tol_m=SLIDE_WIDTH_TOL_M,
-                    max_normal_angle_rad=SLIDE_MAX_NORMAL_ANGLE_RAD,
-                )
-                for d in dirs
+    x_mid = 0.5 * sum(BAR_X_MM)
+    pts = [
+        (x_mid + dx, -30.0, z + dz)
+        for z in (45.0, 65.0)
+        for dx, dz in ((0, 0), (4, 0), (-4, 0), (0, 4), (0, -4))
+    ]
+    origins = np.asarray(pts) * 1e-3
+    dirs = np.tile([0.0, 1.0, 0.0], (len(origins), 1))
+    locs, rays, tris = mug.mesh.ray.intersects_location(origins, dirs, multiple_hits=True)
+    for i in range(len(origins)):
+        y = np.sort(locs[rays == i, 1]) * 1e3
+        np.testing.assert_allclose(y, [-HANDLE_SIDE_Y_MM, HANDLE_SIDE_Y_MM], atol=1e-3)
+        normals = mug.mesh.face_normals[tris[rays == i]]
+        np.testing.assert_allclose(np.abs(normals[:, 1]), 1.0, atol=1e-9)
+    assert x_mid - 5.5 - 1.5 - 43.9 > 6.0
+
+    c = grasp_candidates(mug, rear_clearance_m=REAR_CLEARANCE_M)
+    np.testing.assert_allclose(c.openings_m, 2 * HANDLE_SIDE_Y_MM * 1e-3, atol=1e-4)
+    slide = [np.array([0.0, np.sin(a), np.cos(a)]) for a in np.radians(np.arange(0, 360, 15))]
+    n = sum(
+        any(
+            contact_stays_on_face(
+                mug,
+                pose,
+                0.02 * d,
+                opening,
+                width_tol_m=SLIDE_WIDTH_TOL_M,
+                max_normal_angle_rad=SLIDE_MAX_NORMAL_ANGLE_RAD,
             )
-            continue
-        assert not rear_clear_after(mug, pose, np.array([0.0, 0.0, 0.02]), 0.0, 0.0205)
-        assert pose[2, 3] + 0.02 > rim_top - 0.001  # 20 mm up: at or past the rim
-        radius = float(np.linalg.norm(pose[:2, 3]))
-        assert 0.02 / radius > SLIDE_MAX_NORMAL_ANGLE_RAD  # along the rim
+            and rear_clear_after(mug, pose, 0.02 * d, 0.0, REAR_CLEARANCE_M)
+            for d in slide
+        )
+        for pose, opening in zip(c.poses_in_object, c.openings_m, strict=True)
+    )
+    assert n >= 50

@@ -83,6 +83,10 @@ def test_mug_size_matches_ycb_mug() -> None:
     assert mesh.contains([[0.0, 0.0, 0.0025]])[0]  # inside the 5 mm bottom
     # the handle ring has a hole: a point between wall and handle is free, the genus is 1
     assert mesh.euler_number == 0
+    assert not mesh.contains([[0.048, 0.0, 0.055]])[0]  # the hole, 43.9..52.3 mm
+    # its outer bar (x 52.3..63.3 mm) is 14 mm wide in y, flat-sided
+    assert mesh.contains([[0.0578, 0.0065, 0.055], [0.0578, -0.0065, 0.030]]).all()
+    assert not mesh.contains([[0.0578, 0.0075, 0.055], [0.0578, -0.0075, 0.030]]).any()
 
 
 def test_cylinder_volume() -> None:
