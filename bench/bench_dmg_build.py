@@ -1,6 +1,6 @@
 """DMG build time vs. Table I of the paper, cell by cell; prints one JSON report.
 
-Run: ``python bench/bench_dmg_build.py [--repeats N] [--first-compile]``.
+Run: ``python bench/bench_dmg_build.py [--repeats N] [--first-compile] [--objects mug]``.
 
 Warm: medians over N builds after one warm-up build in this process. Cold: a fresh
 interpreter that imports the package and builds once (numba loads its cached kernels from
@@ -32,7 +32,17 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--first-compile", action="store_true", help="also time an empty cache")
+    ap.add_argument(
+        "--objects",
+        default=",".join(OBJECTS),
+        help=f"comma-separated subset of {','.join(OBJECTS)} (default: all)",
+    )
     args = ap.parse_args()
+    chosen = args.objects.split(",")
+    unknown = sorted(set(chosen) - set(OBJECTS))
+    if unknown:
+        print(f"error: unknown objects {unknown}; choose from {list(OBJECTS)}", file=sys.stderr)
+        return 2
     if not TABLE.is_file():
         print(f"error: paper table {TABLE} not found (expected shared/reference/)", file=sys.stderr)
         return 2
@@ -41,6 +51,8 @@ def main() -> int:
     cells: list[dict[str, Any]] = []
     load_start = round(os.getloadavg()[0], 2)
     for ours, theirs in OBJECTS.items():
+        if ours not in chosen:
+            continue
         mesh = load_builtin(ours)
         for res_mm in (10, 15, 20):
             for angle_deg in (5, 20):
@@ -86,11 +98,14 @@ def main() -> int:
                         "components": g.n_components,
                     }
                 )
-    cold = [_cold(name, res, False) for name, res in (("stairs", 10), ("mug", 10))]
-    if args.first_compile:
+    cold = [
+        _cold(name, res, False) for name, res in (("stairs", 10), ("mug", 10)) if name in chosen
+    ]
+    if args.first_compile and "mug" in chosen:
         cold.append(_cold("mug", 10, True))
     report = {
         "benchmark": "dmg_build",
+        "objects": chosen,
         "repeats": args.repeats,
         "cpus": os.cpu_count(),
         "load_average_1min_at_end": round(os.getloadavg()[0], 2),
