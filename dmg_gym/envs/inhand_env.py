@@ -36,6 +36,8 @@ FAILURES = ("unreachable", "no_push_point", "no_handover", "execution", "drop", 
 #: Narrowest grasp opening of objects without a candidate of 10 mm or more (e.g. a cup
 #: held only across its 4 mm wall), m.
 MIN_THIN_OPENING_M = 0.003
+#: Narrowest grasp opening of the candidates otherwise, m.
+DEFAULT_MIN_OPENING_M = 0.01
 #: Start grasps sampled at most per reset until the gripper keeps the object.
 RESET_TRIES = 10
 
@@ -96,10 +98,11 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
 
     ``wall_grasps``: also hold walls across their thickness with one finger in a cavity
     (a cup's rim, one of two posts) where the open gripper can come in
-    (:func:`~dmg_gym.envs.push_geometry.grasp_candidates` ``wall_pairs``). Off by default:
-    on the mug the rim grasps all approach along the cup's axis, so no handover between
-    two of them passes the taker's checks and their push points lie 90 mm away or on the
-    curved wall (measured in docs/expert.md).
+    (:func:`~dmg_gym.envs.push_geometry.grasp_candidates` ``wall_pairs``), down to
+    :data:`MIN_THIN_OPENING_M`. Off by default: on the mug the rim grasps all approach
+    along the cup's axis, so no handover between two of them passes the taker's checks and
+    their push points lie 90 mm away or on the curved wall (measured in docs/expert.md on
+    the mug's earlier torus handle).
 
     ``info``: ``is_success``, ``contact_error_m``, ``angle_error_rad``, ``primitive_ok``,
     ``held``, ``sim_unstable``, ``sim_time_s``, ``failure`` (``""`` when the primitive ran
@@ -141,9 +144,13 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
         self.settle_steps = settle_steps
         obj = env_object(object, dmg_params)
         self.candidates = grasp_candidates(
-            obj, rear_clearance_m=REAR_CLEARANCE_M, wall_pairs=wall_grasps
+            obj,
+            # walls are thin (a cup's rim is 4 mm): wall grasps go down to the thin opening
+            min_opening_m=MIN_THIN_OPENING_M if wall_grasps else DEFAULT_MIN_OPENING_M,
+            rear_clearance_m=REAR_CLEARANCE_M,
+            wall_pairs=wall_grasps,
         )
-        if len(self.candidates.openings_m) < 2:  # thin parts only (a cup's wall and handle)
+        if len(self.candidates.openings_m) < 2:  # thin parts only (a cup's wall)
             self.candidates = grasp_candidates(
                 obj,
                 min_opening_m=MIN_THIN_OPENING_M,

@@ -51,6 +51,16 @@ def test_wall_pairs_add_rim_grasps_the_open_gripper_can_reach() -> None:
     assert len(walls.openings_m) == len(default.openings_m) + rim.size
 
 
+def test_wall_grasps_env_offers_the_mug_rim_next_to_its_handle() -> None:
+    # the 14 mm handle alone passes the default 10 mm minimum; the 4 mm rim needs 3 mm
+    plain = gym.make("dmg_gym/YumiInHand-v0", object="mug")
+    walls = gym.make("dmg_gym/YumiInHand-v0", object="mug", wall_grasps=True)
+    a, b = plain.unwrapped.candidates.openings_m, walls.unwrapped.candidates.openings_m
+    assert a.min() > 0.013 and np.any(b < 0.006) and np.any(b > 0.013)
+    plain.close()
+    walls.close()
+
+
 def test_wall_pairs_change_nothing_on_convex_objects() -> None:
     box = env_object("box", None)
     a, b = grasp_candidates(box), grasp_candidates(box, wall_pairs=True)
