@@ -90,9 +90,10 @@ TRANSLATION_CASES = [
     pytest.param(
         "mug",
         marks=_geometry_xfail(
-            "the mug's default candidates are its 8.8 mm handle grasps: no 20 mm slide "
-            "stays on the handle; its rim grasps (wall_grasps=True) have their push points "
-            "90 mm away (the cup's bottom) or on the curved wall, so no slide is feasible"
+            "slides along the handle's outer bar exist (test_inhand_reset.py) and 4 of 200 "
+            "seeded states have a feasible one, but the contact moves 5-13 mm of the 20 "
+            "(bench_inhand_accuracy: 0 of 4, 1 drop; not traced: the cup hangs 55-60 mm "
+            "from the grasp)"
         ),
     ),
 ]
@@ -121,18 +122,10 @@ def test_infeasible_translation_is_refused_without_moving(env: gym.Env) -> None:
     assert not info["primitive_ok"] and u.data.time == t0
 
 
-MUG_ROTATION_XFAIL = _geometry_xfail(
-    "mug held by its 8.8 mm handle: the cup (60-70 mm lever) swings about the thin handle "
-    "during the arc push; -30 deg turns it by 35 deg or more"
-)
-
-
 @pytest.mark.parametrize(
     ("obj", "sign"),
     [
-        *((o, s) for o in ("box", "stairs", "two-posts", "cylinder") for s in (1.0, -1.0)),
-        ("mug", 1.0),
-        pytest.param("mug", -1.0, marks=MUG_ROTATION_XFAIL),
+        *((o, s) for o in OBJECTS for s in (1.0, -1.0)),
     ],
 )
 def test_rotation_primitive_turns_finger_30deg(obj: str, sign: float) -> None:
@@ -165,8 +158,9 @@ def _encode(u, i: int) -> np.ndarray:
         pytest.param(
             "mug",
             marks=_geometry_xfail(
-                "no executable handover between two 8.8 mm handle grasps (the second "
-                "gripper would come from below or from the first gripper's side)"
+                "handovers between grasps on the handle's two side faces run, but the first "
+                "feasible state ends 5.07 mm from the planned grasp (bench_inhand_accuracy: "
+                "7 of 10 within 5 mm)"
             ),
         ),
     ],
@@ -243,16 +237,20 @@ def test_plan_primitives_change_achieved_goal_by_the_primitive() -> None:
     assert seen == {TRANSLATE, ROTATE}, f"only primitive kinds {seen} were tried in 40 seeds"
 
 
-def test_mug_in_hand_tasks_turn_at_the_start_node() -> None:
-    """The mug's candidates sit at one node per component: in-hand goals are pure turns."""
+def test_mug_in_hand_goals_slide_on_the_handle_side_face() -> None:
+    """The mug's handle side faces are planar (16 nodes each): in-hand goals are other nodes."""
     e = gym.make(ENV_ID, object="mug", task="in-hand")
     u: Any = e.unwrapped
+    comp = u.env_object.graph.node_component
     for seed in range(3):
         obs, info = e.reset(seed=seed)
         st = u.candidates.states
-        assert st[u.goal_index, 1] == st[u.start_index, 1] == info["goal_node"]
-        turn = np.angle(np.exp(1j * (_angle(obs["desired_goal"]) - _angle(obs["achieved_goal"]))))
-        assert abs(np.degrees(turn)) >= 15.0  # >= 20 deg between bins, minus the settling
+        start, goal = st[u.start_index, 1], st[u.goal_index, 1]
+        assert start != goal == info["goal_node"] and comp[start] == comp[goal]
+        # both principal contacts on one side face of the handle (y = +-7 mm, beyond the cup)
+        a, d = obs["achieved_goal"][:3], obs["desired_goal"][:3]
+        assert abs(abs(d[1]) - 0.007) < 5e-4 and d[0] > 0.0439
+        assert abs(abs(a[1]) - 0.007) < 1e-3 and np.sign(a[1]) == np.sign(d[1])
     e.close()
 
 
