@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -18,7 +20,7 @@ def mug_env():
     env.close()
 
 
-def test_every_reset_starts_with_the_object_held(mug_env) -> None:
+def test_every_reset_starts_with_the_object_held(mug_env: gym.Env) -> None:
     # the mug's handle grasps: seeds 3, 5, 7 used to start with the mug on the table
     for seed in range(12):
         obs, _ = mug_env.reset(seed=seed)
@@ -55,7 +57,9 @@ def test_wall_grasps_env_offers_the_mug_rim_next_to_its_handle() -> None:
     # the 14 mm handle alone passes the default 10 mm minimum; the 4 mm rim needs 3 mm
     plain = gym.make("dmg_gym/YumiInHand-v0", object="mug")
     walls = gym.make("dmg_gym/YumiInHand-v0", object="mug", wall_grasps=True)
-    a, b = plain.unwrapped.candidates.openings_m, walls.unwrapped.candidates.openings_m
+    u: Any = plain.unwrapped
+    w: Any = walls.unwrapped
+    a, b = u.candidates.openings_m, w.candidates.openings_m
     assert a.min() > 0.013 and np.any(b < 0.006) and np.any(b > 0.013)
     plain.close()
     walls.close()
