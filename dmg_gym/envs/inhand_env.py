@@ -33,9 +33,11 @@ TRANSLATE, ROTATE, REGRASP = 0, 1, 2
 #: direction, no push point, no handover poses), it ran but failed (``execution``), the
 #: object was dropped, or the simulation diverged.
 FAILURES = ("unreachable", "no_push_point", "no_handover", "execution", "drop", "sim_unstable")
-#: Narrowest grasp opening of objects without a candidate of 10 mm or more (a cup's
-#: 4 mm wall, the mug's 9 mm handle), m.
+#: Narrowest grasp opening of objects without a candidate of 10 mm or more (e.g. a cup
+#: held only across its 4 mm wall), m.
 MIN_THIN_OPENING_M = 0.003
+#: Narrowest grasp opening of the candidates otherwise, m.
+DEFAULT_MIN_OPENING_M = 0.01
 #: Start grasps sampled at most per reset until the gripper keeps the object.
 RESET_TRIES = 10
 
@@ -90,16 +92,17 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
     the sphere the held object sweeps when the wrist turns. :meth:`translation_feasible`,
     :meth:`rotation_feasible` and :meth:`regrasp_feasible` tell without simulating; an
     infeasible primitive returns ``info["primitive_ok"] = False`` and leaves the grasp.
-    Objects without two grasp candidates of 10 mm or more (the mug: its 9 mm handle) use
+    Objects without two grasp candidates of 10 mm or more (a thin-walled cup) use
     candidates down to 3 mm. A start grasp the gripper does not keep through the settling
     at reset is sampled again (:data:`RESET_TRIES`).
 
     ``wall_grasps``: also hold walls across their thickness with one finger in a cavity
     (a cup's rim, one of two posts) where the open gripper can come in
-    (:func:`~dmg_gym.envs.push_geometry.grasp_candidates` ``wall_pairs``). Off by default:
-    on the mug the rim grasps all approach along the cup's axis, so no handover between
-    two of them passes the taker's checks and their push points lie 90 mm away or on the
-    curved wall (measured in docs/expert.md).
+    (:func:`~dmg_gym.envs.push_geometry.grasp_candidates` ``wall_pairs``), down to
+    :data:`MIN_THIN_OPENING_M`. Off by default: on the mug the rim grasps all approach
+    along the cup's axis, so no handover between two of them passes the taker's checks and
+    their push points lie 90 mm away or on the curved wall (measured in docs/expert.md on
+    the mug's earlier torus handle).
 
     ``info``: ``is_success``, ``contact_error_m``, ``angle_error_rad``, ``primitive_ok``,
     ``held``, ``sim_unstable``, ``sim_time_s``, ``failure`` (``""`` when the primitive ran
@@ -141,9 +144,13 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
         self.settle_steps = settle_steps
         obj = env_object(object, dmg_params)
         self.candidates = grasp_candidates(
-            obj, rear_clearance_m=REAR_CLEARANCE_M, wall_pairs=wall_grasps
+            obj,
+            # walls are thin (a cup's rim is 4 mm): wall grasps go down to the thin opening
+            min_opening_m=MIN_THIN_OPENING_M if wall_grasps else DEFAULT_MIN_OPENING_M,
+            rear_clearance_m=REAR_CLEARANCE_M,
+            wall_pairs=wall_grasps,
         )
-        if len(self.candidates.openings_m) < 2:  # thin parts only (a cup's wall and handle)
+        if len(self.candidates.openings_m) < 2:  # thin parts only (a cup's wall)
             self.candidates = grasp_candidates(
                 obj,
                 min_opening_m=MIN_THIN_OPENING_M,
