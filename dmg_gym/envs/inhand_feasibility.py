@@ -20,7 +20,9 @@ from dmg_gym.envs.pusher_volumes import (
     FloatArray,
     Pose,
     axis_rotation,
+    base_clear_over_turn,
     pusher_hits_holder,
+    surface_points,
 )
 from dmg_gym.robot.kinematics import Side
 from dmg_gym.robot.motions import DualArmController
@@ -281,9 +283,13 @@ class PushFeasibility:
         that turns it by the sign of ``object_angle`` (shorter levers are tried on short or
         stepped objects, then :data:`FALLBACK_LEVERS_M` up to 80 % of the object's length
         beyond the grasp centre). ``grasp`` / ``opening_m``: the holder's ``T_O_G`` and
-        opening to assume (default: the current ones).
+        opening to assume (default: the current ones). ``None`` also when the turn would
+        bring the object into the holder's own base box (:func:`~dmg_gym.envs.
+        pusher_volumes.base_clear_over_turn`: it would be pushed out of the grasp).
         """
         pose = self.grasp_pose(self.holder) if grasp is None else grasp
+        if not base_clear_over_turn(surface_points(self.obj), pose, object_angle):
+            return None
         ahead = float(((self.obj.hull_vertices - pose[:3, 3]) @ pose[:3, 2]).max())
         first = [min(ARC_LEVER_M, 0.6 * ahead) * f for f in (1.0, 0.7, 0.45)]
         flip = self.rotation_flip(object_angle)

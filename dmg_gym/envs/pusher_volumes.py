@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
+from typing import Any
+
 import numpy as np
 import numpy.typing as npt
+import trimesh
 
 from dmg_gym.robot.push_points import FINGER_END_OFFSET
 from planners.gripper_model import sat_overlap
@@ -31,6 +35,62 @@ PUSHER_FINGER_POINTS = np.stack(
 ).reshape(-1, 3)
 #: Margin kept between the pusher and the holding gripper, m.
 GRIPPER_MARGIN_M = 0.003
+#: Holding gripper's base box in its TCP frame, m (assets/yumi/yumi.xml: 80 mm along the
+#: closing axis, 50 mm across it, from 23.5 mm to 99.5 mm behind the TCP).
+HOLDER_BASE_CENTRE = np.array([0.0, 0.0, -0.0615])
+HOLDER_BASE_HALF = np.array([0.040, 0.025, 0.038])
+#: Spacing of the object surface points tested against the holder's base, m.
+SURFACE_SPACING_M = 0.002
+#: Largest step between the poses tested along a turn, rad.
+TURN_STEP_RAD = float(np.radians(5.0))
+
+
+@lru_cache(maxsize=8)
+def surface_points(obj: Any) -> FloatArray:
+    """(P, 3) points on the surface of an env object, object frame, m.
+
+    The vertices of ``obj.mesh`` subdivided until no edge is longer than
+    :data:`SURFACE_SPACING_M` (cached per object).
+    """
+    mesh = obj.mesh
+    v, _ = trimesh.remesh.subdivide_to_size(mesh.vertices, mesh.faces, SURFACE_SPACING_M, 20)
+    return np.asarray(v, dtype=np.float64)
+
+
+def base_clear_over_turn(
+    points_in_object: FloatArray,
+    pose_in_object: FloatArray,
+    object_angle: float,
+    margin_m: float = GRIPPER_MARGIN_M,
+) -> bool:
+    """Whether the object stays outside the holding gripper's base box while it turns.
+
+    The object turns by ``object_angle`` about the holder's TCP ``x`` axis (the arc push
+    of a rotation); every :data:`TURN_STEP_RAD` of the turn, no surface point may come
+    within ``margin_m`` of the base box (:data:`HOLDER_BASE_CENTRE`,
+    :data:`HOLDER_BASE_HALF`). The DMG's gripper model checks the fingers' 40 mm and a
+    base beyond them, but the real base starts 23.5 mm behind the TCP and is 50 mm wide:
+    a grasp near an edge can turn the object's corner into it, which pushes the object
+    out of the grasp.
+
+    Args:
+        points_in_object: (P, 3) object surface points (:func:`surface_points`), m.
+        pose_in_object: (4, 4) holder ``T_O_G``.
+        object_angle: Object rotation about the TCP ``+x`` axis, rad.
+        margin_m: Clearance kept, m.
+    """
+    v = (points_in_object - pose_in_object[:3, 3]) @ pose_in_object[:3, :3]
+    lo = HOLDER_BASE_CENTRE - HOLDER_BASE_HALF - margin_m
+    hi = HOLDER_BASE_CENTRE + HOLDER_BASE_HALF + margin_m
+    v = v[(v[:, 0] > lo[0]) & (v[:, 0] < hi[0])]
+    n = max(1, int(np.ceil(abs(object_angle) / TURN_STEP_RAD)))
+    for a in np.linspace(0.0, object_angle, n + 1)[1:]:
+        c, s = np.cos(a), np.sin(a)
+        y = c * v[:, 1] - s * v[:, 2]
+        z = s * v[:, 1] + c * v[:, 2]
+        if bool(((y > lo[1]) & (y < hi[1]) & (z > lo[2]) & (z < hi[2])).any()):
+            return False
+    return True
 
 
 def _holder_boxes(opening_m: float) -> tuple[FloatArray, FloatArray]:

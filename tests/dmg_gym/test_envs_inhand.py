@@ -140,7 +140,7 @@ def test_rotation_primitive_turns_finger_30deg(obj: str, sign: float) -> None:
     e = gym.make(ENV_ID, object=obj)
     obs, _ = _first_feasible(e, lambda u: [gamma] if u.rotation_feasible(gamma) else [])
     before = _angle(obs["achieved_goal"])
-    obs, _, term, _, info = e.step(_action(1, gamma=gamma))
+    _, _, term, _, info = e.step(_action(1, gamma=gamma))
     turned = np.degrees(np.angle(np.exp(1j * (_angle(obs["achieved_goal"]) - before))))
     assert not term and info["held"] and info["primitive_ok"]
     # the action is the plan's gamma: the change of the angle in achieved_goal
@@ -263,3 +263,27 @@ def test_refused_primitive_reports_its_failure(env: gym.Env) -> None:
     _, _, _, _, info = env.step(_action(2, regrasp=np.full(12, 0.9)))
     assert info["failure"] == "no_handover"
     assert info["goal_node"] == env.unwrapped.candidates.states[env.unwrapped.goal_index, 1]
+
+
+def test_turn_into_the_holders_base_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Two-posts in-hand seed 10: a 32 deg turn brings the slab's corner into the base.
+
+    The grasp is 15 mm from the slab's corner; the DMG (40 mm fingers, 20 mm wide) lets the
+    finger turn, but the real base box (50 mm wide, 23.5 mm behind the TCP) meets the slab
+    and pushed it out of the grasp (the expert's second 32 deg turn dropped it). The env
+    refuses the turn before any motion, for the base only.
+    """
+    import dmg_gym.envs.inhand_feasibility as feasibility
+
+    e = gym.make(ENV_ID, object="two-posts", task="in-hand")
+    u: Any = e.unwrapped
+    e.reset(seed=10)
+    gamma = float(np.radians(-31.6))
+    assert not u.rotation_feasible(gamma)
+    with monkeypatch.context() as m:
+        m.setattr(feasibility, "base_clear_over_turn", lambda *args: True)
+        assert u.rotation_feasible(gamma)  # refused for the base only
+    _, _, term, _, info = e.step(_action(1, gamma=gamma))
+    assert not info["primitive_ok"] and info["failure"] == "no_push_point" and not term
+    assert info["held"] and info["contact_slip_m"] < 1e-4
+    e.close()

@@ -9,7 +9,13 @@ import pytest
 
 from dmg_gym.envs.object_cache import env_object
 from dmg_gym.envs.push_geometry import contact_stays_on_face, fingers_clear, flat_patch
-from dmg_gym.envs.pusher_volumes import axis_rotation, gripper_bases_meet, pusher_hits_holder
+from dmg_gym.envs.pusher_volumes import (
+    axis_rotation,
+    base_clear_over_turn,
+    gripper_bases_meet,
+    pusher_hits_holder,
+    surface_points,
+)
 from dmg_gym.robot.motions import detour
 
 
@@ -117,6 +123,32 @@ def test_gripper_bases_meet_only_when_the_base_boxes_come_close() -> None:
     # the same, but one gripper turned a quarter about its approach axis beside the other
     beside = (np.array([0.0, 0.06, -0.06]), axis_rotation(np.array([0.0, 0.0, 1.0]), np.pi / 2))
     assert gripper_bases_meet(beside, holder)
+
+
+def test_turn_refused_where_it_brings_the_object_into_the_holders_base() -> None:
+    """A grasp 10 mm from the box's end turns 15 deg clear, not 45 (the corner meets the base).
+
+    Two-posts in-hand seeds 10 and 36 turned a slab grasped near its corner by 32 deg and
+    then 32 more: the corner ran into the 50 mm wide base 23.5 mm behind the TCP (the DMG's
+    finger model is 40 mm long, 20 mm wide) and pushed the slab out of the grasp.
+    """
+    box = env_object("box")  # 60 x 40 x 30 mm
+    pts = surface_points(box)
+    # across the 30 mm height, fingertips 10 mm in from the x = 60 mm end, base outside
+    pose = _pose(
+        np.array([0.0, 0.0, 1.0]), np.array([-1.0, 0.0, 0.0]), np.array([0.05, 0.02, 0.015])
+    )
+    assert base_clear_over_turn(pts, pose, 0.0)
+    for sign in (1.0, -1.0):
+        assert base_clear_over_turn(pts, pose, sign * np.radians(15.0))
+        assert not base_clear_over_turn(pts, pose, sign * np.radians(45.0))
+        # the turn is checked along the way, not only at its end (a half turn ends clear)
+        assert not base_clear_over_turn(pts, pose, sign * np.pi)
+    # 30 mm in from the end the base (23.5 mm behind the TCP) is inside the box already
+    deep_base = _pose(
+        np.array([0.0, 0.0, 1.0]), np.array([-1.0, 0.0, 0.0]), np.array([0.03, 0.02, 0.015])
+    )
+    assert not base_clear_over_turn(pts, deep_base, 0.0)
 
 
 def test_push_approach_refused_where_the_fingers_land_on_a_higher_step() -> None:

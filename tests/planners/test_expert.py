@@ -360,3 +360,17 @@ def test_regrasp_refused_when_the_taker_base_meets_the_holder(env: gym.Env) -> N
         assert u.regrasp_feasible(a)  # refused for the bases only
     finally:
         regrasp.gripper_bases_meet = real
+
+
+def test_expert_does_not_turn_the_slab_corner_into_the_base() -> None:
+    """Two-posts in-hand seed 10 (dropped before the env checked the holder's base on a turn).
+
+    The plan turned the finger 64 deg near the slab's corner; the env now refuses that turn
+    and the expert reaches the goal another way (a handover) with the object held.
+    """
+    e = gym.make(ENV_ID, object="two-posts", task="in-hand")
+    ex = DmgExpertPolicy(e)
+    info, status = _solve(e, ex, 10)
+    assert status == REACHED, ex.episode_summary()
+    assert info["held"] and info["contact_error_m"] <= 0.003
+    e.close()
