@@ -140,7 +140,7 @@ def test_rotation_primitive_turns_finger_30deg(obj: str, sign: float) -> None:
     e = gym.make(ENV_ID, object=obj)
     obs, _ = _first_feasible(e, lambda u: [gamma] if u.rotation_feasible(gamma) else [])
     before = _angle(obs["achieved_goal"])
-    _, _, term, _, info = e.step(_action(1, gamma=gamma))
+    obs, _, term, _, info = e.step(_action(1, gamma=gamma))
     turned = np.degrees(np.angle(np.exp(1j * (_angle(obs["achieved_goal"]) - before))))
     assert not term and info["held"] and info["primitive_ok"]
     # the action is the plan's gamma: the change of the angle in achieved_goal
