@@ -11,7 +11,7 @@ import numpy as np
 
 from planners.angles import angle_to_bin
 from planners.context import PlannerContext
-from planners.expert_grasp import direction_at, vector_grasp
+from planners.expert_grasp import direction_at, surface_normal, vector_grasp
 from planners.expert_steps import (
     MAX_ROTATION_RAD,
     MIN_ROTATION_RAD,
@@ -205,17 +205,68 @@ def same_grasp(a: np.ndarray, b: np.ndarray) -> bool:
     return float(np.linalg.norm(a[:3] - b[:3])) < 2e-3 and math.acos(cos) < math.radians(5.0)
 
 
+#: Stand-ins for a goal grasp the grippers cannot come in to: contact shifts (m) along
+#: and across the finger direction and finger turns (rad) about the contact normal, well
+#: inside the goal tolerances (3 mm, 5 deg) to leave room for the handover's own slip
+#: (about 1 mm); at most :data:`GOAL_STAND_INS` of them, least shifted first.
+STAND_IN_SHIFTS_M = (0.0, -0.001, 0.001, -0.002, 0.002)
+STAND_IN_TURNS_RAD = tuple(math.radians(a) for a in (0.0, -1.5, 1.5, -3.0, 3.0))
+MAX_STAND_IN_SHIFT_M = 0.002
+GOAL_STAND_INS = 3
+
+
+def goal_stand_ins(env: Any, ctx: PlannerContext, goal6: np.ndarray) -> list[np.ndarray]:
+    """(6,) grasps within the goal tolerances that a gripper can come in to, if the goal not.
+
+    Some DMG grasps next to the stairs' step put a finger box into the step (the DMG's
+    finger model is the fingertip), so no gripper can come in to them
+    (``env.grasp_approachable``) and a regrasp straight to the goal is always refused;
+    a grasp shifted by at most :data:`MAX_STAND_IN_SHIFT_M` and turned by at most 3 deg
+    (:data:`STAND_IN_SHIFTS_M`, :data:`STAND_IN_TURNS_RAD`, least off first: mm + deg)
+    still meets the goal. Empty if the goal itself is approachable or the env has no
+    such query.
+    """
+    if not hasattr(env, "grasp_approachable") or env.grasp_approachable(goal6):
+        return []
+    c, d = np.asarray(goal6[:3], dtype=np.float64), np.asarray(goal6[3:6], dtype=np.float64)
+    n = surface_normal(ctx, c)
+    offsets = [
+        (a, du, dv)
+        for a in STAND_IN_TURNS_RAD
+        for du in STAND_IN_SHIFTS_M
+        for dv in STAND_IN_SHIFTS_M
+        if math.hypot(du, dv) <= MAX_STAND_IN_SHIFT_M + 1e-9
+    ]
+    offsets.sort(key=lambda o: 1e3 * math.hypot(o[1], o[2]) + math.degrees(abs(o[0])))
+    out: list[np.ndarray] = []
+    for a, du, dv in offsets[1:]:
+        turned = math.cos(a) * d + math.sin(a) * np.cross(n, d)
+        across = np.cross(n, turned)
+        g = np.concatenate([c + du * turned + dv * across, turned])
+        if env.grasp_approachable(g):
+            out.append(g)
+            if len(out) >= GOAL_STAND_INS:
+                break
+    return out
+
+
 def regrasp_firsts(
-    env: Any, goal6: np.ndarray, plan_first: np.ndarray | None, avoid: list[np.ndarray]
+    env: Any,
+    goal6: np.ndarray,
+    plan_first: np.ndarray | None,
+    avoid: list[np.ndarray],
+    stand_ins: list[np.ndarray] | None = None,
 ) -> list[np.ndarray]:
     """First-gripper grasps of an alternative regrasp, in order of preference.
 
-    The goal grasp ``goal6``, the plan's ``grasp_first`` (if any), then
-    :func:`near_goal_grasps`; but for the goal, grasps near one of ``avoid`` (:func:`
-    same_grasp`: the current grasp, and those the episode's regrasps reached before, from
-    where the next step was refused again) are left out, so that alternatives do not loop.
+    The goal grasp ``goal6``, its ``stand_ins`` (:func:`goal_stand_ins`), the plan's
+    ``grasp_first`` (if any), then :func:`near_goal_grasps`; but for the goal, grasps
+    near one of ``avoid`` (:func:`same_grasp`: the current grasp, and those the episode's
+    regrasps reached before, from where the next step was refused again) are left out,
+    so that alternatives do not loop.
     """
-    rest = [] if plan_first is None else [plan_first]
+    rest = list(stand_ins or [])
+    rest += [] if plan_first is None else [plan_first]
     rest += near_goal_grasps(env, goal6[:3])
     return [goal6] + [f for f in rest if not any(same_grasp(f, v) for v in avoid)]
 
@@ -231,7 +282,9 @@ def regrasp_alternative(
     """An executable regrasp for a refused step (one at most): to the goal, else the plan's.
 
     The first gripper's new grasp is the goal grasp of the (8,) ``desired`` goal vector
-    (then no ``S1`` is needed) or, for a refused regrasp, the plan's ``grasp_first``; the
+    (then no ``S1`` is needed; a grasp within the goal tolerances if no gripper can come in
+    to the goal itself, :func:`goal_stand_ins`) or, for a refused regrasp, the plan's
+    ``grasp_first``; the
     second gripper's grasp is an env grasp candidate (:func:`executable_regrasps`, second
     grasps in ``failed`` skipped). A refused in-hand primitive is thus replaced by a
     regrasp to the goal (the paper's fallback when the in-hand path cannot be executed);
@@ -242,6 +295,7 @@ def regrasp_alternative(
     g = vector_grasp(ctx, desired)
     goal6 = np.concatenate([g.contact_in_object, g.finger_direction_in_object])
     plan_first = step.regrasp[6:12].copy() if step.kind == REGRASP else None
-    for a in executable_regrasps(env, regrasp_firsts(env, goal6, plan_first, avoid), failed):
+    firsts = regrasp_firsts(env, goal6, plan_first, avoid, goal_stand_ins(env, ctx, goal6))
+    for a in executable_regrasps(env, firsts, failed):
         yield [Step(REGRASP, a[6:9].copy(), a[9:12].copy(), regrasp=a)]
         return

@@ -55,6 +55,24 @@ class FeasibilityQueries:
             return None
         return p2, p1, S2Motion(t2, gamma2, o2), (w2, w1)
 
+    def grasp_approachable(self, grasp: npt.ArrayLike) -> bool:
+        """Whether a gripper can come in to a (6,) grasp (principal contact m, direction).
+
+        Object frame, as the two grasps of a regrasp action: the grasp must map to the DMG
+        and the open (or narrowed) fingers must not touch the object on the way in
+        (:func:`~dmg_gym.envs.inhand_regrasp.approach_width`). Non-finite or wrong-length
+        input is not approachable (``False``).
+        """
+        v = np.asarray(grasp, dtype=np.float64).reshape(-1)
+        if v.shape != (6,) or not np.isfinite(v).all():
+            return False
+        try:
+            g = map_grasp(self.env_object.ctx, v[:3], direction_in_object=v[3:6]).grasp
+        except (InfeasibleGrasp, DmgError, ValueError):
+            return False
+        opening = float(np.linalg.norm(g.secondary_contact_in_object - g.contact_in_object))
+        return approach_width(self.env_object, g.pose_in_object(), opening) is not None
+
     def translation_feasible(self, t_in_tcp: npt.ArrayLike) -> bool:
         """Whether a translation action (holder TCP frame, m) is executable from here.
 

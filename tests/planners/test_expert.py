@@ -360,3 +360,34 @@ def test_regrasp_refused_when_the_taker_base_meets_the_holder(env: gym.Env) -> N
         assert u.regrasp_feasible(a)  # refused for the bases only
     finally:
         regrasp.gripper_bases_meet = real
+
+
+def test_goal_no_gripper_can_come_in_to_is_met_by_a_stand_in() -> None:
+    """Stairs regrasp seed 33: the goal's finger box sits in the wall (1.8 mm), so every
+    regrasp straight to it was refused and the expert went to a candidate 15 deg off, from
+    where no turn was executable; a grasp 2 mm back is approachable and meets the goal."""
+    import planners.expert_feasible as feasible
+    from planners.expert_grasp import vector_grasp
+
+    e = gym.make(ENV_ID, object="stairs", task="regrasp")
+    u = e.unwrapped
+    ctx = u.env_object.ctx
+    obs, _ = e.reset(seed=33)
+    g = vector_grasp(ctx, obs["desired_goal"])
+    goal6 = np.concatenate([g.contact_in_object, g.finger_direction_in_object])
+    assert not u.grasp_approachable(goal6)
+    assert not u.grasp_approachable(np.full(6, np.nan))
+    stand_ins = feasible.goal_stand_ins(u, ctx, goal6)
+    assert 1 <= len(stand_ins) <= feasible.GOAL_STAND_INS
+    for s in stand_ins:
+        assert u.grasp_approachable(s)
+        assert np.linalg.norm(s[:3] - goal6[:3]) <= feasible.MAX_STAND_IN_SHIFT_M + 1e-9
+        assert math.degrees(math.acos(np.clip(s[3:] @ goal6[3:], -1, 1))) <= 3.0 + 1e-6
+    c, d = np.zeros(3), np.zeros(3)
+    (alt,) = list(
+        feasible.regrasp_alternative(u, ctx, obs["desired_goal"], Step(TRANSLATE, c, d), [], [])
+    )
+    _, _, _, _, info = e.step(alt[0].action(obs["observation"]))
+    assert info["primitive_ok"] and info["held"]
+    assert info["contact_error_m"] <= 0.003 and info["angle_error_rad"] <= math.radians(5.0)
+    e.close()
