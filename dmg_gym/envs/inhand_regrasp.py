@@ -18,7 +18,7 @@ from dmg_gym.envs.inhand_second_motion import (
 )
 from dmg_gym.envs.object_cache import EnvObject
 from dmg_gym.envs.push_geometry import fingers_clear
-from dmg_gym.envs.pusher_volumes import FloatArray, Pose, gripper_bases_meet
+from dmg_gym.envs.pusher_volumes import FloatArray, Pose, fingers_meet_base, gripper_bases_meet
 from dmg_gym.robot.handover import approach_and_grasp, grasp_state, release_and_retreat
 from dmg_gym.robot.kinematics import Side
 from dmg_gym.robot.motions import DualArmController, detour
@@ -122,6 +122,10 @@ class RegraspMixin:
     ) -> tuple[Pose, Pose, bool] | None:
         """Taker poses (now, at the final object pose) and final flip state, or ``None``.
 
+        The taker's closed fingers (``s2.opening_m``) must also stay clear of the holder's
+        base as the holder backs off after the take
+        (:func:`~dmg_gym.envs.pusher_volumes.fingers_meet_base`).
+
         Args:
             second_in_object: (4, 4) ``T_O_G`` of the second gripper's grasp.
             first_in_object: (4, 4) ``T_O_G`` of the first gripper's new grasp.
@@ -137,6 +141,9 @@ class RegraspMixin:
         take = (o_pos + o_mat @ second_in_object[:3, 3], o_mat @ second_in_object[:3, :3])
         q_take = self._taker_ok(*take, self.hold_pose())
         if q_take is None:
+            return None
+        # the holder backs off twice its stand-off once the taker has the object
+        if fingers_meet_base(take, s2.opening_m, self.hold_pose(), 2.0 * STANDOFF_M):
             return None
         if s2.moves:
             after = plan_second_motion(self, second_in_object, s2)

@@ -78,6 +78,33 @@ def gripper_bases_meet(a: Pose, b: Pose) -> bool:
     )
 
 
+def fingers_meet_base(fingers: Pose, opening_m: float, base: Pose, retreat_m: float = 0.0) -> bool:
+    """Whether closed fingers come within :data:`GRIPPER_MARGIN_M` of another gripper's base.
+
+    ``fingers``: TCP pose (world) of the gripper whose fingers are closed to ``opening_m``;
+    ``base``: TCP pose of the other gripper, whose base box is also tested backed off along
+    its approach axis by up to ``retreat_m`` (its retreat). A handover's taker whose finger
+    touches the holder's base is dragged off its grasp when the holder backs off (stairs
+    in-hand seed 2: the object fell).
+    """
+    c, h = _holder_boxes(opening_m)
+    back = -base[1][:, 2]
+    return any(
+        bool(
+            sat_overlap(
+                fingers[1],
+                fingers[0] + c[:2] @ fingers[1].T,
+                h[:2],
+                base[1],
+                base[0] + f * retreat_m * back + c[-1:] @ base[1].T,
+                h[-1:],
+                GRIPPER_MARGIN_M,
+            ).any()
+        )
+        for f in np.linspace(0.0, 1.0, 5)
+    )
+
+
 def axis_rotation(axis: FloatArray, angle: float) -> FloatArray:
     """(3, 3) rotation by ``angle`` rad about the unit ``axis`` (Rodrigues)."""
     k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])

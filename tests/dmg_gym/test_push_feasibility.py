@@ -9,7 +9,12 @@ import pytest
 
 from dmg_gym.envs.object_cache import env_object
 from dmg_gym.envs.push_geometry import contact_stays_on_face, fingers_clear, flat_patch
-from dmg_gym.envs.pusher_volumes import axis_rotation, gripper_bases_meet, pusher_hits_holder
+from dmg_gym.envs.pusher_volumes import (
+    axis_rotation,
+    fingers_meet_base,
+    gripper_bases_meet,
+    pusher_hits_holder,
+)
 from dmg_gym.robot.motions import detour
 
 
@@ -117,6 +122,18 @@ def test_gripper_bases_meet_only_when_the_base_boxes_come_close() -> None:
     # the same, but one gripper turned a quarter about its approach axis beside the other
     beside = (np.array([0.0, 0.06, -0.06]), axis_rotation(np.array([0.0, 0.0, 1.0]), np.pi / 2))
     assert gripper_bases_meet(beside, holder)
+
+
+def test_fingers_meet_base_beside_it_or_where_it_backs_off_to() -> None:
+    eye = np.eye(3)
+    holder = (np.zeros(3), eye)  # base box: x +-40, y +-25 mm, z -23.5 .. -99.5 mm
+    # closed fingers (10 mm opening) 20 mm wide, 40 mm long: y from 26 mm, 3 mm margin
+    assert fingers_meet_base((np.array([0.0, 0.036, -0.05]), eye), 0.01, holder)
+    assert not fingers_meet_base((np.array([0.0, 0.045, -0.05]), eye), 0.01, holder)
+    # fingers 100 mm behind the holder's base: met only if the holder backs off that far
+    behind = (np.array([0.0, 0.0, -0.17]), eye)
+    assert not fingers_meet_base(behind, 0.01, holder)
+    assert fingers_meet_base(behind, 0.01, holder, retreat_m=0.1)
 
 
 def test_push_approach_refused_where_the_fingers_land_on_a_higher_step() -> None:

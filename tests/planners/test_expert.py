@@ -354,12 +354,14 @@ def test_regrasp_refused_when_the_taker_base_meets_the_holder(env: gym.Env) -> N
     a = np.array([0.00458333, 0.02, 0.01375, -0.17364818, 0.0, -0.98480775])
     a = np.concatenate([a, [0.04444444, 0.035, 0.0, 1.0, 0.0, 0.0]])
     assert not u.regrasp_feasible(a)
-    real = regrasp.gripper_bases_meet
+    real, real_fingers = regrasp.gripper_bases_meet, regrasp.fingers_meet_base
     try:
         regrasp.gripper_bases_meet = lambda *args: False
-        assert u.regrasp_feasible(a)  # refused for the bases only
+        assert not u.regrasp_feasible(a)  # the taker's fingers also meet the holder's base
+        regrasp.fingers_meet_base = lambda *args: False
+        assert u.regrasp_feasible(a)  # refused for the two grippers' volumes only
     finally:
-        regrasp.gripper_bases_meet = real
+        regrasp.gripper_bases_meet, regrasp.fingers_meet_base = real, real_fingers
 
 
 def test_goal_no_gripper_can_come_in_to_is_met_by_a_stand_in() -> None:
@@ -390,4 +392,17 @@ def test_goal_no_gripper_can_come_in_to_is_met_by_a_stand_in() -> None:
     _, _, _, _, info = e.step(alt[0].action(obs["observation"]))
     assert info["primitive_ok"] and info["held"]
     assert info["contact_error_m"] <= 0.003 and info["angle_error_rad"] <= math.radians(5.0)
+    e.close()
+
+
+def test_handover_taker_not_dragged_off_by_the_holder_backing_off() -> None:
+    """Stairs in-hand seed 2: the taker's finger touched the holder's base, which dragged
+    the object out of the taker's grasp as the holder backed off (a drop); such handovers
+    are refused now, and another one reaches the goal."""
+    e = gym.make(ENV_ID, object="stairs", task="in-hand")
+    ex = DmgExpertPolicy(e)
+    info, status = _solve(e, ex, 2)
+    assert status == REACHED, ex.episode_summary()
+    assert info["held"] and info["contact_error_m"] <= 0.003
+    assert info["angle_error_rad"] <= math.radians(5.0)
     e.close()
