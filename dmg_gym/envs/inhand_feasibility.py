@@ -22,7 +22,6 @@ from dmg_gym.envs.pusher_volumes import (
     axis_rotation,
     base_clear_over_turn,
     pusher_hits_holder,
-    surface_points,
 )
 from dmg_gym.robot.kinematics import Side
 from dmg_gym.robot.motions import DualArmController
@@ -288,7 +287,7 @@ class PushFeasibility:
         pusher_volumes.base_clear_over_turn`: it would be pushed out of the grasp).
         """
         pose = self.grasp_pose(self.holder) if grasp is None else grasp
-        if not base_clear_over_turn(surface_points(self.obj), pose, object_angle):
+        if not base_clear_over_turn(self.obj.surface_points, pose, object_angle):
             return None
         ahead = float(((self.obj.hull_vertices - pose[:3, 3]) @ pose[:3, 2]).max())
         first = [min(ARC_LEVER_M, 0.6 * ahead) * f for f in (1.0, 0.7, 0.45)]

@@ -24,6 +24,9 @@ from planners.mesh_io import load_object
 from planners.objects import is_builtin
 from planners.params import DmgParams
 
+#: Spacing of :attr:`EnvObject.surface_points`, m.
+SURFACE_SPACING_M = 0.002
+
 
 @dataclass(frozen=True, eq=False)
 class EnvObject:
@@ -47,6 +50,14 @@ class EnvObject:
     ctx: PlannerContext
     hull_vertices: npt.NDArray[np.float64]
     antipodal: npt.NDArray[np.bool_]
+
+    @functools.cached_property
+    def surface_points(self) -> npt.NDArray[np.float64]:
+        """(P, 3) mesh vertices subdivided until no edge exceeds :data:`SURFACE_SPACING_M`, m."""
+        v, _ = trimesh.remesh.subdivide_to_size(
+            self.mesh.vertices, self.mesh.faces, SURFACE_SPACING_M, 20
+        )
+        return np.asarray(v, dtype=np.float64)
 
 
 def _graph_cache_path(mesh: trimesh.Trimesh, params: DmgParams) -> Path:

@@ -2,12 +2,8 @@
 
 from __future__ import annotations
 
-from functools import lru_cache
-from typing import Any
-
 import numpy as np
 import numpy.typing as npt
-import trimesh
 
 from dmg_gym.robot.push_points import FINGER_END_OFFSET
 from planners.gripper_model import sat_overlap
@@ -16,11 +12,14 @@ FloatArray = npt.NDArray[np.float64]
 Pose = tuple[FloatArray, FloatArray]
 
 
+#: A gripper's base box in its TCP frame, m (assets/yumi/yumi.xml: 80 mm along the closing
+#: axis, 50 mm across it, from 23.5 mm to 99.5 mm behind the TCP): centre / half sizes.
+BASE_CENTRE = np.array([0.0, 0.0, -0.0615])
+BASE_HALF = np.array([0.040, 0.025, 0.038])
 #: Pusher volume in its TCP frame, m: the closed fingers (end faces 6 mm beyond the TCP)
-#: and the base box behind them (assets/yumi/yumi.xml: finger 6 x 20 x 40 mm, base
-#: 80 x 50 x 76 mm starting 23.5 mm behind the TCP). Rows: centres / half sizes.
-_PUSHER_CENTRES = np.array([[0.0, 0.0, -0.014], [0.0, 0.0, -0.0615]])
-_PUSHER_HALF = np.array([[0.010, 0.010, 0.020], [0.040, 0.025, 0.038]])
+#: and the base box behind them (finger 6 x 20 x 40 mm). Rows: centres / half sizes.
+_PUSHER_CENTRES = np.array([[0.0, 0.0, -0.014], BASE_CENTRE])
+_PUSHER_HALF = np.array([[0.010, 0.010, 0.020], BASE_HALF])
 #: Points of the pusher's closed fingers in its TCP frame, m: 12 mm across both fingers,
 #: 19 mm wide, from 1.5 mm short of their end faces 38.5 mm back (finger 6 x 20 x 40 mm,
 #: assets/yumi/yumi.xml); the end faces themselves touch the push point.
@@ -35,26 +34,8 @@ PUSHER_FINGER_POINTS = np.stack(
 ).reshape(-1, 3)
 #: Margin kept between the pusher and the holding gripper, m.
 GRIPPER_MARGIN_M = 0.003
-#: Holding gripper's base box in its TCP frame, m (assets/yumi/yumi.xml: 80 mm along the
-#: closing axis, 50 mm across it, from 23.5 mm to 99.5 mm behind the TCP).
-HOLDER_BASE_CENTRE = np.array([0.0, 0.0, -0.0615])
-HOLDER_BASE_HALF = np.array([0.040, 0.025, 0.038])
-#: Spacing of the object surface points tested against the holder's base, m.
-SURFACE_SPACING_M = 0.002
 #: Largest step between the poses tested along a turn, rad.
 TURN_STEP_RAD = float(np.radians(5.0))
-
-
-@lru_cache(maxsize=8)
-def surface_points(obj: Any) -> FloatArray:
-    """(P, 3) points on the surface of an env object, object frame, m.
-
-    The vertices of ``obj.mesh`` subdivided until no edge is longer than
-    :data:`SURFACE_SPACING_M` (cached per object).
-    """
-    mesh = obj.mesh
-    v, _ = trimesh.remesh.subdivide_to_size(mesh.vertices, mesh.faces, SURFACE_SPACING_M, 20)
-    return np.asarray(v, dtype=np.float64)
 
 
 def base_clear_over_turn(
@@ -67,21 +48,22 @@ def base_clear_over_turn(
 
     The object turns by ``object_angle`` about the holder's TCP ``x`` axis (the arc push
     of a rotation); every :data:`TURN_STEP_RAD` of the turn, no surface point may come
-    within ``margin_m`` of the base box (:data:`HOLDER_BASE_CENTRE`,
-    :data:`HOLDER_BASE_HALF`). The DMG's gripper model checks the fingers' 40 mm and a
-    base beyond them, but the real base starts 23.5 mm behind the TCP and is 50 mm wide:
-    a grasp near an edge can turn the object's corner into it, which pushes the object
+    within ``margin_m`` of the base box (:data:`BASE_CENTRE`, :data:`BASE_HALF`). The
+    DMG's gripper model checks the fingers' 40 mm and a base beyond them, but the real
+    base starts 23.5 mm behind the TCP and is 50 mm wide: a grasp near an edge can turn
+    the object's corner into it, which pushes the object
     out of the grasp.
 
     Args:
-        points_in_object: (P, 3) object surface points (:func:`surface_points`), m.
+        points_in_object: (P, 3) object surface points
+            (:attr:`~dmg_gym.envs.object_cache.EnvObject.surface_points`), m.
         pose_in_object: (4, 4) holder ``T_O_G``.
         object_angle: Object rotation about the TCP ``+x`` axis, rad.
         margin_m: Clearance kept, m.
     """
     v = (points_in_object - pose_in_object[:3, 3]) @ pose_in_object[:3, :3]
-    lo = HOLDER_BASE_CENTRE - HOLDER_BASE_HALF - margin_m
-    hi = HOLDER_BASE_CENTRE + HOLDER_BASE_HALF + margin_m
+    lo = BASE_CENTRE - BASE_HALF - margin_m
+    hi = BASE_CENTRE + BASE_HALF + margin_m
     v = v[(v[:, 0] > lo[0]) & (v[:, 0] < hi[0])]
     n = max(1, int(np.ceil(abs(object_angle) / TURN_STEP_RAD)))
     for a in np.linspace(0.0, object_angle, n + 1)[1:]:
@@ -96,8 +78,8 @@ def base_clear_over_turn(
 def _holder_boxes(opening_m: float) -> tuple[FloatArray, FloatArray]:
     """Centres and half sizes (TCP frame, m) of the holding gripper's fingers and base."""
     x = 0.5 * opening_m + 0.007
-    centres = np.array([[x, 0.0, -0.014], [-x, 0.0, -0.014], [0.0, 0.0, -0.0615]])
-    half = np.array([[0.003, 0.010, 0.020], [0.003, 0.010, 0.020], [0.040, 0.025, 0.038]])
+    centres = np.array([[x, 0.0, -0.014], [-x, 0.0, -0.014], BASE_CENTRE])
+    half = np.array([[0.003, 0.010, 0.020], [0.003, 0.010, 0.020], BASE_HALF])
     return centres, half
 
 

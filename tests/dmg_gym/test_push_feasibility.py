@@ -15,7 +15,6 @@ from dmg_gym.envs.pusher_volumes import (
     fingers_meet_base,
     gripper_bases_meet,
     pusher_hits_holder,
-    surface_points,
 )
 from dmg_gym.robot.motions import detour
 
@@ -126,6 +125,15 @@ def test_gripper_bases_meet_only_when_the_base_boxes_come_close() -> None:
     assert gripper_bases_meet(beside, holder)
 
 
+def test_base_clear_over_turn_edge_inputs() -> None:
+    """No points: nothing can meet the base; a zero turn checks the grasp pose itself."""
+    pose = _pose(np.array([0.0, 0.0, 1.0]), np.array([-1.0, 0.0, 0.0]), np.zeros(3))
+    assert base_clear_over_turn(np.zeros((0, 3)), pose, np.radians(90.0))
+    inside = pose[:3, :3] @ np.array([0.0, 0.0, -0.06])[:, None]  # 60 mm behind the TCP
+    assert not base_clear_over_turn(inside.T, pose, 0.0)
+    assert base_clear_over_turn(inside.T + 1.0, pose, 0.0)  # 1 m away
+
+
 def test_turn_refused_where_it_brings_the_object_into_the_holders_base() -> None:
     """A grasp 10 mm from the box's end turns 15 deg clear, not 45 (the corner meets the base).
 
@@ -134,7 +142,7 @@ def test_turn_refused_where_it_brings_the_object_into_the_holders_base() -> None
     finger model is 40 mm long, 20 mm wide) and pushed the slab out of the grasp.
     """
     box = env_object("box")  # 60 x 40 x 30 mm
-    pts = surface_points(box)
+    pts = box.surface_points
     # across the 30 mm height, fingertips 10 mm in from the x = 60 mm end, base outside
     pose = _pose(
         np.array([0.0, 0.0, 1.0]), np.array([-1.0, 0.0, 0.0]), np.array([0.05, 0.02, 0.015])
