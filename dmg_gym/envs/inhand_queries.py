@@ -13,6 +13,7 @@ from dmg_gym.envs.inhand_second_motion import REGRASP_DIM, S2Motion, split_regra
 from dmg_gym.envs.object_cache import EnvObject
 from dmg_gym.robot.kinematics import Side
 from planners.errors import DmgError
+from planners.grasp import Grasp
 from planners.grasp_map import InfeasibleGrasp, map_grasp
 
 FloatArray = npt.NDArray[np.float64]
@@ -45,15 +46,16 @@ class FeasibilityQueries:
             )
         except (InfeasibleGrasp, DmgError, ValueError):
             return None
-        p2, p1 = g2.pose_in_object(), g1.pose_in_object()
-        o2, o1 = (
-            float(np.linalg.norm(g.secondary_contact_in_object - g.contact_in_object))
-            for g in (g2, g1)
-        )
-        w2, w1 = approach_width(self.env_object, p2, o2), approach_width(self.env_object, p1, o1)
+        (p2, o2, w2), (p1, _, w1) = (self._approach(g) for g in (g2, g1))
         if w2 is None or w1 is None:
             return None
         return p2, p1, S2Motion(t2, gamma2, o2), (w2, w1)
+
+    def _approach(self, g: Grasp) -> tuple[FloatArray, float, float | None]:
+        """``T_O_G`` (4, 4), opening (m) and approach opening (m, or ``None``) of a grasp."""
+        opening = float(np.linalg.norm(g.secondary_contact_in_object - g.contact_in_object))
+        pose = g.pose_in_object()
+        return pose, opening, approach_width(self.env_object, pose, opening)
 
     def grasp_approachable(self, grasp: npt.ArrayLike) -> bool:
         """Whether a gripper can come in to a (6,) grasp (principal contact m, direction).
@@ -70,8 +72,7 @@ class FeasibilityQueries:
             g = map_grasp(self.env_object.ctx, v[:3], direction_in_object=v[3:6]).grasp
         except (InfeasibleGrasp, DmgError, ValueError):
             return False
-        opening = float(np.linalg.norm(g.secondary_contact_in_object - g.contact_in_object))
-        return approach_width(self.env_object, g.pose_in_object(), opening) is not None
+        return self._approach(g)[2] is not None
 
     def translation_feasible(self, t_in_tcp: npt.ArrayLike) -> bool:
         """Whether a translation action (holder TCP frame, m) is executable from here.

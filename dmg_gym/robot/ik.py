@@ -125,9 +125,7 @@ def joint_velocity(
         null = np.eye(j.shape[1]) - pinv @ j
         qdot = qdot + null @ (params.nullspace_gain * (np.asarray(q_home) - qv))
     vmax = params.speed_scale * np.asarray(max_speed, dtype=np.float64)
-    ratio = float(np.max(np.abs(qdot) / vmax))
-    if ratio > 1.0:
-        qdot = qdot / ratio
+    qdot = _speed_limited(qdot, vmax)
     lo = np.minimum((np.asarray(lower) + params.limit_margin - qv) / dt, 0.0)
     hi = np.maximum((np.asarray(upper) - params.limit_margin - qv) / dt, 0.0)
     # a joint clipped at its limit is locked there and the twist re-solved with the others
@@ -143,10 +141,14 @@ def joint_velocity(
             break
         rest = x - j[:, ~free] @ qdot[~free]
         qdot[free] = dls(j[:, free], rest, params.damping)
-        ratio = float(np.max(np.abs(qdot) / vmax))
-        if ratio > 1.0:
-            qdot = qdot / ratio
+        qdot = _speed_limited(qdot, vmax)
     return np.clip(qdot, lo, hi)
+
+
+def _speed_limited(qdot: FloatArray, vmax: FloatArray) -> FloatArray:
+    """``qdot`` scaled down as a whole so that no joint exceeds its speed ``vmax``."""
+    ratio = float(np.max(np.abs(qdot) / vmax))
+    return qdot / ratio if ratio > 1.0 else qdot
 
 
 @dataclass(frozen=True)

@@ -393,6 +393,8 @@ def test_goal_no_gripper_can_come_in_to_is_met_by_a_stand_in() -> None:
     goal6 = np.concatenate([g.contact_in_object, g.finger_direction_in_object])
     assert not u.grasp_approachable(goal6)
     assert not u.grasp_approachable(np.full(6, np.nan))
+    for bad in (np.zeros(0), goal6[:5], np.concatenate([goal6, goal6]), np.full(6, 1e9)):
+        assert not u.grasp_approachable(bad)  # empty, short, long, far off the object
     stand_ins = feasible.goal_stand_ins(u, ctx, goal6)
     assert 1 <= len(stand_ins) <= feasible.GOAL_STAND_INS
     for s in stand_ins:
