@@ -54,6 +54,8 @@ PHYSICS = {
     "4ms_x10": {"timestep_s": 0.004, "frame_skip": 10, "settle_steps": 50},
     "2ms_x20": {"timestep_s": 0.002, "frame_skip": 20, "settle_steps": 100},
 }
+#: The entry that is YumiPush-v0's default (flat layout).
+DEFAULT_PHYSICS = "4ms_x10"
 
 
 def push_rate(steps: int, kwargs: dict[str, Any]) -> dict[str, float]:
@@ -177,7 +179,12 @@ def main() -> None:
     p.add_argument("--primitives", type=int, default=3)
     p.add_argument("--push-episodes", type=int, default=20)
     args = p.parse_args()
-    push = push_rate(args.steps, {})
+    from dmg_gym.envs.push_env import push_physics
+
+    default = PHYSICS[DEFAULT_PHYSICS]
+    assert push_physics("flat") == (default["timestep_s"], default["frame_skip"])
+    rates = {name: push_rate(args.steps, kw) for name, kw in PHYSICS.items()}
+    push = rates[DEFAULT_PHYSICS]  # what gym.make("dmg_gym/YumiPush-v0") steps
     hand = hand_block_rate(min(args.steps, 2000))
     report = {
         "machine": platform.processor() or platform.machine(),
@@ -192,7 +199,7 @@ def main() -> None:
         ),
         "YumiPush-v0_physics": {
             name: {
-                "rate": push_rate(args.steps, kw),
+                "rate": rates[name],
                 "scripted_push": scripted_push_success(args.push_episodes, kw),
             }
             for name, kw in PHYSICS.items()

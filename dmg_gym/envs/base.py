@@ -31,6 +31,20 @@ _DIVERGENCE_WARNINGS = (
 )
 
 
+#: Largest physics timestep an env accepts, s (the grasps' contacts need small steps).
+MAX_TIMESTEP_S = 0.01
+
+
+def check_timestep(timestep_s: float) -> float:
+    """``timestep_s`` as a float if in (0, :data:`MAX_TIMESTEP_S`] s, else a domain error."""
+    ts = float(timestep_s)
+    if not 0.0 < ts <= MAX_TIMESTEP_S:  # also refuses NaN
+        raise InvalidParameterError(
+            f"timestep_s must be in (0, {MAX_TIMESTEP_S}] s, got {timestep_s!r}"
+        )
+    return ts
+
+
 class NoDisplayError(DmgError, DependencyNotInstalled):
     """``render_mode="human"`` was asked for but there is no display to open a window on."""
 
@@ -85,9 +99,7 @@ class YumiSceneEnv(MujocoEnv):
         timestep_s: float | None = None,
     ) -> None:
         check_display(render_mode)
-        if timestep_s is not None and not 0.0 < timestep_s <= 0.01:
-            raise InvalidParameterError(f"timestep_s must be in (0, 0.01] s, got {timestep_s!r}")
-        self._timestep_s = timestep_s
+        self._timestep_s = None if timestep_s is None else check_timestep(timestep_s)
         self.env_object = obj
         self._physics = physics
         self._frame_skip_init = int(frame_skip)

@@ -10,6 +10,7 @@ import numpy as np
 import numpy.typing as npt
 from gymnasium import spaces
 
+from dmg_gym.envs.base import check_timestep
 from dmg_gym.envs.contacts import ContactSensor
 from dmg_gym.envs.object_cache import env_object
 from dmg_gym.envs.poses import arm_ik, holding_tcp_pose, other_side, pusher_tcp_pose, solve_tcp
@@ -42,6 +43,8 @@ _DOWN = np.array([0.0, 0.0, -1.0])
 
 #: Env step duration, s (YumiInHand-v0's 2 ms x 20).
 STEP_S = 0.04
+#: Grip settling at reset, s (``settle_steps`` defaults to this over the timestep).
+SETTLE_S = 0.2
 #: Default physics timestep per layout, s.
 LAYOUT_TIMESTEP_S = {"flat": 0.004, "side": 0.002}
 
@@ -54,9 +57,7 @@ def push_physics(
     ``None`` picks the layout's default timestep (:data:`LAYOUT_TIMESTEP_S`) and the
     ``frame_skip`` that makes the env step :data:`STEP_S` long.
     """
-    ts = LAYOUT_TIMESTEP_S[layout] if timestep_s is None else float(timestep_s)
-    if not 0.0 < ts <= 0.01:
-        raise InvalidParameterError(f"timestep_s must be in (0, 0.01] s, got {timestep_s!r}")
+    ts = LAYOUT_TIMESTEP_S[layout] if timestep_s is None else check_timestep(timestep_s)
     fs = max(1, round(STEP_S / ts)) if frame_skip is None else int(frame_skip)
     if fs < 1:
         raise InvalidParameterError(f"frame_skip must be >= 1, got {frame_skip!r}")
@@ -158,8 +159,10 @@ class YumiPushEnv(PushObservation):
         self.force_lo, self.force_span = lo, hi - lo
         self.start_gap_m = float(start_gap_m)
         timestep_s, frame_skip = push_physics(layout, timestep_s, frame_skip)
-        #: Physics steps of the grip settling at reset (0.2 s by default).
-        self.settle_steps = round(0.2 / timestep_s) if settle_steps is None else int(settle_steps)
+        #: Physics steps of the grip settling at reset (:data:`SETTLE_S` by default).
+        self.settle_steps = (
+            round(SETTLE_S / timestep_s) if settle_steps is None else int(settle_steps)
+        )
         obj = env_object(object, dmg_params)
         self.candidates = grasp_candidates(obj, rear_clearance_m=self.task_params.rear_clearance_m)
         if len(self.candidates.openings_m) == 0:

@@ -60,7 +60,7 @@ def test_side_layout_keeps_the_inhand_physics_and_timestep_kwarg_overrides() -> 
     e = gym.make(ENV_ID, timestep_s=0.002)
     assert e.unwrapped.frame_skip == 20 and e.unwrapped.dt == pytest.approx(0.04)
     e.close()
-    for bad in (0.0, -0.001, 0.02):
+    for bad in (0.0, -0.001, 0.02, 1e9, float("nan")):
         with pytest.raises(InvalidParameterError, match="timestep_s"):
             gym.make(ENV_ID, timestep_s=bad)
     with pytest.raises(InvalidParameterError, match="frame_skip"):
