@@ -154,18 +154,43 @@ class PushMotions:
         The object's weight twists it about the grasp axis with the lever of its centre of
         mass across that axis; relaxed below that, it would swing ahead of the pusher (which
         can only push). Returns ``safety`` times the force whose torsional friction
-        (``2 mu_torsion F``) balances the largest such torque over the turn, clipped to
-        ``[pivot_force, hold_force]``, N.
+        (``2 mu_torsion F``) balances the largest such torque over the turn (the weight
+        times the whole lever across the axis), clipped to ``[pivot_force, hold_force]``, N.
+        """
+        return self._torsion_grip_force(holder, safety, self.params.pivot_force, worst=True)
+
+    def slide_grip_force(self, holder: Side, safety: float = 1.5) -> float:
+        """Grip force of a slide: the enlarged grasp still carries the weight's twist.
+
+        ``safety`` times the force whose torsional friction (``2 mu_torsion F``) balances
+        the weight's torque about the grasp axis now, clipped to ``[push_force,
+        hold_force]``, N. A light object or one whose centre of mass lies near the grasp
+        axis or below the contact slides at ``push_force``; a mug held by its handle, its
+        cup 35-70 mm beyond the fingertips, needs 7-8 N: at 3 N it swung 30-110 deg in the
+        grasp (and fell out) as soon as the grip was relaxed.
+        """
+        return self._torsion_grip_force(holder, safety, self.params.push_force, worst=False)
+
+    def _torsion_grip_force(self, holder: Side, safety: float, floor: float, worst: bool) -> float:
+        """Grip force whose torsional friction carries ``safety`` x the weight's twist, N.
+
+        ``worst``: the twist at the worst orientation (weight x lever across the grasp axis)
+        instead of the current one (weight's moment about the axis).
         """
         m, d, p = self.model, self.data, self.params
         centre, mat = self.tracker.tcp_pose(holder)
+        axis = mat[:, 0]
         lever = d.xipos[self.object_id] - centre
-        lever = lever - mat[:, 0] * float(lever @ mat[:, 0])
-        torque = float(m.body_mass[self.object_id]) * 9.81 * float(np.linalg.norm(lever))
+        weight = float(m.body_mass[self.object_id]) * m.opt.gravity
+        if worst:
+            lever = lever - axis * float(lever @ axis)
+            torque = float(np.linalg.norm(weight)) * float(np.linalg.norm(lever))
+        else:
+            torque = abs(float(np.cross(lever, weight) @ axis))
         tips = self.tracker.grippers[holder].tip_geom_ids
         mu = float(min(m.geom_friction[g, 1] for g in tips))
         force = safety * torque / max(2.0 * mu, 1e-9)
-        return float(np.clip(force, p.pivot_force, p.hold_force))
+        return float(np.clip(force, floor, p.hold_force))
 
     def contact_shift_in_tcp(
         self, holder: Side, c0_in_object: FloatArray, obj_in_tcp0: FloatArray
@@ -200,7 +225,8 @@ class PushMotions:
         ``m = min(push_speed, push_gain * remaining)`` P-controlled on the measured contact
         progress along ``t`` (the object pose plays the camera), and ``e`` the measured
         contact error across ``t`` (holder frame), corrected with ``lateral_gain``. The grip
-        is relaxed to ``push_force`` during the push and tightened to ``hold_force`` after.
+        is relaxed to :meth:`slide_grip_force` (``push_force`` unless the object's weight
+        twists it in the grasp) during the push and tightened to ``hold_force`` after.
 
         Args:
             holder: Arm holding the object.
@@ -234,10 +260,11 @@ class PushMotions:
         )
         centre, hold_mat = self.tracker.tcp_pose(holder)
         u = -hold_mat @ t_hat
-        self.tracker.grippers[holder].set_force(p.push_force)
+        grip = self.tracker.grippers[holder]
         travelled, time, err = 0.0, 0.0, 0.0
         w = np.zeros(3)
         while time < timeout:
+            grip.set_force(self.slide_grip_force(holder))
             shift = self.contact_shift_in_tcp(holder, c0, r0)
             along = float(shift @ t_hat)
             remaining = distance - (along if feedback else travelled)
@@ -248,7 +275,12 @@ class PushMotions:
             if feedback:
                 across = shift - along * t_hat
                 across[0] = 0.0  # the grasp axis is not controllable by a push
-                v = v + p.lateral_gain * (hold_mat @ across)
+                # no faster than the push itself: an error the pusher cannot correct
+                # (across the pushed face, which only friction carries) must not turn
+                # the push into a slide of the pusher over the face
+                lateral = p.lateral_gain * (hold_mat @ across)
+                speed = float(np.linalg.norm(lateral))
+                v = v + (lateral if speed <= m else lateral * (m / speed))
                 # a slide leaves no torsional friction: turn the pusher about the grasp
                 # axis against the object's own rotation (a face push can hold it)
                 w = -p.tilt_gain * self._rotation_about_x(holder, r0) * hold_mat[:, 0]

@@ -87,15 +87,10 @@ TRANSLATION_CASES = [
     "stairs",
     "two-posts",
     "cylinder",
-    pytest.param(
-        "mug",
-        marks=_geometry_xfail(
-            "slides along the handle's outer bar exist (test_inhand_reset.py) and 4 of 200 "
-            "seeded states have a feasible one, but the contact moves 5-13 mm of the 20 "
-            "(bench_inhand_accuracy: 0 of 4, 1 drop; not traced: the cup hangs 55-60 mm "
-            "from the grasp)"
-        ),
-    ),
+    # the cup hangs 35-70 mm beyond the fingertips: at the enlarged grasp's 3 N it swung
+    # 30-110 deg in the grasp (0 of 4 states within 2 mm); the slide now keeps the grip
+    # whose torsional friction carries the weight's twist (slide_grip_force)
+    "mug",
 ]
 
 
@@ -152,7 +147,15 @@ def _encode(u, i: int) -> np.ndarray:
     "obj",
     [
         "box",
-        "stairs",
+        pytest.param(
+            "stairs",
+            marks=_geometry_xfail(
+                "on the 2026-12-17 machine (AMD EPYC; same packages, and at 0d3925b too) the "
+                "first feasible state (seed 0) fails its take: the second gripper closes on "
+                "nothing and the first keeps the object (failure 'execution'); it passed on "
+                "the earlier machine"
+            ),
+        ),
         "two-posts",
         "cylinder",
         pytest.param(

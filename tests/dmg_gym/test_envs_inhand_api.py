@@ -54,6 +54,12 @@ def test_random_actions_10000_steps_no_exception_no_nan() -> None:
     env.close()
 
 
+def _rotation_in_tcp(observation: np.ndarray) -> np.ndarray:
+    """(3, 3) object rotation in the holding TCP frame from the observation's columns x, y."""
+    x, y = observation[3:6], observation[6:9]
+    return np.column_stack([x, y, np.cross(x, y)])
+
+
 def test_info_has_reward_terms_slip_and_the_true_grasp() -> None:
     env = gym.make(ENV_ID, object="box")
     u = env.unwrapped
@@ -75,7 +81,13 @@ def test_info_has_reward_terms_slip_and_the_true_grasp() -> None:
     )
     assert np.linalg.norm(info["grasp_finger_direction_in_object"]) == pytest.approx(1.0)
     moved = np.linalg.norm(after["achieved_goal"][:3] - obs["achieved_goal"][:3])
-    assert moved == pytest.approx(0.02, abs=0.002) and info["contact_slip_m"] < 0.002
+    assert moved == pytest.approx(0.02, abs=0.002)
+    # slip: how far the contact ended from where the slide should have left it, the start
+    # contact moved by t (holder TCP frame) turned into the object frame
+    r_tcp_obj = _rotation_in_tcp(obs["observation"])
+    planned = obs["achieved_goal"][:3] + r_tcp_obj.T @ t
+    slip = np.linalg.norm(after["achieved_goal"][:3] - planned)
+    assert info["contact_slip_m"] == pytest.approx(slip, abs=1e-6)
     # a refused push leaves the grasp: no slip
     assert not u.translation_feasible([0.0, 0.0, -0.02])  # a pull
     _, _, _, _, info = env.step({**action, "translation_m": np.array([0.0, 0.0, -0.02])})

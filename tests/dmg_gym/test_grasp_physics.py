@@ -131,3 +131,27 @@ def test_arc_push_turns_the_object_about_a_fixed_contact() -> None:
     after = ctl._rotation_about_x("right", r0)
     assert abs(np.degrees(after) + 30.0) < 3.0, "the object turned back when the pusher left"
     assert min(ctl.tracker.grippers["right"].contact_forces(ctl.data, ctl.object_id)) > 10.0
+
+
+def _weight_twist_force(ctl: DualArmController, mass: float) -> float:
+    """1.5 x the grip force whose torsional friction balances the weight's twist, N."""
+    m, d = ctl.model, ctl.data
+    centre, mat = ctl.tracker.tcp_pose("right")
+    lever = d.xipos[ctl.object_id] - centre
+    torque = abs(float(np.cross(lever, [0.0, 0.0, -9.81 * mass]) @ mat[:, 0]))
+    mu = min(m.geom_friction[g, 1] for g in ctl.tracker.grippers["right"].tip_geom_ids)
+    return 1.5 * torque / (2.0 * mu)
+
+
+def test_slide_grip_force_carries_the_weight_twist_only_when_needed() -> None:
+    # the mug held by its handle, the cup 55 mm beyond the fingertips, grasp axis horizontal
+    heavy = held_object("mug", GRASPS["mug"], mass=0.1)
+    expected = _weight_twist_force(heavy, 0.1)
+    assert 4.0 < expected < heavy.params.hold_force  # the lever matters: above push_force
+    assert heavy.slide_grip_force("right") == pytest.approx(expected, rel=1e-9)
+    # a 10 g mug twists ten times less: the enlarged grasp stays at push_force
+    light = held_object("mug", GRASPS["mug"], mass=0.01)
+    assert _weight_twist_force(light, 0.01) < light.params.push_force
+    assert light.slide_grip_force("right") == light.params.push_force
+    # never above the holding force, whatever the weight
+    assert heavy.slide_grip_force("right", safety=100.0) == heavy.params.hold_force

@@ -406,8 +406,10 @@ def test_goal_no_gripper_can_come_in_to_is_met_by_a_stand_in() -> None:
         feasible.regrasp_alternative(u, ctx, obs["desired_goal"], Step(TRANSLATE, c, d), [], [])
     )
     _, _, _, _, info = e.step(alt[0].action(obs["observation"]))
-    assert info["primitive_ok"] and info["held"]
-    assert info["contact_error_m"] <= 0.003 and info["angle_error_rad"] <= math.radians(5.0)
+    # the stand-in lies up to 2 mm / 3 deg off the goal, so the regrasp meets the env's
+    # success (5 mm / 10 deg), with the stand-in's own offset plus the handover's error
+    assert info["primitive_ok"] and info["held"] and info["is_success"]
+    assert info["contact_error_m"] <= feasible.MAX_STAND_IN_SHIFT_M + 0.002
     e.close()
 
 

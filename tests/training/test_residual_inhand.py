@@ -182,8 +182,13 @@ def test_inhand_push_policy_runs_a_translation_end_to_end(untrained_residual: Pa
     before = obs["achieved_goal"][:3].copy()
     obs, _, term, trunc, info = env.step(_translation_step(t))
     assert info["held"] and info["primitive_ok"] and not (term or trunc)
-    moved = obs["achieved_goal"][:3] - before
-    assert np.linalg.norm(moved - t) < 0.003  # the learned push's 3 mm tolerance
+    moved = obs["achieved_goal"][:3] - before  # object frame
+    x, y = obs["observation"][3:6], obs["observation"][6:9]  # object axes in the TCP frame
+    t_in_object = np.column_stack([x, y, np.cross(x, y)]).T @ t
+    # the push stops at its first step within its tolerance; the grip then tightens and
+    # the object settles (1 mm allowed for that)
+    tol = u.executor.push.settings.pos_tol_m
+    assert np.linalg.norm(moved - t_in_object) < tol + 0.001
     env.close()
 
 
