@@ -9,6 +9,7 @@ trials, how many met the issue's tolerance (20 +- 2 mm, 30 +- 3 deg, held at the
 grasp within 5 mm; S2: also its slide 10 +- 2 mm), drops, and the measured values.
 
     MUJOCO_GL=egl python bench/bench_inhand_accuracy.py --trials 10 --max-seeds 200
+    MUJOCO_GL=egl python bench/bench_inhand_accuracy.py --primitives translation
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import dmg_gym  # noqa: F401  (registers the ids)
 from planners.expert_feasible import candidate_grasp6
 
 OBJECTS = ("box", "stairs", "two-posts", "cylinder", "mug")
+PRIMITIVES = ("translation", "rotation+", "rotation-", "regrasp", "regrasp_s2")
 DIRECTIONS = [np.array([0.0, np.sin(a), np.cos(a)]) for a in np.radians(np.arange(-90, 91, 30))]
 
 
@@ -135,6 +137,13 @@ def main() -> None:
     ap.add_argument("--trials", type=int, default=10, help="feasible states per primitive")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--max-seeds", type=int, default=200, help="seeds searched per primitive")
+    ap.add_argument(
+        "--primitives",
+        nargs="+",
+        default=list(PRIMITIVES),
+        choices=list(PRIMITIVES),
+        help="primitives to measure (default: all)",
+    )
     args = ap.parse_args()
     kinds: dict[str, Callable] = {
         "translation": _translation,
@@ -143,6 +152,7 @@ def main() -> None:
         "regrasp": _regrasp,
         "regrasp_s2": _regrasp_s2,
     }
+    kinds = {k: kinds[k] for k in args.primitives}
     out: dict[str, Any] = {"trials": args.trials, "seed": args.seed, "results": {}}
     for obj in args.objects:
         out["results"][obj] = {
