@@ -176,7 +176,12 @@ class PushMotions:
 
         ``worst``: the twist at the worst orientation (weight x lever across the grasp axis)
         instead of the current one (weight's moment about the axis).
+
+        Raises:
+            InvalidParameterError: ``safety`` is not a finite number > 0.
         """
+        if not (np.isfinite(safety) and safety > 0.0):
+            raise InvalidParameterError(f"safety must be a finite number > 0, got {safety!r}")
         m, d, p = self.model, self.data, self.params
         centre, mat = self.tracker.tcp_pose(holder)
         axis = mat[:, 0]

@@ -15,6 +15,7 @@ from dmg_gym.sim.grasp_setup import place_in_grasp
 from dmg_gym.sim.held_scene import held_object
 from dmg_gym.sim.object_body import ObjectPhysics
 from dmg_gym.sim.scene import build_scene
+from planners.errors import InvalidParameterError
 from planners.objects import load_builtin
 
 Grasp = tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]
@@ -155,3 +156,8 @@ def test_slide_grip_force_carries_the_weight_twist_only_when_needed() -> None:
     assert light.slide_grip_force("right") == light.params.push_force
     # never above the holding force, whatever the weight
     assert heavy.slide_grip_force("right", safety=100.0) == heavy.params.hold_force
+    for bad in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(InvalidParameterError, match="safety"):
+            heavy.slide_grip_force("right", safety=bad)
+        with pytest.raises(InvalidParameterError, match="safety"):
+            heavy.pivot_grip_force("right", safety=bad)
