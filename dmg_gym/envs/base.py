@@ -24,11 +24,9 @@ FloatArray = npt.NDArray[np.float64]
 
 RENDER_MODES = ["human", "rgb_array", "depth_array"]
 #: MuJoCo warnings that mean the integration diverged.
-_DIVERGENCE_WARNINGS = (
-    int(mujoco.mjtWarning.mjWARN_BADQACC),
-    int(mujoco.mjtWarning.mjWARN_BADQVEL),
-    int(mujoco.mjtWarning.mjWARN_BADQPOS),
-)
+_BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
+_BADQVEL = int(mujoco.mjtWarning.mjWARN_BADQVEL)
+_BADQPOS = int(mujoco.mjtWarning.mjWARN_BADQPOS)
 
 
 #: Largest physics timestep an env accepts, s (the grasps' contacts need small steps).
@@ -103,6 +101,8 @@ class YumiSceneEnv(MujocoEnv):
         self.env_object = obj
         self._physics = physics
         self._frame_skip_init = int(frame_skip)
+        #: ``(data, warning counts, qpos, qvel)``: views :meth:`diverged` reads every step.
+        self._state_views: tuple[mujoco.MjData, Any, FloatArray, FloatArray] | None = None
         super().__init__(
             str(yumi_scene_path()),
             frame_skip,
@@ -180,14 +180,18 @@ class YumiSceneEnv(MujocoEnv):
         the data), non-finite state, or a joint speed over ``max_qvel`` (rad/s or m/s).
         """
         d = self.data
-        warnings = d.warning.number.tolist()  # Python ints: cheaper than a numpy reduction
-        if any(warnings[i] for i in _DIVERGENCE_WARNINGS):
+        views = self._state_views
+        if views is None or views[0] is not d:  # views of this MjData's own buffers
+            views = self._state_views = (d, d.warning.number, d.qpos, d.qvel)
+        _, warn_numbers, qpos, qvel_now = views
+        warnings = warn_numbers.tolist()  # Python ints: cheaper than a numpy reduction
+        if warnings[_BADQACC] or warnings[_BADQVEL] or warnings[_BADQPOS]:
             return True
         # on Python floats (fewer numpy calls): a NaN/inf makes the sum non-finite (so a NaN
         # qvel, which max/min of a list could skip, is caught), then the speed bound
-        qvel = d.qvel.tolist()
+        qvel = qvel_now.tolist()
         return not (
-            math.isfinite(sum(d.qpos.tolist()))
+            math.isfinite(sum(qpos.tolist()))
             and math.isfinite(sum(qvel))
             and max(qvel) < max_qvel
             and -min(qvel) < max_qvel

@@ -227,12 +227,13 @@ class YumiPushEnv(PushObservation):
         self.task_sample: PushTask | None = None
         self._desired = np.zeros(GOAL_DIM)
         self._last_action = np.zeros(7)
-        self._last_obs: dict[str, FloatArray] | None = None
+        #: Observation and achieved goal (Python floats) of the last stable step.
+        self._last_obs: tuple[list[float], list[float]] | None = None
         self._c0_in_object = np.zeros(3)
         self._c0_list = [0.0, 0.0, 0.0]
         self._r_ho0 = np.eye(3)
         self._r_ho0_list = self._r_ho0.reshape(-1).tolist()
-        self._achieved_prev = np.zeros(GOAL_DIM)
+        self._achieved_prev = [0.0] * GOAL_DIM
         self._dr_sample: dict[str, float] = {}
         self._unstable = False
         self._no_grip_steps = 0
@@ -277,8 +278,8 @@ class YumiPushEnv(PushObservation):
         self._unstable = False
         self._no_grip_steps = 0
         obs = self._get_obs()
-        self._achieved_prev = obs["achieved_goal"].copy()
-        self._last_obs = {k: v.copy() for k, v in obs.items()}
+        self._achieved_prev = obs["achieved_goal"].tolist()
+        self._last_obs = self._obs_lists
         return obs
 
     def _default_grip(self) -> float:
@@ -361,7 +362,7 @@ class YumiPushEnv(PushObservation):
         vals = [min(max(v, -1.0), 1.0) for v in vals]
         self._last_action[:] = vals
         d = self.data
-        r = d.site_xmat[self._hold_site].tolist()  # holding TCP rotation, row-major
+        r = self._state().hold_mat.tolist()  # holding TCP rotation, row-major
         s = self._speed_list
         v0, v1, v2 = vals[0] * s[0], vals[1] * s[1], vals[2] * s[2]
         w0, w1, w2 = vals[3] * s[3], vals[4] * s[4], vals[5] * s[5]
@@ -392,7 +393,12 @@ class YumiPushEnv(PushObservation):
         if unstable:
             self._unstable = True
             assert self._last_obs is not None
-            obs = {k: v.copy() for k, v in self._last_obs.items()}
+            last, achieved = self._last_obs
+            obs = {
+                "observation": np.array(last),
+                "achieved_goal": np.array(achieved),
+                "desired_goal": self._desired.copy(),
+            }
             self._tip_rows_now = None  # recompute from the current (diverged) state
             info = self._info(obs, unstable=True, dropped=False)
             return obs, self._reward_of(info), False, True, info
@@ -405,7 +411,7 @@ class YumiPushEnv(PushObservation):
         dropped = self._no_grip_steps >= 3 or far
         info = self._info(obs, unstable=False, dropped=dropped)
         reward = self._reward_of(info)
-        self._last_obs = obs
+        self._last_obs = self._obs_lists
         if self.render_mode == "human":
             self.render()
-        return {k: v.copy() for k, v in obs.items()}, reward, dropped, False, info
+        return obs, reward, dropped, False, info

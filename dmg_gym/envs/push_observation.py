@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
+import mujoco
 import numpy as np
 import numpy.typing as npt
 
@@ -30,6 +31,20 @@ def _mat_t_vec(m: list[float], x: float, y: float, z: float) -> tuple[float, flo
     )
 
 
+class _StateViews(NamedTuple):
+    """Views into one ``MjData``'s buffers (poses in the world frame, row-major rotations)."""
+
+    hold_pos: FloatArray
+    hold_mat: FloatArray
+    push_pos: FloatArray
+    push_mat: FloatArray
+    obj_pos: FloatArray
+    obj_mat: FloatArray
+    tip_principal_pos: FloatArray
+    tip_secondary_pos: FloatArray
+    hold_opening: FloatArray
+
+
 class PushObservation(YumiSceneEnv):
     """Base of :class:`~dmg_gym.envs.push_env.YumiPushEnv`: observation and info dicts.
 
@@ -48,8 +63,9 @@ class PushObservation(YumiSceneEnv):
     _c0_in_object: FloatArray
     _c0_list: list[float]
     _obs_list: list[float]
+    _obs_lists: tuple[list[float], list[float]]
     _r_ho0_list: list[float]
-    _achieved_prev: FloatArray
+    _achieved_prev: list[float]
     _last_action: FloatArray
     _desired: FloatArray
     _dr_sample: dict[str, float]
@@ -64,6 +80,26 @@ class PushObservation(YumiSceneEnv):
         self._hold_grip_act = self.gripper_act[h]
         self._grip_limit = self.model.actuator_forcerange[self._hold_grip_act, 1:]
         self._tip_rows_now: FloatArray | None = None
+        self._views_of: mujoco.MjData | None = None
+
+    def _state(self) -> _StateViews:
+        """Views of the current ``data``'s buffers read every step (rebuilt for a new ``data``)."""
+        d = self.data
+        if self._views_of is not d:
+            ob, tip1, tip2 = self.object_body, self._tip_principal, self._tip_secondary
+            self._views = _StateViews(
+                d.site_xpos[self._hold_site],
+                d.site_xmat[self._hold_site],
+                d.site_xpos[self._push_site],
+                d.site_xmat[self._push_site],
+                d.xpos[ob],
+                d.xmat[ob],
+                d.geom_xpos[tip1],
+                d.geom_xpos[tip2],
+                d.ten_length[self._hold_tendon : self._hold_tendon + 1],
+            )
+            self._views_of = d
+        return self._views
 
     # The per-step frame changes are 3x3 products on Python floats: a few dozen
     # multiplications cost less than the numpy calls (each slow right after mj_step).
@@ -73,11 +109,11 @@ class PushObservation(YumiSceneEnv):
         ``hold``/``obj`` are row-major rotation matrices (9,). The contacts are where the
         fingertip spheres touch the object along ``x_H``; the finger axis is ``-z_H``.
         """
-        d, r = self.data, self.fingertip_radius
+        views, r = self._state(), self.fingertip_radius
         x0, x1, x2 = r * hold[0], r * hold[3], r * hold[6]
         p0, p1, p2 = obj_pos
-        a0, a1, a2 = d.geom_xpos[self._tip_principal].tolist()
-        b0, b1, b2 = d.geom_xpos[self._tip_secondary].tolist()
+        a0, a1, a2 = views.tip_principal_pos.tolist()
+        b0, b1, b2 = views.tip_secondary_pos.tolist()
         return [
             *_mat_t_vec(obj, (a0 + x0) - p0, (a1 + x1) - p1, (a2 + x2) - p2),
             *_mat_t_vec(obj, (b0 - x0) - p0, (b1 - x1) - p1, (b2 - x2) - p2),
@@ -121,13 +157,13 @@ class PushObservation(YumiSceneEnv):
         self._r_ho0_list = self._r_ho0.reshape(-1).tolist()
 
     def _get_obs(self) -> dict[str, FloatArray]:
-        d = self.data
-        hs, ob = self._hold_site, self.object_body
-        hp = d.site_xpos[hs].tolist()
-        hold = d.site_xmat[hs].tolist()
-        pp = d.site_xpos[self._push_site].tolist()
-        push = d.site_xmat[self._push_site].tolist()
-        obj_pos, obj = d.xpos[ob].tolist(), d.xmat[ob].tolist()
+        d, views = self.data, self._state()
+        ob = self.object_body
+        hp = views.hold_pos.tolist()
+        hold = views.hold_mat.tolist()
+        pp = views.push_pos.tolist()
+        push = views.push_mat.tolist()
+        obj_pos, obj = views.obj_pos.tolist(), views.obj_mat.tolist()
         seen_pos, seen = obj_pos, obj
         if self.randomization.camera_noise:
             sp, sm = noisy_pose(
@@ -142,19 +178,20 @@ class PushObservation(YumiSceneEnv):
             *_mat_t_vec(hold, pp[0] - hp[0], pp[1] - hp[1], pp[2] - hp[2]),
             *_mat_t_vec(hold, push[0], push[3], push[6]),
             *_mat_t_vec(hold, push[1], push[4], push[7]),
-            d.ten_length.item(self._hold_tendon),
+            views.hold_opening.item(0),
             self._grip_limit.item(0) / 20.0,
             f1,
             f2,
             f3,
             *self._last_action.tolist(),
         ]
-        o = np.array(vals)
         tips = self._tip_lists(hold, obj_pos, obj)
         self._tip_rows_now = np.array(tips).reshape(3, 3)
+        achieved = self._achieved(hold, obj, tips)
+        self._obs_lists = (vals, achieved)  # fresh lists: the arrays below are the caller's
         return {
-            "observation": o,
-            "achieved_goal": np.array(self._achieved(hold, obj, tips)),
+            "observation": np.array(vals),
+            "achieved_goal": np.array(achieved),
             "desired_goal": self._desired.copy(),
         }
 
@@ -162,9 +199,10 @@ class PushObservation(YumiSceneEnv):
         """Info dict; ``info["reward_distance"]`` / ``["reward_success"]`` are the rewards."""
         ach, des = obs["achieved_goal"], obs["desired_goal"]
         pos_err, rot_err = self.metric.errors_one(ach, des)
-        sx, sy, sz = (ach[:3] - self._achieved_prev[:3]).tolist()
+        now, prev = ach.tolist(), self._achieved_prev
+        sx, sy, sz = now[0] - prev[0], now[1] - prev[1], now[2] - prev[2]
         slip = math.sqrt(sx * sx + sy * sy + sz * sz)
-        self._achieved_prev = ach.copy()
+        self._achieved_prev = now
         tips = self._tip_rows_now if self._tip_rows_now is not None else self._tip_rows()
         self._tip_rows_now = None  # computed by the _get_obs of this step only
         success = bool(pos_err < self.metric.pos_tol_m and rot_err < self.metric.rot_tol_rad)

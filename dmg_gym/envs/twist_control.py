@@ -83,12 +83,14 @@ class ArmTwistController:
         self.upper = rng[:, 1] - limit_margin
         self.inv_speed = 1.0 / np.array([j.max_speed for j in arm_joints(side)])
         self.weights = np.array([1.0, 1.0, 1.0, rot_weight, rot_weight, rot_weight])
-        self.damp_eye = (damping**2) * np.eye(6)
+        self.damp_eye = (damping**2) * np.eye(len(jids))
         self.nullspace_gain = nullspace_gain
+        self._l2k = damping**2 * nullspace_gain  # l^2 k of the nullspace term, 1/s
         self.max_lead = max_lead
         self._jac = np.zeros((6, model.nv))
         self.q_cmd = np.zeros(7)
         self.q_home = np.zeros(7)
+        self._l2k_home = np.zeros(7)
         self._jacp, self._jacr = self._jac[:3], self._jac[3:]  # views mj_jacSite fills
         self._w_col = self.weights[:, None].copy()
         self._qpos_ix = _as_index(self.qpos_adr)
@@ -102,6 +104,7 @@ class ArmTwistController:
         """Take the current joints as servo targets and nullspace target; writes ``ctrl``."""
         self.q_cmd[:] = data.qpos[self.qpos_adr]
         self.q_home[:] = self.q_cmd
+        self._l2k_home = self._l2k * self.q_home
         data.ctrl[self.act_ids] = self.q_cmd
 
     def apply(self, data: mujoco.MjData, twist: FloatArray, dt: float) -> None:
@@ -114,11 +117,12 @@ class ArmTwistController:
         """
         mujoco.mj_jacSite(self.model, data, self._jacp, self._jacr, self.site_id)
         jac = self._jac[:, self._dof_ix] * self._w_col
+        jac_t = jac.T
         q = data.qpos[self._qpos_ix]
-        z = self.nullspace_gain * (self.q_home - q)
-        # qdot = J^+ x + (I - J^+ J) z  =  z + J^T (J J^T + l^2 I)^-1 (x - J z)
-        rhs = twist * self.weights - jac @ z
-        qdot = z + jac.T @ _solve(jac @ jac.T + self.damp_eye, rhs)
+        # qdot = J^+ x + (I - J^+ J) z with the damped J^+ = (J^T J + l^2 I)^-1 J^T, which is
+        # (J^T J + l^2 I)^-1 (J^T x + l^2 z) for z = k (q_home - q): one 7x7 solve
+        rhs = jac_t @ (twist * self.weights) + (self._l2k_home - self._l2k * q)
+        qdot = _solve(jac_t @ jac + self.damp_eye, rhs)
         ratio = max(map(mul, map(abs, qdot.tolist()), self._inv_speed_list))
         if ratio > 1.0:
             qdot /= ratio

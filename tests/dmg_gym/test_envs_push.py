@@ -164,6 +164,27 @@ def test_forced_divergence_truncates_with_finite_obs(env: gym.Env) -> None:
     assert not trunc and not info["sim_unstable"]
 
 
+def test_returned_observations_are_the_callers_own(env: gym.Env) -> None:
+    """Writing into a returned observation changes neither the env nor what it returns later.
+
+    On divergence the env returns the last stable step's observation: it must be the values
+    that step returned, whatever the caller did to those arrays since.
+    """
+    env.reset(seed=0)
+    obs, *_ = env.step(np.zeros(7))
+    kept = {k: v.copy() for k, v in obs.items()}
+    for v in obs.values():
+        v[:] = 123.0
+    env.unwrapped.data.qvel[:] = 1e9
+    stale, _, _, trunc, info = env.step(np.zeros(7))
+    assert trunc and info["sim_unstable"]
+    for key, value in kept.items():
+        assert np.array_equal(stale[key], value), key
+    stale["observation"][:] = -1.0
+    again, *_ = env.step(np.zeros(7))
+    assert np.array_equal(again["observation"], kept["observation"])
+
+
 def test_compute_reward_vectorized_matches_per_sample(env: gym.Env) -> None:
     rng = np.random.default_rng(0)
     ach = rng.normal(0, 0.01, (64, 4))
