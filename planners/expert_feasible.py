@@ -21,6 +21,7 @@ from planners.expert_steps import (
     TRANSLATE,
     Step,
 )
+from planners.grasp import rotation_from_columns
 from planners.grasp_map import MappedGrasp
 from planners.inhand import CostModel
 
@@ -69,8 +70,7 @@ def alternatives(step: Step, observation: Any = None) -> Iterator[list[Step]]:
             yield [replace(step, rotation_rad=total / n) for _ in range(n)]
     elif step.kind == TRANSLATE:
         if observation is not None:
-            x, y = np.asarray(observation[3:6]), np.asarray(observation[6:9])
-            r_to = np.stack([x, y, np.cross(x, y)], axis=1)
+            r_to = rotation_from_columns(observation[3:6], observation[6:9])
             t = r_to @ step.translation_in_object
             legs = [r_to.T @ np.array([0.0, t[1], 0.0]), r_to.T @ np.array([0.0, 0.0, t[2]])]
             if min(float(np.linalg.norm(v)) for v in legs) >= MIN_TRANSLATION_M:

@@ -10,6 +10,7 @@ import numpy.typing as npt
 
 from planners.context import PlannerContext
 from planners.expert_grasp import direction_at
+from planners.grasp import rotation_from_columns
 from planners.grasp_map import map_grasp
 from planners.plan_types import GraspConfig, InHandSequence, Plan
 from planners.primitives import Rotation, Translation
@@ -64,8 +65,7 @@ class Step:
         out = noop_action()
         out["type"] = self.kind
         if self.kind == TRANSLATE:
-            x, y = observation[3:6], observation[6:9]
-            r_to = np.stack([x, y, np.cross(x, y)], axis=1)
+            r_to = rotation_from_columns(observation[3:6], observation[6:9])
             out["translation_m"] = r_to @ self.translation_in_object
         elif self.kind == ROTATE:
             out["rotation_rad"] = np.array([self.rotation_rad])

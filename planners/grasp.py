@@ -175,3 +175,15 @@ def pose_from_position_quaternion(
     t[:3, :3] = r
     t[:3, 3] = np.asarray(position, dtype=np.float64).reshape(3)
     return t
+
+
+def rotation_from_columns(x_axis: npt.ArrayLike, y_axis: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """(3, 3) rotation whose columns are ``x_axis``, ``y_axis`` and their cross product.
+
+    The envs' observations carry an orientation as its first two columns (e.g. indices 3..8
+    of YumiInHand-v0's ``observation``: ``R_TCP_object``); the third is ``x × y``. The
+    columns are taken as they are (not re-orthonormalised).
+    """
+    x = np.asarray(x_axis, dtype=np.float64).reshape(3)
+    y = np.asarray(y_axis, dtype=np.float64).reshape(3)
+    return np.stack([x, y, np.cross(x, y)], axis=1)

@@ -25,6 +25,7 @@ from dmg_gym.robot.motions import DualArmController
 from dmg_gym.sim.held_scene import hold_tcp_pose
 from dmg_gym.sim.object_body import ObjectPhysics
 from planners.errors import InvalidParameterError
+from planners.grasp import rotation_from_columns
 from planners.params import DmgParams
 
 FloatArray = npt.NDArray[np.float64]
@@ -307,8 +308,8 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
         info = self._info(obs, ok, held, unstable)
         expected = before["achieved_goal"][:3].copy()  # a turn or a refused step: no motion
         if ok and kind == TRANSLATE:
-            x, y = before["observation"][3:6], before["observation"][6:9]
-            r_to = np.stack([x, y, np.cross(x, y)], axis=1)  # R_TCP_object
+            seen = before["observation"]
+            r_to = rotation_from_columns(seen[3:6], seen[6:9])  # R_TCP_object
             expected += r_to.T @ np.array([0.0, t[1], t[2]])
         elif ok and kind == REGRASP:
             expected = fields["regrasp"][6:9].copy()

@@ -15,6 +15,7 @@ from planners.grasp import (
     finger_directions,
     gripper_pose,
     pose_from_position_quaternion,
+    rotation_from_columns,
 )
 from planners.grasp_map import InfeasibleGrasp, map_grasp, map_pose, node_state, state_grasp
 from planners.plan import PointAngle, plan
@@ -59,6 +60,15 @@ def test_quaternion_pose_matches_matrix() -> None:
     assert np.allclose(t[:3, :3], [[0, -1, 0], [1, 0, 0], [0, 0, 1]], atol=1e-12)
     with pytest.raises(PlanningError):
         pose_from_position_quaternion([0, 0, 0], [0, 0, 0, 0])
+
+
+def test_rotation_from_its_first_two_columns() -> None:
+    # a quarter turn about z: x -> y, y -> -x, and the third column is z
+    r = rotation_from_columns([0.0, 1.0, 0.0], [-1.0, 0.0, 0.0])
+    assert np.array_equal(r, [[0, -1, 0], [1, 0, 0], [0, 0, 1]])
+    # any rotation is rebuilt from its x and y columns
+    q = pose_from_position_quaternion([0, 0, 0], [0.9, 0.1, -0.3, 0.2])[:3, :3]
+    assert np.allclose(rotation_from_columns(q[:, 0], q[:, 1]), q, atol=1e-12)
 
 
 def test_node_bin_and_back(ctx) -> None:
