@@ -14,21 +14,6 @@ from dmg_gym.robot.model import arm_names
 FloatArray = npt.NDArray[np.float64]
 
 
-def _numpy_solve(a: FloatArray, b: FloatArray) -> FloatArray:
-    return np.asarray(np.linalg.solve(a, b))
-
-
-try:  # numpy's own LAPACK gufunc behind np.linalg.solve, without its per-call checks
-    from numpy.linalg import _umath_linalg
-
-    def _solve(a: FloatArray, b: FloatArray) -> FloatArray:
-        """``np.linalg.solve(a, b)`` (same LAPACK call and bits), float64 SPD ``a``."""
-        return np.asarray(_umath_linalg.solve1(a, b, signature="dd->d"))
-
-except ImportError:  # pragma: no cover - a numpy without the private module
-    _solve = _numpy_solve
-
-
 try:  # the clip ufunc np.clip calls, without np.clip's Python wrappers; same values
     from numpy._core import umath as _umath
 
@@ -98,6 +83,9 @@ class ArmTwistController:
         self._act_ix = _as_index(self.act_ids)
         self._inv_speed_list: list[float] = self.inv_speed.tolist()
         self._lead = np.zeros((2, 7))
+        n = len(jids)
+        self._jac_w, self._jtj = np.zeros((6, n)), np.zeros((n, n))
+        self._twist_w, self._rhs, self._qdot = np.zeros(6), np.zeros(n), np.zeros(n)
         self._lead_offsets = np.array([[-max_lead], [max_lead]])
 
     def reset(self, data: mujoco.MjData) -> None:
@@ -116,18 +104,23 @@ class ArmTwistController:
             dt: Env step duration, s.
         """
         mujoco.mj_jacSite(self.model, data, self._jacp, self._jacr, self.site_id)
-        jac = self._jac[:, self._dof_ix] * self._w_col
-        jac_t = jac.T
+        jac, jtj, rhs, qdot = self._jac_w, self._jtj, self._rhs, self._qdot
+        np.multiply(self._jac[:, self._dof_ix], self._w_col, out=jac)  # weighted J (6, 7)
+        np.multiply(twist, self.weights, out=self._twist_w)
         q = data.qpos[self._qpos_ix]
         # qdot = J^+ x + (I - J^+ J) z with the damped J^+ = (J^T J + l^2 I)^-1 J^T, which is
-        # (J^T J + l^2 I)^-1 (J^T x + l^2 z) for z = k (q_home - q): one 7x7 solve
-        rhs = jac_t @ (twist * self.weights) + (self._l2k_home - self._l2k * q)
-        qdot = _solve(jac_t @ jac + self.damp_eye, rhs)
+        # (J^T J + l^2 I)^-1 (J^T x + l^2 z) for z = k (q_home - q): one 7x7 Cholesky solve
+        # (MuJoCo's mju_ routines on preallocated buffers: fewer, cheaper calls than numpy's)
+        mujoco.mju_sqrMatTD(jtj, jac, None)
+        np.add(jtj, self.damp_eye, out=jtj)
+        mujoco.mju_mulMatTVec(rhs, jac, self._twist_w)
+        np.add(rhs, self._l2k_home, out=rhs)
+        np.subtract(rhs, self._l2k * q, out=rhs)
+        mujoco.mju_cholFactor(jtj, 0.0)
+        mujoco.mju_cholSolve(qdot, jtj, rhs)
         ratio = max(map(mul, map(abs, qdot.tolist()), self._inv_speed_list))
-        if ratio > 1.0:
-            qdot /= ratio
+        qdot *= dt / ratio if ratio > 1.0 else dt  # scaled to the joint speed limits
         q_new = self.q_cmd
-        qdot *= dt
         q_new += qdot
         # clip to q -/+ max_lead, then to the joint range (the ufunc: np.clip's wrapper is slow)
         lead = self._lead
