@@ -30,6 +30,9 @@ class MotionParams:
         pivot_force: Smallest grip force of an arc push, N: the object turns in the
             torsional friction of the contacts while their sliding friction (200 times
             larger per metre of lever) keeps the grasp in place against the push.
+        contact_loss_time: A slide ends, unfinished, once the pusher that touched the
+            object has been off it this long, s (it slipped past the pushed face: pushing
+            on would leave the object in the relaxed grip until the timeout).
     """
 
     speed: float = 0.1
@@ -43,8 +46,11 @@ class MotionParams:
     tilt_gain: float = 4.0
     clearance: float = 0.03
     pivot_force: float = 6.0
+    contact_loss_time: float = 0.1
 
     def __post_init__(self) -> None:
+        if not self.contact_loss_time > 0.0:
+            raise InvalidParameterError("MotionParams: contact_loss_time must be > 0 s")
         if self.lateral_gain < 0.0 or self.approach_speed <= 0.0:
             raise InvalidParameterError("MotionParams: lateral_gain >= 0, approach_speed > 0")
         if self.tilt_gain < 0.0 or self.clearance < 0.0:

@@ -8,6 +8,7 @@ import pytest
 
 from dmg_gym.robot.handover import grasp_state
 from dmg_gym.robot.model import arm_names
+from dmg_gym.robot.motion_types import MotionParams
 from dmg_gym.robot.motions import DualArmController
 from dmg_gym.robot.primitive_execution import execute_rotation, execute_translation
 from dmg_gym.robot.push_points import translation_push_point
@@ -120,6 +121,27 @@ def test_fingertip_push_touches_with_the_finger_ends_only() -> None:
             assert g in left
 
 
+def test_slide_ends_soon_after_the_pusher_leaves_the_object() -> None:
+    """A slide whose pusher is off the object stops (unfinished) instead of pushing air.
+
+    The pusher presses the box's top face; a translation of +20 mm along the holder's y
+    (down in this layout) would need a push from below, so the pusher backs off the face at
+    once and never touches it again: the slide must end after ``contact_loss_time``, not
+    at its 5 s timeout, with the contact where it was and the grip tightened.
+    """
+    ctl = held_object("box")
+    mesh = load_builtin("box")
+    pos, mat = ctl.object_pose()
+    pp = translation_push_point(mesh, ctl.tcp_in_object("right"), (1.0, 0.0, 0.0))
+    ctl.approach_push("left", pos + mat @ pp.point, (0, 0, -1.0), (1.0, 0, 0))
+    res = ctl.translate_in_grasp("right", (0.0, 0.02, 0.0), timeout=5.0)
+    assert not res.success
+    settle = ctl.params.settle_time
+    assert res.duration < ctl.params.contact_loss_time + settle + 0.2
+    assert np.linalg.norm(res.contact_shift_in_tcp) < 1e-3
+    assert min(ctl.tracker.grippers["right"].contact_forces(ctl.data, ctl.object_id)) > 10.0
+
+
 def test_arc_push_turns_the_object_about_a_fixed_contact() -> None:
     ctl = held_object("box")
     r0 = ctl.object_in_gripper("right")[1]
@@ -161,3 +183,18 @@ def test_slide_grip_force_carries_the_weight_twist_only_when_needed() -> None:
             heavy.slide_grip_force("right", safety=bad)
         with pytest.raises(InvalidParameterError, match="safety"):
             heavy.pivot_grip_force("right", safety=bad)
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        {"contact_loss_time": 0.0},
+        {"contact_loss_time": float("nan")},
+        {"push_force": 0.0},
+        {"pivot_force": 30.0},
+        {"lateral_gain": -1.0},
+    ],
+)
+def test_motion_params_refuse_bad_values(bad: dict[str, float]) -> None:
+    with pytest.raises(InvalidParameterError, match="MotionParams"):
+        MotionParams(**bad)
