@@ -30,9 +30,12 @@ class MotionParams:
         pivot_force: Smallest grip force of an arc push, N: the object turns in the
             torsional friction of the contacts while their sliding friction (200 times
             larger per metre of lever) keeps the grasp in place against the push.
-        contact_loss_time: A slide ends, unfinished, once the pusher that touched the
-            object has been off it this long, s (it slipped past the pushed face: pushing
-            on would leave the object in the relaxed grip until the timeout).
+        stall_time: A slide ends once its contact has progressed less than
+            ``stall_progress`` along the translation over this long, s (a stalled push
+            only twists the object in the relaxed grip: the pusher slipped past the face, or the
+            object is blocked).
+        stall_progress: See ``stall_time``, m (the P-controlled push makes at least
+            ``0.001 m/s * stall_time``).
     """
 
     speed: float = 0.1
@@ -46,11 +49,15 @@ class MotionParams:
     tilt_gain: float = 4.0
     clearance: float = 0.03
     pivot_force: float = 6.0
-    contact_loss_time: float = 0.1
+    stall_time: float = 0.5
+    stall_progress: float = 3e-4
 
     def __post_init__(self) -> None:
-        if not self.contact_loss_time > 0.0:
-            raise InvalidParameterError("MotionParams: contact_loss_time must be > 0 s")
+        if not (self.stall_time > 0.0 and 0.0 <= self.stall_progress < 1e-3 * self.stall_time):
+            raise InvalidParameterError(
+                "MotionParams: need stall_time > 0 s and 0 <= stall_progress < the slowest "
+                "push's progress over it (0.001 m/s * stall_time)"
+            )
         if self.lateral_gain < 0.0 or self.approach_speed <= 0.0:
             raise InvalidParameterError("MotionParams: lateral_gain >= 0, approach_speed > 0")
         if self.tilt_gain < 0.0 or self.clearance < 0.0:

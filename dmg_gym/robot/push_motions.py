@@ -11,7 +11,6 @@ import numpy.typing as npt
 from dmg_gym.robot.arm_control import ArmTracker
 from dmg_gym.robot.ects import ects_split
 from dmg_gym.robot.kinematics import Side
-from dmg_gym.robot.model import arm_names
 from dmg_gym.robot.motion_types import MotionParams, MotionResult
 from planners.errors import InvalidParameterError
 
@@ -198,24 +197,6 @@ class PushMotions:
         force = safety * torque / max(2.0 * mu, 1e-9)
         return float(np.clip(force, floor, p.hold_force))
 
-    def _gripper_bodies(self, side: Side) -> frozenset[int]:
-        """Body ids of the gripper of ``side`` (base and fingers)."""
-        names = arm_names(side)
-        return frozenset(
-            int(self.model.body(b).id) for b in (names.gripper_body, *names.finger_bodies)
-        )
-
-    def _body_touches_object(self, bodies: frozenset[int]) -> bool:
-        """Whether a geom of ``bodies`` is in contact with the object (penetrating or not)."""
-        d, body_of, obj = self.data, self.model.geom_bodyid, self.object_id
-        if d.ncon == 0:
-            return False
-        for g1, g2 in d.contact.geom.tolist():
-            b1, b2 = int(body_of[g1]), int(body_of[g2])
-            if (b1 == obj and b2 in bodies) or (b2 == obj and b1 in bodies):
-                return True
-        return False
-
     def contact_shift_in_tcp(
         self, holder: Side, c0_in_object: FloatArray, obj_in_tcp0: FloatArray
     ) -> FloatArray:
@@ -251,6 +232,10 @@ class PushMotions:
         contact error across ``t`` (holder frame), corrected with ``lateral_gain``. The grip
         is relaxed to :meth:`slide_grip_force` (``push_force`` unless the object's weight
         twists it in the grasp) during the push and tightened to ``hold_force`` after.
+        The slide ends early, unfinished, once the contact, more than 1 mm short, has
+        progressed less than ``stall_progress`` over ``stall_time`` (:class:`MotionParams`;
+        the pusher slipped past the face, or the object is blocked): pushing on would only
+        twist the object in the relaxed grip until the timeout.
 
         Args:
             holder: Arm holding the object.
@@ -287,21 +272,24 @@ class PushMotions:
         grip = self.tracker.grippers[holder]
         travelled, time, err = 0.0, 0.0, 0.0
         w = np.zeros(3)
-        pusher_bodies = self._gripper_bodies(pusher)
-        touched, off_for = False, 0.0
+        checkpoint: tuple[float, float] | None = None  # (next stall check, s; progress, m)
+        stalled = False
         while time < timeout:
-            if self._body_touches_object(pusher_bodies):
-                touched, off_for = True, 0.0
-            elif touched:
-                off_for += self.dt
-                if off_for >= p.contact_loss_time:
-                    break  # slipped past the face: stop with the grip tightened below
             grip.set_force(self.slide_grip_force(holder))
             shift = self.contact_shift_in_tcp(holder, c0, r0)
             along = float(shift @ t_hat)
             remaining = distance - (along if feedback else travelled)
             if remaining < 2e-4:
                 break
+            if checkpoint is None or (feedback and time >= checkpoint[0]):
+                stalled = (
+                    checkpoint is not None
+                    and remaining >= 1e-3  # short of the 1 mm a finished slide may stop at
+                    and along - checkpoint[1] < p.stall_progress
+                )
+                if stalled:
+                    break  # the contact no longer moves: stop with the grip tightened below
+                checkpoint = (time + p.stall_time, along)
             m = min(p.push_speed, p.push_gain * remaining + 1e-3)
             v = m * u
             if feedback:
@@ -322,8 +310,8 @@ class PushMotions:
             travelled += m * self.dt
             time += self.dt
             err = max(err, self.tracker.tracking_error(pusher))
-        lost = touched and off_for >= p.contact_loss_time
-        done = remaining < 1e-3 or (time < timeout and not lost)  # or stalled within 1 mm
+        # reached (or stopped within 1 mm), not timed out or stalled farther off
+        done = remaining < 1e-3 or (time < timeout and not stalled)
         self.tracker.grippers[holder].set_force(p.hold_force)
         self.wait(p.settle_time)
         shift = self.contact_shift_in_tcp(holder, c0, r0)

@@ -126,8 +126,9 @@ def test_slide_ends_soon_after_the_pusher_leaves_the_object() -> None:
 
     The pusher presses the box's top face; a translation of +20 mm along the holder's y
     (down in this layout) would need a push from below, so the pusher backs off the face at
-    once and never touches it again: the slide must end after ``contact_loss_time``, not
-    at its 5 s timeout, with the contact where it was and the grip tightened.
+    once and never touches it again: the contact does not move, so the slide must end after
+    ``stall_time``, not at its 5 s timeout, with the contact where it was and the grip
+    tightened.
     """
     ctl = held_object("box")
     mesh = load_builtin("box")
@@ -137,9 +138,30 @@ def test_slide_ends_soon_after_the_pusher_leaves_the_object() -> None:
     res = ctl.translate_in_grasp("right", (0.0, 0.02, 0.0), timeout=5.0)
     assert not res.success
     settle = ctl.params.settle_time
-    assert res.duration < ctl.params.contact_loss_time + settle + 0.2
+    assert res.duration < ctl.params.stall_time + settle + 0.1
     assert np.linalg.norm(res.contact_shift_in_tcp) < 1e-3
     assert min(ctl.tracker.grippers["right"].contact_forces(ctl.data, ctl.object_id)) > 10.0
+
+
+def test_slide_ends_once_its_contact_stalls() -> None:
+    """A slide into the holder's palm stops when the contact no longer moves.
+
+    The box, held 3 mm from its end face, is pushed 60 mm toward the palm: it meets the
+    gripper base after ~26 mm. With the stall check the push ends at least a second before
+    the 5 s timeout it runs into without it (a stall time longer than the timeout), unfinished,
+    at the same contact within 1 mm.
+    """
+    grasp = ((0.02, 0.0, 0.003), (0.02, 0.04, 0.003), (0, 0, 1))
+    runs = []
+    for params in (MotionParams(), MotionParams(stall_time=100.0)):
+        ctl = held_object("box", grasp, params=params)
+        runs.append(execute_translation(ctl, "right", load_builtin("box"), (0.0, 0.0, 0.06)))
+    stopped, timed_out = runs
+    assert not stopped.success and not timed_out.success
+    assert 0.015 < stopped.contact_shift_in_tcp[2] < 0.04  # the palm is in the way
+    assert stopped.duration < timed_out.duration - 1.0
+    shift = np.subtract(stopped.contact_shift_in_tcp, timed_out.contact_shift_in_tcp)
+    assert np.linalg.norm(shift) < 1e-3
 
 
 def test_arc_push_turns_the_object_about_a_fixed_contact() -> None:
@@ -188,8 +210,10 @@ def test_slide_grip_force_carries_the_weight_twist_only_when_needed() -> None:
 @pytest.mark.parametrize(
     "bad",
     [
-        {"contact_loss_time": 0.0},
-        {"contact_loss_time": float("nan")},
+        {"stall_time": float("nan")},
+        {"stall_time": 0.0},
+        {"stall_progress": 1e-3},
+        {"stall_progress": -1e-4},
         {"push_force": 0.0},
         {"pivot_force": 30.0},
         {"lateral_gain": -1.0},
