@@ -106,7 +106,10 @@ class FeasibilityQueries:
         No simulation. The second gripper must reach its grasp from above or from its own
         side, without coming closer than 30 mm to the first gripper's TCP, both now and at
         the object pose that puts the first gripper's new grasp at the layout's holding
-        pose; an ``S2`` motion must have feasible pushes with the roles swapped.
+        pose; an ``S2`` motion must have feasible pushes with the roles swapped; and its
+        arm's predicted joint path along the approach, the carry and the retreat must
+        keep clear of the joint limits and on its lines
+        (:mod:`dmg_gym.envs.inhand_handover_path`).
         Non-finite or wrong-length input is not executable (``False``).
         """
         a = np.asarray(regrasp, dtype=np.float64).reshape(-1)

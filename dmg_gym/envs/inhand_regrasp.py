@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 
 from dmg_gym.envs.inhand_feasibility import STANDOFF_M
+from dmg_gym.envs.inhand_handover_path import approach_vias, carry_clear, take_path
 from dmg_gym.envs.inhand_second_motion import (
     NO_S2,
     S2Motion,
@@ -21,8 +22,9 @@ from dmg_gym.envs.push_geometry import fingers_clear
 from dmg_gym.envs.pusher_volumes import FloatArray, Pose, fingers_meet_base, gripper_bases_meet
 from dmg_gym.robot.handover import approach_and_grasp, grasp_state, release_and_retreat
 from dmg_gym.robot.kinematics import Side
-from dmg_gym.robot.motions import DualArmController, detour
-from dmg_gym.robot.primitive_execution import bounding_sphere
+from dmg_gym.robot.motions import DualArmController
+from dmg_gym.robot.path_check import PathPrediction
+from dmg_gym.sim.held_scene import hold_tcp_pose
 
 #: Closest allowed distance between the two grippers' TCPs of a handover, m.
 MIN_TCP_GAP_M = 0.03
@@ -124,7 +126,11 @@ class RegraspMixin:
 
         The taker's closed fingers (``s2.opening_m``) must also stay clear of the holder's
         base as the holder backs off after the take
-        (:func:`~dmg_gym.envs.pusher_volumes.fingers_meet_base`).
+        (:func:`~dmg_gym.envs.pusher_volumes.fingers_meet_base`), and its arm must follow
+        the straight lines of its motions, the approach, the carry and the retreat, with
+        the tracker's velocity IK clear of its joint limits
+        (:mod:`dmg_gym.envs.inhand_handover_path`; the IK solutions at their ends do not
+        tell: a carry turning the object half a turn can pin a joint half-way).
 
         Args:
             second_in_object: (4, 4) ``T_O_G`` of the second gripper's grasp.
@@ -151,20 +157,31 @@ class RegraspMixin:
                 return None
             second_in_object = after  # the grasp the second gripper hands back with
         start = self._scratch  # the IK reads qpos only (ArmIK.solve copies it)
-        start.qpos[:] = self.ctl.data.qpos
-        start.qpos[self.ctl.tracker.ik[self.pusher].qpos_adr] = q_take
+        taken: PathPrediction | None = None
         for f in (self.flipped, not self.flipped):
             hold = self.hold_pose(f)
             r_wo = hold[1] @ first_in_object[:3, :3].T
             p_wo = hold[0] - r_wo @ first_in_object[:3, 3]
             give = (p_wo + r_wo @ second_in_object[:3, 3], r_wo @ second_in_object[:3, :3])
             # the taker holds the object there, the first gripper comes in to its grasp
+            start.qpos[:] = self.ctl.data.qpos
+            start.qpos[self.ctl.tracker.ik[self.pusher].qpos_adr] = q_take
             if self._taker_ok(*give, hold, start, approach=False) is None:
                 continue
-            if not any(
-                gripper_bases_meet(give, (hold[0] - f * STANDOFF_M * hold[1][:, 2], hold[1]))
-                for f in (0.0, 0.5, 1.0)
+            if any(
+                gripper_bases_meet(give, (hold[0] - t * STANDOFF_M * hold[1][:, 2], hold[1]))
+                for t in (0.0, 0.5, 1.0)
             ):
+                continue
+            # the taker's arm must also follow the lines of the take (and of S2's carry
+            # to its layout pose) and of the hand back clear of its joint limits (the
+            # most costly check, last; ``start`` is its scratch state)
+            if taken is None:
+                layout = hold_tcp_pose(self.pusher, False) if s2.moves else None
+                taken = take_path(self.ctl, self.obj.mesh, self.pusher, take, start, layout)
+                if taken is None:
+                    return None
+            if carry_clear(self.ctl, self.pusher, start, taken, give):
                 return take, give, f
         return None
 
@@ -268,8 +285,5 @@ class RegraspMixin:
 
     def _approach_clear(self, side: Side, grasp: Pose) -> None:
         """Bring ``side`` to its grasp's stand-off pose around the object's bounding sphere."""
-        centre, radius = bounding_sphere(self.ctl, self.obj.mesh)
-        radius += self.ctl.params.clearance
-        pre = grasp[0] - STANDOFF_M * grasp[1][:, 2]
-        for via in detour(self.ctl.tracker.pos_des[side], pre, centre, radius)[:-1]:
+        for via in approach_vias(self.ctl, self.obj.mesh, side, grasp):
             self.ctl.move_to(side, via, grasp[1])

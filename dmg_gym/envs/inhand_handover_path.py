@@ -1,0 +1,112 @@
+"""Joint path of the taker through a handover, predicted before it runs (no simulation).
+
+The taker of a regrasp (:mod:`dmg_gym.envs.inhand_regrasp`) comes in round the object's
+bounding sphere to its stand-off and grasp (approach), carries the object to the pose at
+which the first gripper takes it back (carry), and backs off after letting go (retreat):
+straight ``move_to`` motions, each tracked by the velocity IK. IK solutions at the take and
+give poses do not tell whether the redundant arm gets from one to the other: on two-posts a
+carry turning the object half a turn drove the taker's shoulder into its limit half-way
+and the object fell. These helpers list the motions exactly as the regrasp runs them and
+follow them with :func:`~dmg_gym.robot.path_check.predict_path`.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import trimesh
+
+from dmg_gym.envs.inhand_feasibility import STANDOFF_M
+from dmg_gym.envs.pusher_volumes import FloatArray, Pose
+from dmg_gym.robot.kinematics import Side
+from dmg_gym.robot.motions import DualArmController, detour
+from dmg_gym.robot.path_check import PathParams, PathPrediction, Segment, predict_path
+from dmg_gym.robot.primitive_execution import bounding_sphere
+
+#: Acceptance of a handover's taker path: joints 0.05 rad inside their limits (as the IK
+#: solutions at its ends, ``JOINT_LIMIT_MARGIN_RAD``), TCP within 2 mm and 0.02 rad of
+#: its line.
+HANDOVER_PATH = PathParams(limit_margin_rad=0.05)
+
+
+def approach_vias(
+    ctl: DualArmController, mesh: trimesh.Trimesh, side: Side, grasp: Pose
+) -> list[FloatArray]:
+    """Via points (3,) m of ``side`` to its grasp's stand-off round the object's sphere.
+
+    The stand-off itself is not among them. The sphere is the object's bounding sphere
+    (:func:`~dmg_gym.robot.primitive_execution.bounding_sphere`) plus ``params.clearance``.
+    """
+    centre, radius = bounding_sphere(ctl, mesh)
+    pre = grasp[0] - STANDOFF_M * grasp[1][:, 2]
+    return detour(ctl.tracker.pos_des[side], pre, centre, radius + ctl.params.clearance)[:-1]
+
+
+def approach_segments(
+    ctl: DualArmController, mesh: trimesh.Trimesh, side: Side, grasp: Pose
+) -> list[Segment]:
+    """The motions of ``side`` from where it is to ``grasp`` (world TCP pose).
+
+    Round the object's sphere (:func:`approach_vias`) turned to the grasp's rotation, to
+    the stand-off :data:`STANDOFF_M` back along the approach axis, then in at
+    ``approach_speed`` (what ``_approach_clear`` and ``approach_and_grasp`` run).
+    """
+    pos, mat = grasp
+    v = ctl.params.speed
+    vias = approach_vias(ctl, mesh, side, grasp)
+    return [
+        *(Segment(via, mat, v) for via in vias),
+        Segment(pos - STANDOFF_M * mat[:, 2], mat, v),
+        Segment(pos, None, ctl.params.approach_speed),
+    ]
+
+
+def carry_segments(ctl: DualArmController, give: Pose) -> list[Segment]:
+    """The taker's carry to ``give`` (world TCP pose) and its retreat from there."""
+    pos, mat = give
+    v = ctl.params.speed
+    return [Segment(pos, mat, v), Segment(pos - STANDOFF_M * mat[:, 2], None, v)]
+
+
+def take_path(
+    ctl: DualArmController,
+    mesh: trimesh.Trimesh,
+    taker: Side,
+    take: Pose,
+    work: mujoco.MjData,
+    layout: Pose | None = None,
+) -> PathPrediction | None:
+    """The taker's path from where it is to ``take``, or ``None`` if it leaves the bounds.
+
+    With ``layout`` (an ``S2`` motion), the path goes on to that TCP pose, where the taker
+    holds the object for the first gripper's pushes. ``work`` is a scratch ``MjData``: its
+    ``qpos`` becomes the scene's, then the taker's along the path.
+
+    Args:
+        ctl: Controller of the scene (the taker's joints and desired pose now).
+        mesh: The object's mesh (its bounding sphere is gone round).
+        taker: The arm that takes the object.
+        take: World TCP pose of its grasp.
+        work: Scratch state of ``ctl.model``.
+        layout: World TCP pose to carry the object to after the take, or ``None``.
+    """
+    ik, tr = ctl.tracker.ik[taker], ctl.tracker
+    work.qpos[:] = ctl.data.qpos
+    segments = approach_segments(ctl, mesh, taker, take)
+    if layout is not None:
+        segments.append(Segment(layout[0], layout[1], ctl.params.speed))
+    path = predict_path(ik, work, tr.pos_des[taker], tr.mat_des[taker], segments, HANDOVER_PATH)
+    return path if path.ok(HANDOVER_PATH) else None
+
+
+def carry_clear(
+    ctl: DualArmController, taker: Side, work: mujoco.MjData, taken: PathPrediction, give: Pose
+) -> bool:
+    """Whether the taker gets from the end of ``taken`` to ``give`` (world) and backs off.
+
+    ``work``: scratch ``MjData`` holding the rest of the scene's joints (as
+    :func:`take_path` left it); the taker's joints in it are overwritten.
+    """
+    ik = ctl.tracker.ik[taker]
+    work.qpos[ik.qpos_adr] = taken.q
+    path = predict_path(ik, work, taken.pos, taken.mat, carry_segments(ctl, give), HANDOVER_PATH)
+    return path.ok(HANDOVER_PATH)
