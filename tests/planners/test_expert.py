@@ -345,23 +345,40 @@ def test_executable_regrasps_try_all_candidates_after_the_spread() -> None:
     assert np.allclose(found[0][6:], first)
 
 
-def test_regrasp_refused_when_the_taker_base_meets_the_holder(env: gym.Env) -> None:
-    """Stairs seed 7: the taker's base ran into the holder's and closed on nothing."""
+def test_regrasp_refused_when_the_taker_base_meets_the_holder(
+    env: gym.Env, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Stairs seed 7: the taker's base ran into the holder's and closed on nothing.
+
+    The handover of the original report (second grasp 10 deg off the stairs' -z axis) also
+    takes the taker's j6 to 0.02 rad of its limit on the approach (predicted and simulated,
+    with the volume checks off), so the path check refuses it too; the control is the
+    same second contact with the axis along -z (j6 stays 0.08 rad clear in simulation, the
+    taker's finger and base still run into the holder's base 11 mm short of the grasp) and
+    a first grasp it can be given back at.
+    """
+    import dmg_gym.envs.inhand_handover_path as handover_path
     import dmg_gym.envs.inhand_regrasp as regrasp
+    from dmg_gym.robot.path_check import PathParams
 
     u = env.unwrapped
     env.reset(seed=7)
-    a = np.array([0.00458333, 0.02, 0.01375, -0.17364818, 0.0, -0.98480775])
-    a = np.concatenate([a, [0.04444444, 0.035, 0.0, 1.0, 0.0, 0.0]])
-    assert not u.regrasp_feasible(a)
-    real, real_fingers = regrasp.gripper_bases_meet, regrasp.fingers_meet_base
-    try:
-        regrasp.gripper_bases_meet = lambda *args: False
-        assert not u.regrasp_feasible(a)  # the taker's fingers also meet the holder's base
-        regrasp.fingers_meet_base = lambda *args: False
-        assert u.regrasp_feasible(a)  # refused for the two grippers' volumes only
-    finally:
-        regrasp.gripper_bases_meet, regrasp.fingers_meet_base = real, real_fingers
+    first = np.array([0.04444444, 0.035, 0.0, 1.0, 0.0, 0.0])
+    # a handover from this state the checks accept (it succeeds in simulation)
+    ok = np.concatenate([[0.03, 0.0037037, 0.03481481, 0.0, -0.81915204, -0.57357644], first])
+    assert u.regrasp_feasible(ok)
+    old = np.array([0.00458333, 0.02, 0.01375, -0.17364818, 0.0, -0.98480775])
+    old = np.concatenate([old, first])
+    a = np.array([0.00458333, 0.02, 0.01375, 0.0, 0.0, -1.0])
+    a = np.concatenate([a, [0.04555556, 0.02, 0.00533333, 1.0, 0.0, 0.0]])
+    assert not u.regrasp_feasible(a) and not u.regrasp_feasible(old)
+    monkeypatch.setattr(regrasp, "gripper_bases_meet", lambda *args: False)
+    assert not u.regrasp_feasible(a)  # the taker's fingers also meet the holder's base
+    monkeypatch.setattr(regrasp, "fingers_meet_base", lambda *args: False)
+    assert u.regrasp_feasible(a)  # refused for the two grippers' volumes only
+    assert not u.regrasp_feasible(old)  # its taker's path comes within 0.05 rad of a limit
+    monkeypatch.setattr(handover_path, "HANDOVER_PATH", PathParams(limit_margin_rad=0.0))
+    assert u.regrasp_feasible(old)  # for that only
 
 
 def test_expert_does_not_turn_the_slab_corner_into_the_base() -> None:
