@@ -58,6 +58,27 @@ PARK_MARGIN_M = 0.05
 _DOWN = np.array([0.0, 0.0, -1.0])
 
 
+def slide_keeps_grasp(obj: EnvObject, pose: FloatArray, t: FloatArray, opening_m: float) -> bool:
+    """Whether a slide by ``t`` (G frame, m) from ``pose`` (``T_O_G``) keeps the grasp.
+
+    The grasp must close on the same faces after the slide
+    (:func:`~dmg_gym.envs.push_geometry.contact_stays_on_face` with the slide tolerances;
+    margin points the fingertips already overhang at ``pose`` may stay off, e.g. a mug held
+    1-2 mm inside its handle's outer edge) and the object must stay clear of the gripper
+    base (:data:`REAR_CLEARANCE_M`).
+    """
+    on_face = contact_stays_on_face(
+        obj,
+        pose,
+        t,
+        opening_m,
+        width_tol_m=SLIDE_WIDTH_TOL_M,
+        max_normal_angle_rad=SLIDE_MAX_NORMAL_ANGLE_RAD,
+        keep_overhang=True,
+    )
+    return on_face and rear_clear_after(obj, pose, t, 0.0, REAR_CLEARANCE_M)
+
+
 class PushFeasibility:
     """Geometric queries of :class:`~dmg_gym.envs.inhand_primitives.PrimitiveExecutor` (mixin).
 
@@ -234,8 +255,8 @@ class PushFeasibility:
         centre on a face whose normal is within :data:`MAX_PUSH_OBLIQUITY_RAD` of ``t`` (a
         flat pusher on an oblique face slips sideways), the pusher must come in clear of the
         object (:meth:`approach_clear`) and reach its poses clear of the holding gripper,
-        and the grasp must stay on its faces and clear of the
-        gripper base.
+        and the grasp must stay on its faces and clear of the gripper base
+        (:func:`slide_keeps_grasp`).
         """
         flip = self.translation_flip(t)
         if flip is None:
@@ -246,15 +267,7 @@ class PushFeasibility:
             return False
         if float(hit[1] @ t_hat_o) < np.cos(MAX_PUSH_OBLIQUITY_RAD):
             return False
-        on_face = contact_stays_on_face(
-            self.obj,
-            pose,
-            t,
-            opening_m,
-            width_tol_m=SLIDE_WIDTH_TOL_M,
-            max_normal_angle_rad=SLIDE_MAX_NORMAL_ANGLE_RAD,
-        )
-        if not (on_face and rear_clear_after(self.obj, pose, t, 0.0, REAR_CLEARANCE_M)):
+        if not slide_keeps_grasp(self.obj, pose, t, opening_m):
             return False
         poses = self.translation_poses(t, flip, pose)
         if not self.approach_clear(poses[0], poses[1], self.object_pose_at(flip, pose)):

@@ -187,6 +187,7 @@ def contact_stays_on_face(
     margin_m: float = 0.004,
     width_tol_m: float = 0.001,
     max_normal_angle_rad: float | None = None,
+    keep_overhang: bool = False,
 ) -> bool:
     """Whether the grasp translated by ``t`` still closes on the same faces, ``margin_m`` inside.
 
@@ -197,26 +198,42 @@ def contact_stays_on_face(
     also stay within that angle of the closing axis (a curved face, e.g. a cylinder's, may
     then narrow a little under a slide that is not along its straight lines, as long as the
     grasp stays nearly antipodal).
+
+    With ``keep_overhang``, a margin point whose ray does not close so at the grasp *before*
+    the slide (the fingertips already overhang an edge there: a mug held at its handle's
+    outer bar, 1-2 mm from the edge) is not required to after it; the centre always is.
+    A slide then never loses a margin point that holds now, and a zero slide from a grasp
+    that closes at its centre is accepted. Without it, no slide at all is accepted from such
+    a grasp (367 of the mug's 498 candidates).
     """
     r, o = pose_in_object[:3, :3], pose_in_object[:3, 3]
     offsets = np.array([[0, 0], [margin_m, 0], [-margin_m, 0], [0, margin_m], [0, -margin_m]])
-    centres = o + r @ np.array([0.0, t_in_grasp[1], t_in_grasp[2]])
-    pts = centres + offsets[:, :1] * r[:, 1] + offsets[:, 1:] * r[:, 2]
-    reach = 0.2
-    hits = obj.ctx.rays.cast(pts - reach * r[:, 0], np.repeat(r[:, :1].T, len(pts), axis=0))
     min_cos = None if max_normal_angle_rad is None else float(np.cos(max_normal_angle_rad))
-    for i in range(len(pts)):
-        sel = np.flatnonzero(hits.ray == i)
-        if sel.size < 2:
-            return False
-        width = float(hits.distance[sel[-1]] - hits.distance[sel[0]])
-        if abs(width - opening_m) > width_tol_m:
-            return False
-        if min_cos is not None:
-            n_in, n_out = hits.face_normal[sel[0]], hits.face_normal[sel[-1]]
-            if float(-n_in @ r[:, 0]) < min_cos or float(n_out @ r[:, 0]) < min_cos:
-                return False
-    return True
+
+    def closes(t: FloatArray) -> list[bool]:
+        """Per point (centre first): whether its closing ray meets the faces as required."""
+        centres = o + r @ np.array([0.0, t[1], t[2]])
+        pts = centres + offsets[:, :1] * r[:, 1] + offsets[:, 1:] * r[:, 2]
+        reach = 0.2
+        hits = obj.ctx.rays.cast(pts - reach * r[:, 0], np.repeat(r[:, :1].T, len(pts), axis=0))
+        out = []
+        for i in range(len(pts)):
+            sel = np.flatnonzero(hits.ray == i)
+            ok = sel.size >= 2
+            if ok:
+                width = float(hits.distance[sel[-1]] - hits.distance[sel[0]])
+                ok = abs(width - opening_m) <= width_tol_m
+            if ok and min_cos is not None:
+                n_in, n_out = hits.face_normal[sel[0]], hits.face_normal[sel[-1]]
+                ok = float(-n_in @ r[:, 0]) >= min_cos and float(n_out @ r[:, 0]) >= min_cos
+            out.append(ok)
+        return out
+
+    after = closes(np.asarray(t_in_grasp, dtype=np.float64))
+    if not keep_overhang:
+        return all(after)
+    before = closes(np.zeros(3))
+    return after[0] and all(a or not b for a, b in zip(after[1:], before[1:], strict=True))
 
 
 def flat_patch(

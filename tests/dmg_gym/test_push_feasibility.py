@@ -232,3 +232,37 @@ def test_grippers_come_in_narrowed_where_the_open_fingers_would_touch() -> None:
         approach_width(box, p, w) == OPEN_WIDTH_M
         for p, w in zip(b.poses_in_object[::20], b.openings_m[::20], strict=True)
     )
+
+
+def test_slide_along_the_mug_handle_from_a_grasp_at_its_outer_edge() -> None:
+    """A grasp 1.3 mm inside the handle's outer edge slides along the straight bar.
+
+    The mug's outer bar (``planners/objects.py``) spans x = 52.3 .. 63.3 mm, its outer face
+    straight from z = 26 to 84 mm, both side faces planar at y = +-7 mm. Held across them at
+    x = 62 mm, fingers pointing into the cup (-x), the slide check's margin point 4 mm
+    toward the palm (x = 66 mm) is off the bar before any slide, as it is for most of the
+    env's mug candidates. A 10 mm slide along the bar keeps every other closing ray on the
+    side faces and must pass; a slide that takes the contact off the outer edge (2 mm
+    outward, x = 64 mm) or one that loses a margin point that closes now (8 mm inward: the
+    point 4 mm ahead, x = 50 mm, lies in the handle's hole) must not.
+    """
+    from dmg_gym.envs.inhand_feasibility import SLIDE_WIDTH_TOL_M, slide_keeps_grasp
+    from dmg_gym.envs.push_geometry import grasp_candidates
+
+    mug = env_object("mug", None)
+    grasp = _pose(
+        np.array([0.0, 1.0, 0.0]), np.array([-1.0, 0.0, 0.0]), np.array([0.062, 0, 0.055])
+    )
+    along_bar = np.array([0.0, 0.01, 0.0])  # G's y axis is -z: down the bar to z = 45 mm
+    assert np.allclose(grasp[:3, 1], [0.0, 0.0, -1.0])
+    assert not contact_stays_on_face(mug, grasp, along_bar, 0.014, width_tol_m=SLIDE_WIDTH_TOL_M)
+    assert slide_keeps_grasp(mug, grasp, along_bar, 0.014)
+    assert slide_keeps_grasp(mug, grasp, -along_bar, 0.014)  # up to z = 65 mm
+    assert not slide_keeps_grasp(mug, grasp, np.array([0.0, 0.0, -0.002]), 0.014)
+    assert not slide_keeps_grasp(mug, grasp, np.array([0.0, 0.0, 0.008]), 0.014)
+    # not moving cannot move a grasp off its faces: every candidate accepts a zero slide
+    c = grasp_candidates(mug, rear_clearance_m=0.0205)
+    assert all(
+        slide_keeps_grasp(mug, p, np.zeros(3), float(o))
+        for p, o in zip(c.poses_in_object, c.openings_m, strict=True)
+    )
