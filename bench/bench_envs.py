@@ -3,8 +3,9 @@
 YumiPush-v0 runs at its default (flat-layout) physics, 4 ms x 10, and at YumiInHand-v0's
 2 ms x 20 (the side layout's default), both a 40 ms env step, with the scripted push's
 success on the same seeded goals at each, in both layouts, so the speed of the coarser step
-is set against what it does to the pushes. Prints one JSON
-object. Run:
+is set against what it does to the pushes. YumiPush-v0 and HandManipulateBlock-v1 are
+stepped in alternating blocks of 250 steps (their ratio is then immune to the host's speed
+drifting during the run). Prints one JSON object. Run:
 ``MUJOCO_GL=egl /work/venv/bin/python bench/bench_envs.py [--steps N] [--primitives K]
 [--push-episodes E]``.
 """
@@ -58,40 +59,56 @@ PHYSICS = {
 DEFAULT_PHYSICS = "4ms_x10"
 
 
+class _PushRun:
+    """YumiPush-v0 stepped in blocks: env step time and the raw mj_step time of those steps."""
+
+    def __init__(self, steps: int, kwargs: dict[str, Any]) -> None:
+        from dmg_gym.envs import push_env
+
+        self.module = push_env
+        self.timed = _TimedMujoco()
+        self.env = gym.make("dmg_gym/YumiPush-v0", **kwargs)
+        self.env.action_space.seed(0)
+        self.env.reset(seed=0)
+        self.actions = [self.env.action_space.sample() for _ in range(steps)]
+        self.done, self.resets, self.env_s = 0, 0, 0.0
+
+    def run(self, n: int) -> None:
+        env, timed = self.env, self.timed
+        self.module.mujoco = timed  # type: ignore[assignment]
+        for a in self.actions[self.done : self.done + n]:
+            timed.timing = True
+            t0 = time.perf_counter()
+            _, _, term, trunc, _ = env.step(a)
+            self.env_s += time.perf_counter() - t0
+            timed.timing = False
+            if term or trunc:
+                env.reset()
+                self.resets += 1
+        self.done = min(len(self.actions), self.done + n)
+        self.module.mujoco = mujoco  # type: ignore[assignment]
+
+    def report(self) -> dict[str, float]:
+        u = self.env.unwrapped
+        raw = self.done * u.frame_skip / self.timed.seconds
+        bound = raw / u.frame_skip
+        rate = self.done / self.env_s
+        return {
+            "env_steps_per_s": rate,
+            "raw_mj_step_per_s": raw,
+            "bound_env_steps_per_s": bound,
+            "fraction_of_bound": rate / bound,
+            "frame_skip": u.frame_skip,
+            "timestep_s": float(u.model.opt.timestep),
+            "resets_not_timed": self.resets,
+        }
+
+
 def push_rate(steps: int, kwargs: dict[str, Any]) -> dict[str, float]:
     """Env steps/s (step calls only) and the raw mj_step time of the very same steps."""
-    from dmg_gym.envs import push_env
-
-    timed = _TimedMujoco()
-    push_env.mujoco = timed  # type: ignore[assignment]
-    env = gym.make("dmg_gym/YumiPush-v0", **kwargs)
-    env.action_space.seed(0)
-    env.reset(seed=0)
-    u = env.unwrapped
-    actions = [env.action_space.sample() for _ in range(steps)]
-    resets, env_s = 0, 0.0
-    for a in actions:
-        timed.timing = True
-        t0 = time.perf_counter()
-        _, _, term, trunc, _ = env.step(a)
-        env_s += time.perf_counter() - t0
-        timed.timing = False
-        if term or trunc:
-            env.reset()
-            resets += 1
-    push_env.mujoco = mujoco  # type: ignore[assignment]
-    raw = steps * u.frame_skip / timed.seconds
-    bound = raw / u.frame_skip
-    rate = steps / env_s
-    return {
-        "env_steps_per_s": rate,
-        "raw_mj_step_per_s": raw,
-        "bound_env_steps_per_s": bound,
-        "fraction_of_bound": rate / bound,
-        "frame_skip": u.frame_skip,
-        "timestep_s": float(u.model.opt.timestep),
-        "resets_not_timed": resets,
-    }
+    run = _PushRun(steps, kwargs)
+    run.run(steps)
+    return run.report()
 
 
 def scripted_push_success(episodes: int, kwargs: dict[str, Any]) -> dict[str, Any]:
@@ -118,32 +135,63 @@ def scripted_push_success(episodes: int, kwargs: dict[str, Any]) -> dict[str, An
     return out
 
 
-def hand_block_rate(steps: int) -> dict[str, object]:
-    try:
-        import gymnasium_robotics
+class _HandRun:
+    """HandManipulateBlock-v1 stepped in blocks (``None`` env if it does not install)."""
 
-        patched = robotics_compat.patch()  # its joint helpers fail on MuJoCo 4's enums
-        gym.register_envs(gymnasium_robotics)
-        env = gym.make("HandManipulateBlock-v1")
-    except Exception as exc:
-        import traceback
+    def __init__(self) -> None:
+        self.env: Any = None
+        self.status: dict[str, Any] = {}
+        try:
+            import gymnasium_robotics
 
-        where = traceback.extract_tb(exc.__traceback__)[-1]
-        reason = f"{type(exc).__name__} {exc} at {Path(where.filename).name}:{where.lineno}: "
-        return {"status": "unavailable", "reason": (reason + str(where.line))[:300]}
-    env.action_space.seed(0)
-    env.reset(seed=0)
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        _, _, term, trunc, _ = env.step(env.action_space.sample())
-        if term or trunc:
-            env.reset()
-    return {
-        "status": "ok",
-        "env_steps_per_s": steps / (time.perf_counter() - t0),
-        "dt_s": float(env.unwrapped.dt),
-        "mujoco_utils_patched": patched,
-    }
+            self.patched = robotics_compat.patch()  # its joint helpers fail on MuJoCo 4's enums
+            gym.register_envs(gymnasium_robotics)
+            self.env = gym.make("HandManipulateBlock-v1")
+        except Exception as exc:
+            import traceback
+
+            where = traceback.extract_tb(exc.__traceback__)[-1]
+            reason = f"{type(exc).__name__} {exc} at {Path(where.filename).name}:{where.lineno}: "
+            self.status = {"status": "unavailable", "reason": (reason + str(where.line))[:300]}
+            return
+        self.env.action_space.seed(0)
+        self.env.reset(seed=0)
+        self.done, self.seconds = 0, 0.0
+
+    def run(self, n: int) -> None:
+        if self.env is None:
+            return
+        env = self.env
+        t0 = time.perf_counter()
+        for _ in range(n):
+            _, _, term, trunc, _ = env.step(env.action_space.sample())
+            if term or trunc:
+                env.reset()
+        self.seconds += time.perf_counter() - t0
+        self.done += n
+
+    def report(self) -> dict[str, object]:
+        if self.env is None:
+            return self.status
+        return {
+            "status": "ok",
+            "env_steps_per_s": self.done / self.seconds,
+            "dt_s": float(self.env.unwrapped.dt),
+            "mujoco_utils_patched": self.patched,
+        }
+
+
+def side_by_side(steps: int, block: int = 250) -> tuple[dict[str, float], dict[str, object]]:
+    """YumiPush-v0 (default physics) and HandManipulateBlock-v1, in alternating blocks.
+
+    Interleaving ``block`` steps of each keeps a drift of the host's speed during the run
+    out of their ratio (measured one after the other, two runs gave 3.0x and 1.9x).
+    """
+    push, hand = _PushRun(steps, PHYSICS[DEFAULT_PHYSICS]), _HandRun()
+    while push.done < steps:
+        push.run(block)
+        hand.run(block)
+    return push.report(), hand.report()
 
 
 def primitive_seconds(k: int) -> dict[str, Any]:
@@ -183,9 +231,9 @@ def main() -> None:
 
     default = PHYSICS[DEFAULT_PHYSICS]
     assert push_physics("flat") == (default["timestep_s"], default["frame_skip"])
-    rates = {name: push_rate(args.steps, kw) for name, kw in PHYSICS.items()}
-    push = rates[DEFAULT_PHYSICS]  # what gym.make("dmg_gym/YumiPush-v0") steps
-    hand = hand_block_rate(min(args.steps, 2000))
+    push, hand = side_by_side(args.steps)  # what gym.make("dmg_gym/YumiPush-v0") steps
+    rates = {DEFAULT_PHYSICS: push}
+    rates.update({n: push_rate(args.steps, kw) for n, kw in PHYSICS.items() if n not in rates})
     report = {
         "machine": platform.processor() or platform.machine(),
         "mujoco": mujoco.__version__,
