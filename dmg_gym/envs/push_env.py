@@ -403,7 +403,7 @@ class YumiPushEnv(PushObservation):
             info = self._info(obs, unstable=True, dropped=False)
             return obs, self._reward_of(info), False, True, info
         obs = self._get_obs()
-        o = self._obs_list  # obs["observation"] as Python floats
+        o = self._obs_lists[0]  # obs["observation"] as Python floats
         ox, oy, oz = o[0], o[1], o[2]
         held = o[20] > 0.0 or o[21] > 0.0
         self._no_grip_steps = 0 if held else self._no_grip_steps + 1

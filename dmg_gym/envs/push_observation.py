@@ -62,7 +62,6 @@ class PushObservation(YumiSceneEnv):
     _r_ho0: FloatArray
     _c0_in_object: FloatArray
     _c0_list: list[float]
-    _obs_list: list[float]
     _obs_lists: tuple[list[float], list[float]]
     _r_ho0_list: list[float]
     _achieved_prev: list[float]
@@ -171,7 +170,7 @@ class PushObservation(YumiSceneEnv):
             )
             seen_pos, seen = sp.tolist(), sm.reshape(-1).tolist()
         f1, f2, f3 = self.sensor.holding_forces(d)
-        self._obs_list = vals = [
+        vals = [
             *_mat_t_vec(hold, seen_pos[0] - hp[0], seen_pos[1] - hp[1], seen_pos[2] - hp[2]),
             *_mat_t_vec(hold, seen[0], seen[3], seen[6]),
             *_mat_t_vec(hold, seen[1], seen[4], seen[7]),
