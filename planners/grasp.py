@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from planners.errors import PlanningError
+from planners.errors import InvalidParameterError, PlanningError
 from planners.graph import DexterousManipulationGraph
 
 #: Finger directions shorter than this after projection onto a tangent plane are degenerate.
@@ -183,7 +183,21 @@ def rotation_from_columns(x_axis: npt.ArrayLike, y_axis: npt.ArrayLike) -> npt.N
     The envs' observations carry an orientation as its first two columns (e.g. indices 3..8
     of YumiInHand-v0's ``observation``: ``R_TCP_object``); the third is ``x × y``. The
     columns are taken as they are (not re-orthonormalised).
+
+    Args:
+        x_axis: (3,) first column.
+        y_axis: (3,) second column.
+
+    Raises:
+        InvalidParameterError: If a column does not have 3 finite values.
     """
-    x = np.asarray(x_axis, dtype=np.float64).reshape(3)
-    y = np.asarray(y_axis, dtype=np.float64).reshape(3)
+    cols = []
+    for name, v in (("x_axis", x_axis), ("y_axis", y_axis)):
+        a = np.asarray(v, dtype=np.float64)
+        if a.size != 3 or not np.isfinite(a).all():
+            raise InvalidParameterError(
+                f"{name} must be 3 finite values (a rotation column), got {v!r}"
+            )
+        cols.append(a.reshape(3))
+    x, y = cols
     return np.stack([x, y, np.cross(x, y)], axis=1)

@@ -210,30 +210,35 @@ def contact_stays_on_face(
     offsets = np.array([[0, 0], [margin_m, 0], [-margin_m, 0], [0, margin_m], [0, -margin_m]])
     min_cos = None if max_normal_angle_rad is None else float(np.cos(max_normal_angle_rad))
 
-    def closes(t: FloatArray) -> list[bool]:
-        """Per point (centre first): whether its closing ray meets the faces as required."""
-        centres = o + r @ np.array([0.0, t[1], t[2]])
-        pts = centres + offsets[:, :1] * r[:, 1] + offsets[:, 1:] * r[:, 2]
-        reach = 0.2
-        hits = obj.ctx.rays.cast(pts - reach * r[:, 0], np.repeat(r[:, :1].T, len(pts), axis=0))
-        out = []
-        for i in range(len(pts)):
-            sel = np.flatnonzero(hits.ray == i)
-            ok = sel.size >= 2
-            if ok:
-                width = float(hits.distance[sel[-1]] - hits.distance[sel[0]])
-                ok = abs(width - opening_m) <= width_tol_m
-            if ok and min_cos is not None:
-                n_in, n_out = hits.face_normal[sel[0]], hits.face_normal[sel[-1]]
-                ok = float(-n_in @ r[:, 0]) >= min_cos and float(n_out @ r[:, 0]) >= min_cos
-            out.append(ok)
-        return out
-
-    after = closes(np.asarray(t_in_grasp, dtype=np.float64))
+    # one ray cast for the grasp after the slide and (with keep_overhang) before it
+    ts = [np.asarray(t_in_grasp, dtype=np.float64)] + ([np.zeros(3)] if keep_overhang else [])
+    pts = np.concatenate(
+        [
+            o
+            + r @ np.array([0.0, t[1], t[2]])
+            + offsets[:, :1] * r[:, 1]
+            + offsets[:, 1:] * r[:, 2]
+            for t in ts
+        ]
+    )
+    reach = 0.2
+    hits = obj.ctx.rays.cast(pts - reach * r[:, 0], np.repeat(r[:, :1].T, len(pts), axis=0))
+    closes = np.zeros(len(pts), dtype=bool)  # per point (centre first, after then before)
+    for i in range(len(pts)):
+        sel = np.flatnonzero(hits.ray == i)
+        ok = sel.size >= 2
+        if ok:
+            width = float(hits.distance[sel[-1]] - hits.distance[sel[0]])
+            ok = abs(width - opening_m) <= width_tol_m
+        if ok and min_cos is not None:
+            n_in, n_out = hits.face_normal[sel[0]], hits.face_normal[sel[-1]]
+            ok = float(-n_in @ r[:, 0]) >= min_cos and float(n_out @ r[:, 0]) >= min_cos
+        closes[i] = ok
+    after = closes[: len(offsets)]
     if not keep_overhang:
-        return all(after)
-    before = closes(np.zeros(3))
-    return after[0] and all(a or not b for a, b in zip(after[1:], before[1:], strict=True))
+        return bool(after.all())
+    before = closes[len(offsets) :]
+    return bool(after[0] and np.all(after[1:] | ~before[1:]))
 
 
 def flat_patch(

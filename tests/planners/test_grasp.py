@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
 
 from planners.context import PlannerContext
-from planners.errors import PlanningError
+from planners.errors import InvalidParameterError, PlanningError
 from planners.grasp import (
     Grasp,
     direction_to_angle,
@@ -69,6 +70,15 @@ def test_rotation_from_its_first_two_columns() -> None:
     # any rotation is rebuilt from its x and y columns
     q = pose_from_position_quaternion([0, 0, 0], [0.9, 0.1, -0.3, 0.2])[:3, :3]
     assert np.allclose(rotation_from_columns(q[:, 0], q[:, 1]), q, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("x_axis", "y_axis"),
+    [([1.0, 0.0], [0.0, 1.0, 0.0]), ([1.0, 0.0, 0.0], [0.0, np.nan, 0.0]), ([[1.0]], [0.0] * 3)],
+)
+def test_rotation_from_columns_refuses_bad_columns(x_axis: Any, y_axis: Any) -> None:
+    with pytest.raises(InvalidParameterError, match="3 finite values"):
+        rotation_from_columns(x_axis, y_axis)
 
 
 def test_node_bin_and_back(ctx) -> None:
