@@ -91,7 +91,9 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
     without touching the object. A handover whose second grasp fails leaves the object in
     the first gripper (``failure = "execution"``). The other arm starts and parks outside
     the sphere the held object sweeps when the wrist turns. :meth:`translation_feasible`,
-    :meth:`rotation_feasible` and :meth:`regrasp_feasible` tell without simulating; an
+    :meth:`rotation_feasible` and :meth:`regrasp_feasible` tell without simulating (inside ``with
+    env.grasp_assumed(grasp):`` they answer for another grasp of the holding gripper, e.g.
+    the one a slide is predicted to leave; the state is restored exactly after); an
     infeasible primitive returns ``info["primitive_ok"] = False`` and leaves the grasp.
     Objects without two grasp candidates of 10 mm or more (a thin-walled cup) use
     candidates down to 3 mm. A start grasp the gripper does not keep through the settling

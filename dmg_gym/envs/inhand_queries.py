@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
+import mujoco
 import numpy as np
 import numpy.typing as npt
 
@@ -22,13 +25,62 @@ FloatArray = npt.NDArray[np.float64]
 class FeasibilityQueries:
     """``translation_feasible`` / ``rotation_feasible`` / ``regrasp_feasible`` (env mixin).
 
-    The host env provides ``env_object``, ``executor``, ``first`` and ``_get_obs``.
+    The host env provides ``model``, ``data``, ``tcp_site``, ``set_object_pose``,
+    ``env_object``, ``executor``, ``first`` and ``_get_obs``.
     """
 
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    tcp_site: dict[str, int]
+    set_object_pose: Any
     env_object: EnvObject
     executor: PrimitiveExecutor
     first: Side
     _get_obs: Any
+    _assumed_backup: mujoco.MjData | None = None
+
+    @contextmanager
+    def grasp_assumed(self, grasp: npt.ArrayLike) -> Iterator[bool]:
+        """Ask the feasibility queries as if the holding gripper held the object at ``grasp``.
+
+        Inside the ``with`` block the object is placed (kinematics only, ``mj_forward``) so
+        that the holding TCP grasps it at the (6,) grasp: principal contact (m) and finger
+        direction, object frame, as the grasps of a regrasp action. The arms stay where
+        they are, so this is the state a slide or a turn predicts (the object moves in the
+        grasp, the holder does not). On exit every ``MjData`` field is restored exactly
+        (``mj_copyData``), so the simulation goes on as if nothing had been asked. Only
+        queries belong in the block, never ``step``.
+
+        Yields:
+            Whether the grasp maps to the DMG (``False``: the state is left as it is).
+        """
+        v = np.asarray(grasp, dtype=np.float64).reshape(-1)
+        try:
+            if v.shape != (6,) or not np.isfinite(v).all():
+                raise ValueError(v)
+            t_og = map_grasp(self.env_object.ctx, v[:3], direction_in_object=v[3:6]).grasp
+        except (InfeasibleGrasp, DmgError, ValueError):
+            yield False
+            return
+        pose = t_og.pose_in_object()
+        m, d = self.model, self.data
+        if self._assumed_backup is None:
+            self._assumed_backup = mujoco.MjData(m)
+        backup = self._assumed_backup
+        mujoco.mj_copyData(backup, m, d)
+        try:
+            mujoco.mj_forward(m, d)  # the TCP of this qpos (a step leaves xpos one behind)
+            site = self.tcp_site[self.first]
+            r_wo = d.site_xmat[site].reshape(3, 3) @ pose[:3, :3].T
+            self.set_object_pose(d.site_xpos[site] - r_wo @ pose[:3, 3], r_wo)
+            mujoco.mj_forward(m, d)
+            yield True
+        finally:
+            mujoco.mj_copyData(d, m, backup)
+
+    def observation_vector(self) -> FloatArray:
+        """(17,) the ``observation`` entry of the current state (a copy; see the env)."""
+        return np.array(self._get_obs()["observation"])
 
     def _regrasp_args(self, regrasp: FloatArray) -> tuple[Any, ...] | None:
         """Arguments of the executor's regrasp for a regrasp action (12 or 16 values).
