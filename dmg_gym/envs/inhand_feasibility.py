@@ -52,6 +52,9 @@ SLIDE_MAX_NORMAL_ANGLE_RAD = float(np.radians(20.0))
 REAR_CLEARANCE_M = 0.0205
 #: Largest angle between a translation push and the pushed face's outward normal, rad.
 MAX_PUSH_OBLIQUITY_RAD = float(np.radians(30.0))
+#: Half size of the flat patch a translation push point needs, m (the pusher's flat end
+#: faces on a 4 mm rim or an edge touch at one point and slip off it: the mug's rim).
+PUSH_PATCH_HALF_M = 0.003
 #: Clearance of the parked pusher's TCP beyond the object's swept sphere, m (its closed
 #: fingers and base box reach 30 mm around the TCP across the push direction).
 PARK_MARGIN_M = 0.05
@@ -253,10 +256,12 @@ class PushFeasibility:
 
         The push point (Fig. 10a) must be at most :data:`MAX_PUSH_LEVER_M` from the grasp
         centre on a face whose normal is within :data:`MAX_PUSH_OBLIQUITY_RAD` of ``t`` (a
-        flat pusher on an oblique face slips sideways), the pusher must come in clear of the
-        object (:meth:`approach_clear`) and reach its poses clear of the holding gripper,
-        and the grasp must stay on its faces and clear of the gripper base
-        (:func:`slide_keeps_grasp`).
+        flat pusher on an oblique face slips sideways), flat over
+        :data:`PUSH_PATCH_HALF_M` around it (:func:`~dmg_gym.envs.push_geometry.
+        flat_patch`: on the mug's 4 mm rim the pusher slipped off after 6 mm), the
+        pusher must come in clear of the object (:meth:`approach_clear`) and reach its
+        poses clear of the holding gripper, and the grasp must stay on its faces and clear
+        of the gripper base (:func:`slide_keeps_grasp`).
         """
         flip = self.translation_flip(t)
         if flip is None:
@@ -266,6 +271,8 @@ class PushFeasibility:
         if hit is None or float(np.linalg.norm(hit[0] - pose[:3, 3])) > MAX_PUSH_LEVER_M:
             return False
         if float(hit[1] @ t_hat_o) < np.cos(MAX_PUSH_OBLIQUITY_RAD):
+            return False
+        if not flat_patch(self.obj, hit[0], hit[1], half_size_m=PUSH_PATCH_HALF_M):
             return False
         if not slide_keeps_grasp(self.obj, pose, t, opening_m):
             return False

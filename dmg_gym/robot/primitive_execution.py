@@ -81,7 +81,7 @@ def execute_translation(
     pusher: Side = "left" if holder == "right" else "right"
     t = np.asarray(t_in_tcp, dtype=np.float64)
     tcp_in_obj = _frames(ctl, holder)[2]
-    start = (ctl.tcp_in_object(holder), ctl.object_in_gripper(holder)[1])
+    start = (ctl.principal_contact_in_object(holder), ctl.object_in_gripper(holder)[1])
     pp = translation_push_point(mesh, ctl.tcp_in_object(holder), tcp_in_obj @ t)
     a = _approach_face(ctl, pusher, mesh, pp, tcp_in_obj, standoff)
     res = ctl.translate_in_grasp(

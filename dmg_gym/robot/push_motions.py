@@ -212,6 +212,20 @@ class PushMotions:
         """
         return obj_in_tcp0 @ (self.tcp_in_object(holder) - c0_in_object)
 
+    def principal_contact_in_object(self, holder: Side) -> FloatArray:
+        """(3,) the holder's principal fingertip contact in the object frame, m.
+
+        The point of the principal fingertip sphere along the TCP's closing axis, as
+        YumiInHand-v0 observes the grasp (``achieved_goal[:3]``). It moves with the grasp
+        centre, except when the object tilts on the spherical tips about an axis across
+        the grasp: then the two contacts move by different amounts.
+        """
+        d = self.data
+        tip = self.tracker.grippers[holder].tip_geom_ids[0]
+        closing = self.tracker.tcp_pose(holder)[1][:, 0]
+        pos, mat = d.xpos[self.object_id], d.xmat[self.object_id].reshape(3, 3)
+        return mat.T @ (d.geom_xpos[tip] + float(self.model.geom_size[tip, 0]) * closing - pos)
+
     def translate_in_grasp(
         self,
         holder: Side,
@@ -227,9 +241,11 @@ class PushMotions:
         The pusher (other arm) must already touch the push point
         (:func:`~dmg_gym.robot.push_points.translation_push_point`). The relative twist is
         ``(m t_hat + k_lat R_g e, 0)``: ``t_hat = -R_g t / |t|`` the push direction (world),
-        ``m = min(push_speed, push_gain * remaining)`` P-controlled on the measured contact
-        progress along ``t`` (the object pose plays the camera), and ``e`` the measured
-        contact error across ``t`` (holder frame), corrected with ``lateral_gain``. The grip
+        ``m = min(push_speed, push_gain * remaining)`` P-controlled on the measured progress
+        of the principal contact along ``t`` (:meth:`principal_contact_in_object`, the
+        contact the env's grasp is measured by; the object pose plays the camera), and
+        ``e`` its measured error across ``t`` (holder frame), corrected with
+        ``lateral_gain``. The grip
         is relaxed to :meth:`slide_grip_force` (``push_force`` unless the object's weight
         twists it in the grasp) during the push and tightened to ``hold_force`` after.
         The slide ends early, unfinished, once the contact, more than 1 mm short, has
@@ -244,13 +260,14 @@ class PushMotions:
             alpha: ECTS share; 1 moves only the pusher.
             feedback: Use the measured contact (else open loop on the commanded travel).
             timeout: Time budget, s.
-            reference: ``(c0 (3,), r0 (3, 3))``: grasp centre in the object frame and object
-                rotation in the holder's TCP frame the slide counts from (e.g. taken before
-                the pusher's approach); default: now.
+            reference: ``(c0 (3,), r0 (3, 3))``: principal contact in the object frame and
+                object rotation in the holder's TCP frame the slide counts from (e.g. taken
+                before the pusher's approach); default: now.
 
         Returns:
-            Result with ``contact_shift_in_tcp`` (the achieved translation, holder frame)
-            and ``contact_displacement`` (its component along ``t``).
+            Result with ``contact_shift_in_tcp`` (the principal contact's achieved
+            translation, holder frame) and ``contact_displacement`` (its component
+            along ``t``).
         """
         t = np.asarray(t_in_tcp, dtype=np.float64).copy()
         t[0] = 0.0
@@ -263,7 +280,7 @@ class PushMotions:
         pusher: Side = "left" if holder == "right" else "right"
         p = self.params
         c0, r0 = (
-            (self.tcp_in_object(holder), self.object_in_gripper(holder)[1])
+            (self.principal_contact_in_object(holder), self.object_in_gripper(holder)[1])
             if reference is None
             else reference
         )
@@ -276,7 +293,7 @@ class PushMotions:
         stalled = False
         while time < timeout:
             grip.set_force(self.slide_grip_force(holder))
-            shift = self.contact_shift_in_tcp(holder, c0, r0)
+            shift = r0 @ (self.principal_contact_in_object(holder) - c0)
             along = float(shift @ t_hat)
             remaining = distance - (along if feedback else travelled)
             if remaining < 2e-4:
@@ -314,7 +331,7 @@ class PushMotions:
         done = remaining < 1e-3 or (time < timeout and not stalled)
         self.tracker.grippers[holder].set_force(p.hold_force)
         self.wait(p.settle_time)
-        shift = self.contact_shift_in_tcp(holder, c0, r0)
+        shift = r0 @ (self.principal_contact_in_object(holder) - c0)
         return MotionResult(
             done,
             time + p.settle_time,

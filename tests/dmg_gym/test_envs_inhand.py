@@ -108,6 +108,26 @@ def test_translation_primitive_moves_contact_20mm(obj: str) -> None:
     e.close()
 
 
+def test_a_slide_that_tilts_the_object_moves_the_principal_contact_20mm() -> None:
+    # stairs seed 116: the object tilts on the spherical tips about an axis across the
+    # grasp, so the grasp centre and the two contacts move by different amounts. The
+    # slide was P-controlled on the grasp centre (19.98 mm) and the principal contact, by
+    # which the env measures the grasp, moved 17.2 mm; it is now controlled on that contact
+    e = gym.make(ENV_ID, object="stairs")
+    obs, _ = e.reset(seed=116)
+    u: Any = e.unwrapped
+    t = next(0.02 * d for d in DIRECTIONS if u.translation_feasible(0.02 * d))
+    centre = u.executor.grasp_pose(u.first)[:3, 3].copy()
+    after, _, term, _, info = e.step(_action(0, t))
+    assert not term and info["held"] and info["primitive_ok"]
+    moved = float(np.linalg.norm(after["achieved_goal"][:3] - obs["achieved_goal"][:3]))
+    assert moved == pytest.approx(0.020, abs=0.001)
+    # the case is the tilting one: the grasp centre moved more than 1 mm farther
+    centre_moved = float(np.linalg.norm(u.executor.grasp_pose(u.first)[:3, 3] - centre))
+    assert centre_moved > moved + 0.001
+    e.close()
+
+
 def test_infeasible_translation_is_refused_without_moving(env: gym.Env) -> None:
     env.reset(seed=0)
     u = env.unwrapped

@@ -266,3 +266,24 @@ def test_slide_along_the_mug_handle_from_a_grasp_at_its_outer_edge() -> None:
         slide_keeps_grasp(mug, p, np.zeros(3), float(o))
         for p, o in zip(c.poses_in_object, c.openings_m, strict=True)
     )
+
+
+def test_translation_push_points_need_a_flat_patch_the_pusher_can_hold() -> None:
+    """The mug's 4 mm rim is no face to push on; the handle's 14 mm wide top arm is.
+
+    Design numbers (``planners/objects.py``): the cup's outer radius is 43.9 mm, its wall
+    4 mm, its rim at z = 104.8 mm; the handle's top face at z = 90 mm is 14 mm across
+    (y = +-7 mm) over its arm, x = 43.9 .. 57 mm before the outer corner. On the rim a
+    patch 3 mm around the point reaches into the cavity (and off the outer wall), so
+    ``translation_feasible`` refuses a slide pushed there (mug seed 95: the pusher slipped
+    off the rim after 6 mm of 20).
+    """
+    from dmg_gym.envs.inhand_feasibility import PUSH_PATCH_HALF_M
+
+    mug = env_object("mug", None)
+    up = np.array([0.0, 0.0, 1.0])
+    rim = np.array([-0.0419, 0.0, 0.1048])  # mid-wall at the -x side, 2 mm from either edge
+    handle_top = np.array([0.050, 0.0, 0.090])
+    assert not flat_patch(mug, rim, up, half_size_m=PUSH_PATCH_HALF_M)
+    assert flat_patch(mug, handle_top, up, half_size_m=PUSH_PATCH_HALF_M)
+    assert not flat_patch(mug, handle_top, up, half_size_m=0.008)  # wider than the arm
