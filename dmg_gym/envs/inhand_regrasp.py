@@ -212,8 +212,9 @@ class RegraspMixin:
             approach_and_grasp(
                 ctl, p, *take, approach_distance=STANDOFF_M, width=widths_m[0]
             ).success
-            and grasp_state(ctl, p).tip_forces[0] > 0.5
-            and grasp_state(ctl, h).tip_forces[0] > 0.5
+            # the taker's own two tips decide: its closing may unload one of the
+            # holder's (stairs seed 6: 0 N), which lets go next anyway
+            and min(grasp_state(ctl, p).tip_forces) > 0.5
         ):
             # the second gripper did not get the object: the first keeps it
             release_and_retreat(ctl, p, STANDOFF_M, widths_m[0])

@@ -171,9 +171,11 @@ def _encode(u, i: int) -> np.ndarray:
             "stairs",
             marks=_geometry_xfail(
                 "on the 2026-12-17 machine (AMD EPYC; same packages, and at 0d3925b too) the "
-                "first feasible state (seed 0) fails its take: the second gripper closes on "
-                "nothing and the first keeps the object (failure 'execution'); it passed on "
-                "the earlier machine"
+                "first feasible state (seed 0) fails: the take holds, but the taker's carry "
+                "ends 152 mm short of its target with joints 1 and 6 at their lower limits "
+                "(the path check predicts it clear), so the first gripper closes on nothing "
+                "twice and gets the object back (failure 'execution'); it passed on the "
+                "earlier machine"
             ),
         ),
         "two-posts",
@@ -183,7 +185,7 @@ def _encode(u, i: int) -> np.ndarray:
             marks=_geometry_xfail(
                 "handovers between grasps on the handle's two side faces run, but the first "
                 "feasible state ends 5.07 mm from the planned grasp (bench_inhand_accuracy: "
-                "7 of 10 within 5 mm)"
+                "6 of 10 within 5 mm on 2026-12-17)"
             ),
         ),
     ],
@@ -209,6 +211,31 @@ def test_regrasp_ends_held_by_first_gripper_at_planned_grasp(obj: str) -> None:
     # the second gripper let go: only the first gripper's fingertips press the object
     o = _obs["observation"]
     assert o[13] > 10.0 and o[14] > 10.0 and o[15] == 0.0 and o[16] == 0.0
+    e.close()
+
+
+def test_a_take_that_unloads_the_holders_principal_tip_goes_on() -> None:
+    # stairs seed 6, the far second grasp first and the goal as the first gripper's new
+    # grasp (bench_inhand_accuracy's regrasp): when the taker closed (19.5 / 9.7 N on its
+    # tips) the holder's principal tip came off the object (0 N, 12.2 N on the other), and
+    # the take was refused although the taker held: the object stayed 31.5 mm from the
+    # planned grasp (failure 'execution'). Only the taker's own two tips are asked now
+    e = gym.make(ENV_ID, object="stairs")
+    e.reset(seed=6)
+    u: Any = e.unwrapped
+    poses = u.candidates.poses_in_object
+    cur = u.executor.grasp_pose(u.first)[:3, 3]
+    order = np.argsort(-np.linalg.norm(poses[:, :3, 3] - cur, axis=1))
+    regrasp = next(
+        a
+        for a in (
+            np.concatenate([_encode(u, int(s)), _encode(u, u.goal_index)]) for s in order[:200:5]
+        )
+        if u.regrasp_feasible(a)
+    )
+    _obs, _, term, _, info = e.step(_action(2, regrasp=regrasp))
+    assert info["held"] and info["primitive_ok"] and not term and info["failure"] == ""
+    assert info["contact_error_m"] < 0.005
     e.close()
 
 
