@@ -13,6 +13,7 @@ from dmg_gym.envs.inhand_goals import GRASP_GOAL_DIM, goal_errors, grasp_vector
 from dmg_gym.envs.inhand_primitives import PrimitiveExecutor
 from dmg_gym.envs.object_cache import EnvObject
 from dmg_gym.envs.poses import other_side
+from dmg_gym.robot.gripper import fingertip_contacts_in_object
 from dmg_gym.robot.kinematics import Side
 
 FloatArray = npt.NDArray[np.float64]
@@ -50,14 +51,15 @@ class InHandObservation:
     def _tips(self, side: Side) -> tuple[FloatArray, FloatArray, FloatArray]:
         d = self.data
         mat = d.site_xmat[self.tcp_site[side]].reshape(3, 3)
-        o_pos, o_mat = d.xpos[self.object_body], d.xmat[self.object_body].reshape(3, 3)
-        r = self.fingertip_radius
-        a, b = (d.geom_xpos[g] for g in self.fingertip_geoms[side])
-        return (
-            o_mat.T @ (a + r * mat[:, 0] - o_pos),
-            o_mat.T @ (b - r * mat[:, 0] - o_pos),
-            -(o_mat.T @ mat[:, 2]),
+        o_mat = d.xmat[self.object_body].reshape(3, 3)
+        principal, secondary = fingertip_contacts_in_object(
+            d.geom_xpos[list(self.fingertip_geoms[side])],
+            self.fingertip_radius,
+            mat[:, 0],
+            d.xpos[self.object_body],
+            o_mat,
         )
+        return principal, secondary, -(o_mat.T @ mat[:, 2])
 
     def _get_obs(self) -> dict[str, FloatArray]:
         d, h = self.data, self.first

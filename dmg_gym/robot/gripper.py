@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
+import numpy.typing as npt
 
 from dmg_gym.robot.kinematics import MAX_GRIP_FORCE, Side
 from dmg_gym.robot.model import arm_names
 from planners.errors import InvalidParameterError
+
+FloatArray = npt.NDArray[np.float64]
 
 #: Maximum opening of the gripper (both fingers at 25 mm), metres.
 MAX_OPENING = 0.05
@@ -93,3 +96,34 @@ class Gripper:
                     mujoco.mj_contactForce(self.model, data, i, wrench)
                     out[k] += float(wrench[0])
         return out[0], out[1]
+
+
+def fingertip_contacts_in_object(
+    tip_centres: npt.ArrayLike,
+    radius: float,
+    closing_axis: npt.ArrayLike,
+    object_pos: npt.ArrayLike,
+    object_mat: npt.ArrayLike,
+) -> tuple[FloatArray, FloatArray]:
+    """Where the two fingertip spheres touch the object, in the object frame (m).
+
+    The one rule by which the grasp is measured (YumiInHand-v0's ``achieved_goal`` and the
+    slide's feedback): the principal tip touches at its centre ``+ r x_H``, the secondary
+    at ``- r x_H``, with ``x_H`` the TCP's closing axis (from the principal finger towards
+    the secondary one).
+
+    Args:
+        tip_centres: (2, 3) principal and secondary sphere centres, world frame, m.
+        radius: Fingertip sphere radius, m.
+        closing_axis: (3,) unit ``x_H`` of the TCP, world frame.
+        object_pos: (3,) object origin, world frame, m.
+        object_mat: (3, 3) or (9,) object rotation, world frame.
+
+    Returns:
+        ``(principal, secondary)``, each (3,) in the object frame, m.
+    """
+    tips = np.asarray(tip_centres, dtype=np.float64).reshape(2, 3)
+    x = radius * np.asarray(closing_axis, dtype=np.float64)
+    mat = np.asarray(object_mat, dtype=np.float64).reshape(3, 3)
+    pos = np.asarray(object_pos, dtype=np.float64)
+    return mat.T @ (tips[0] + x - pos), mat.T @ (tips[1] - x - pos)

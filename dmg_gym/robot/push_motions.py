@@ -10,6 +10,7 @@ import numpy.typing as npt
 
 from dmg_gym.robot.arm_control import ArmTracker
 from dmg_gym.robot.ects import ects_split
+from dmg_gym.robot.gripper import fingertip_contacts_in_object
 from dmg_gym.robot.kinematics import Side
 from dmg_gym.robot.motion_types import MotionParams, MotionResult
 from planners.errors import InvalidParameterError
@@ -221,10 +222,14 @@ class PushMotions:
         the grasp: then the two contacts move by different amounts.
         """
         d = self.data
-        tip = self.tracker.grippers[holder].tip_geom_ids[0]
-        closing = self.tracker.tcp_pose(holder)[1][:, 0]
-        pos, mat = d.xpos[self.object_id], d.xmat[self.object_id].reshape(3, 3)
-        return mat.T @ (d.geom_xpos[tip] + float(self.model.geom_size[tip, 0]) * closing - pos)
+        tips = list(self.tracker.grippers[holder].tip_geom_ids)
+        return fingertip_contacts_in_object(
+            d.geom_xpos[tips],
+            float(self.model.geom_size[tips[0], 0]),
+            self.tracker.tcp_pose(holder)[1][:, 0],
+            d.xpos[self.object_id],
+            d.xmat[self.object_id],
+        )[0]
 
     def translate_in_grasp(
         self,
