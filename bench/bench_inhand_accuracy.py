@@ -104,7 +104,7 @@ def _measure(kind: str, before: dict, after: dict, info: dict) -> tuple[float, b
 def run(obj: str, kind: str, make: Callable, trials: int, seed: int, max_seeds: int) -> dict:
     env = gym.make("dmg_gym/YumiInHand-v0", object=obj)
     u = env.unwrapped
-    values, ok, drops, seeds = [], 0, 0, []
+    values, ok, drops, seeds, off = [], 0, 0, [], []
     t0 = time.perf_counter()
     for s in range(seed, seed + max_seeds):
         if len(values) >= trials:
@@ -113,7 +113,11 @@ def run(obj: str, kind: str, make: Callable, trials: int, seed: int, max_seeds: 
         action = make(u)
         if action is None:
             continue
+        planned = u.executor.grasp_pose(u.first)[:3, :3] @ action["translation_m"]
         after, _, term, _, info = env.step(action)
+        if kind == "translation":  # distance of the achieved from the planned vector
+            moved = after["achieved_goal"][:3] - before["achieved_goal"][:3]
+            off.append(round(1e3 * float(np.linalg.norm(moved - planned)), 2))
         value, good = _measure(kind, before, after, info)
         good = good and bool(info["held"]) and not term
         values.append(round(value, 2))
@@ -127,6 +131,7 @@ def run(obj: str, kind: str, make: Callable, trials: int, seed: int, max_seeds: 
         "drops": drops,
         "values": values,
         "seeds": seeds,
+        **({"off_planned_vector_mm": off} if off else {}),
         "seconds": round(time.perf_counter() - t0, 1),
     }
 

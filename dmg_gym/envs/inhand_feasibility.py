@@ -52,6 +52,11 @@ SLIDE_MAX_NORMAL_ANGLE_RAD = float(np.radians(20.0))
 REAR_CLEARANCE_M = 0.0205
 #: Largest angle between a translation push and the pushed face's outward normal, rad.
 MAX_PUSH_OBLIQUITY_RAD = float(np.radians(30.0))
+#: Largest obliquity of a push made as one (rad): an obliquer one is made as two pushes,
+#: along the face's normal and across it, where those are feasible. Friction carries the
+#: pusher's motion along the face only partly: on the box a 30 deg oblique 20 mm push moved
+#: the contact 5.3 mm less across the face than planned, the pusher sliding 17 mm on it.
+SPLIT_OBLIQUITY_RAD = float(np.radians(15.0))
 #: Half size of the flat patch a translation push point needs, m (the pusher's flat end
 #: faces on a 4 mm rim or an edge touch at one point and slip off it: the mug's rim).
 PUSH_PATCH_HALF_M = 0.003
@@ -219,24 +224,25 @@ class PushFeasibility:
     ) -> list[FloatArray] | None:
         """Pushes (holder TCP frame, m) that make the translation, or ``None``.
 
-        One push along ``t`` if :meth:`push_feasible`; else two, along the grasp-plane part
-        of the pushed face's normal and across it, in either order (a box held across two
-        faces slides diagonally in two pushes). ``grasp``: the holder's ``T_O_G`` (4x4) to
-        assume (default: the current one).
+        One push along ``t`` if :meth:`push_feasible` and it meets the pushed face within
+        :data:`SPLIT_OBLIQUITY_RAD` of its normal; else two, along the grasp-plane part of
+        the pushed face's normal and across it, in either order (a box held across two faces
+        slides diagonally in two pushes); else the one oblique push if feasible.
+        ``grasp``: the holder's ``T_O_G`` (4x4) to assume (default: the current one).
         """
         t = np.array([0.0, *np.asarray(t_in_tcp, dtype=np.float64).reshape(-1)[1:3]])
         if float(np.linalg.norm(t)) < 1e-4:
             return None
         pose = self.grasp_pose(self.holder) if grasp is None else grasp.copy()
-        if self.push_feasible(t, opening_m, pose):
-            return [t]
-        hit = last_exit(self.obj, pose[:3, 3], pose[:3, :3] @ (t / np.linalg.norm(t)))
-        if hit is None:
-            return None
+        one = [t] if self.push_feasible(t, opening_m, pose) else None
+        t_hat_o = pose[:3, :3] @ (t / np.linalg.norm(t))
+        hit = last_exit(self.obj, pose[:3, 3], t_hat_o)
+        if hit is None or (one and float(hit[1] @ t_hat_o) >= np.cos(SPLIT_OBLIQUITY_RAD)):
+            return one
         n = pose[:3, :3].T @ hit[1]
         n[0] = 0.0
         if float(np.linalg.norm(n)) < 1e-6:
-            return None
+            return one
         n /= np.linalg.norm(n)
         along = float(t @ n) * n
         for legs in ([along, t - along], [t - along, along]):
@@ -249,7 +255,7 @@ class PushFeasibility:
                 moved[:3, 3] = moved[:3, 3] + moved[:3, :3] @ leg
             else:
                 return legs
-        return None
+        return one
 
     def push_feasible(self, t: FloatArray, opening_m: float, pose: FloatArray) -> bool:
         """Whether one push slides the grasp at ``pose`` (``T_O_G``) by ``t`` (G frame, m).
