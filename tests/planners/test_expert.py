@@ -351,11 +351,11 @@ def test_regrasp_refused_when_the_taker_base_meets_the_holder(
     """Stairs seed 7: the taker's base ran into the holder's and closed on nothing.
 
     The handover of the original report (second grasp 10 deg off the stairs' -z axis) also
-    takes the taker's j6 to 0.02 rad of its limit on the approach (predicted and simulated,
-    with the volume checks off), so the path check refuses it too; the control is the
-    same second contact with the axis along -z (j6 stays 0.08 rad clear in simulation, the
-    taker's finger and base still run into the holder's base 11 mm short of the grasp) and
-    a first grasp it can be given back at.
+    takes the taker's j6 to the IK's 0.02 rad clamp on the approach (predicted and
+    simulated, with the volume checks off), which the path check does not refuse since
+    the TCP stays on its line; the control is the same second contact with the axis along
+    -z (j6 stays 0.08 rad clear in simulation, the taker's finger and base still run into
+    the holder's base 11 mm short of the grasp) and a first grasp it can be given back at.
     """
     import dmg_gym.envs.inhand_handover_path as handover_path
     import dmg_gym.envs.inhand_regrasp as regrasp
@@ -376,9 +376,11 @@ def test_regrasp_refused_when_the_taker_base_meets_the_holder(
     assert not u.regrasp_feasible(a)  # the taker's fingers also meet the holder's base
     monkeypatch.setattr(regrasp, "fingers_meet_base", lambda *args: False)
     assert u.regrasp_feasible(a)  # refused for the two grippers' volumes only
-    assert not u.regrasp_feasible(old)  # its taker's path comes within 0.05 rad of a limit
-    monkeypatch.setattr(handover_path, "HANDOVER_PATH", PathParams(limit_margin_rad=0.0))
-    assert u.regrasp_feasible(old)  # for that only
+    assert u.regrasp_feasible(old)  # refused for the volumes only: j6 at the clamp is no reason
+    strict = PathParams(limit_margin_rad=0.05)  # the margin of the IK solutions at its ends
+    monkeypatch.setattr(handover_path, "HANDOVER_PATH", strict)
+    assert not u.regrasp_feasible(old)  # j6 comes within 0.05 rad of its limit on the way
+    assert u.regrasp_feasible(a)
 
 
 def test_expert_does_not_turn_the_slab_corner_into_the_base() -> None:
