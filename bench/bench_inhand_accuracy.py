@@ -64,6 +64,8 @@ def _regrasp(u: Any) -> dict[str, Any] | None:
     cur = u.executor.grasp_pose(u.first)[:3, 3]
     order = np.argsort(-np.linalg.norm(poses[:, :3, 3] - cur, axis=1))
     for s in order[:200:5]:
+        if not u.candidates.fingertips_only[s]:
+            continue
         a = np.concatenate([candidate_grasp6(u, int(s)), candidate_grasp6(u, u.goal_index)])
         if u.regrasp_feasible(a):
             return _action(2, regrasp=a)

@@ -143,7 +143,8 @@ def executable_regrasps(
     """(12,) regrasp actions the env accepts: a candidate second grasp, then a first grasp.
 
     The second gripper's grasp is one of the env's DMG grasp candidates (antipodal, free
-    angle bin, clear of the gripper base), nearest to the object's centre of mass first
+    angle bin, clear of the gripper base, touching with the fingertips only), nearest to
+    the object's centre of mass first
     (the object hangs still while it changes hands); for each
     first-gripper grasp of ``firsts`` ((6,) contact + direction, in order of preference)
     the candidates are tried until ``regrasp_feasible`` accepts one, first
@@ -160,6 +161,8 @@ def executable_regrasps(
     for seconds in (tried, rest):
         for first in firsts:
             for s in seconds:
+                if not env.candidates.fingertips_only[s]:
+                    continue  # its finger sides would touch the object
                 second = candidate_grasp6(env, int(s))
                 if any(np.allclose(second, b, atol=1e-6) for b in avoid):
                     continue
@@ -190,7 +193,7 @@ def near_goal_grasps(env: Any, goal_contact_in_object: np.ndarray) -> list[np.nd
     nodes: set[int] = set()
     for i in order[1:].tolist():
         node = int(c.states[i, 1])
-        if comp[i] != goal_comp or node in nodes:
+        if comp[i] != goal_comp or node in nodes or not c.fingertips_only[i]:
             continue
         nodes.add(node)
         out.append(candidate_grasp6(env, i))

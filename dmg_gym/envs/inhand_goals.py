@@ -73,6 +73,8 @@ def sample_start_goal(
     on objects where no component has candidates at two nodes, e.g. a thin round handle,
     the same node at an angle bin at least :data:`MIN_INHAND_TURN_RAD` away: a pure rotation);
     ``regrasp``: in another component; ``any``: unconstrained (distinct candidates).
+    A draw of a start or goal whose finger sides touch the object (not
+    ``cands.fingertips_only``) is drawn again.
     """
     st = cands.states
     comp = obj.graph.node_component[st[:, 1]]
@@ -92,5 +94,7 @@ def sample_start_goal(
         else:
             pool = np.flatnonzero(np.arange(len(comp)) != s)
         if len(pool):
-            return s, int(pool[rng.integers(len(pool))])
+            g = int(pool[rng.integers(len(pool))])
+            if cands.fingertips_only[s] and cands.fingertips_only[g]:
+                return s, g
     raise RuntimeError(f"no start/goal grasp pair of family {family!r} for this object")

@@ -14,6 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from dmg_gym.envs.object_cache import EnvObject
+from dmg_gym.envs.pusher_volumes import holder_finger_points
 from planners.grasp_map import state_mapped
 from planners.inhand import GraspState
 
@@ -31,11 +32,16 @@ class GraspCandidates:
         poses_in_object: (C, 4, 4) gripper poses ``T_O_G``.
         openings_m: (C,) distance between the two contacts.
         states: (C, 4) int64 DMG states (pair, node, secondary node, bin).
+        fingertips_only: (C,) bool, the grasp touches the object with its fingertips only
+            (:func:`closed_fingers_clear`). YumiInHand-v0 starts, aims and regrasps at
+            these; the others stay in the list, so that seeds drawing none of them keep
+            their states.
     """
 
     poses_in_object: FloatArray
     openings_m: FloatArray
     states: npt.NDArray[np.int64]
+    fingertips_only: npt.NDArray[np.bool_]
 
 
 def grasp_candidates(
@@ -91,11 +97,39 @@ def grasp_candidates(
             poses.append(pose)
             openings.append(opening)
             states.append((st.pair, st.node, st.secondary_node, st.bin))
+    poses_in_object = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
+    openings_m = np.asarray(openings, dtype=np.float64)
     return GraspCandidates(
-        np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4),
-        np.asarray(openings, dtype=np.float64),
+        poses_in_object,
+        openings_m,
         np.asarray(states, dtype=np.int64).reshape(-1, 4),
+        closed_fingers_clear(obj, poses_in_object, openings_m),
     )
+
+
+def closed_fingers_clear(
+    obj: EnvObject, poses_in_object: FloatArray, openings_m: FloatArray
+) -> npt.NDArray[np.bool_]:
+    """(C,) whether each grasp touches the object with its fingertips only.
+
+    The finger boxes behind the tips (:func:`~dmg_gym.envs.pusher_volumes.
+    holder_finger_points`, 0.5 mm inside their faces) must lie outside the object at the
+    grasp's opening: where they do not (the mug's handle widening towards the cup, a step
+    of the stairs beside a finger), the fingers press the object with their sides, and it
+    turns on them (the mug jumped 12 deg when the grip tightened after a turn).
+
+    Args:
+        obj: The env object.
+        poses_in_object: (C, 4, 4) gripper poses ``T_O_G``.
+        openings_m: (C,) grasp openings, m.
+    """
+    if len(openings_m) == 0:
+        return np.zeros(0, dtype=bool)
+    pts = np.stack([holder_finger_points(float(w)) for w in openings_m])  # (C, P, 3)
+    world = np.einsum("cij,cpj->cpi", poses_in_object[:, :3, :3], pts)
+    world += poses_in_object[:, None, :3, 3]
+    inside = obj.mesh.contains(world.reshape(-1, 3)).reshape(len(openings_m), -1)
+    return np.asarray(~inside.any(axis=1), dtype=bool)
 
 
 def _wall_pairs(obj: EnvObject, delta_c: float = 0.4) -> npt.NDArray[np.bool_]:

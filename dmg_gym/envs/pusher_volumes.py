@@ -83,6 +83,21 @@ def _holder_boxes(opening_m: float) -> tuple[FloatArray, FloatArray]:
     return centres, half
 
 
+def holder_finger_points(opening_m: float, margin_m: float = 0.0005) -> FloatArray:
+    """(360, 3) points of the holding gripper's two finger boxes in its TCP frame, m.
+
+    The 6 x 20 x 40 mm boxes (assets/yumi/yumi.xml) at the grasp ``opening_m``: from 4 mm
+    to 10 mm outside the fingertips' contacts along the closing axis, 34 mm behind to 6 mm
+    beyond the TCP along the approach; shrunk by ``margin_m`` on the faces that may touch.
+    """
+    centres, half = _holder_boxes(opening_m)
+    boxes = []
+    for c, h in zip(centres[:2], half[:2] - margin_m, strict=True):
+        axes = [np.linspace(c[k] - h[k], c[k] + h[k], n) for k, n in enumerate((4, 5, 9))]
+        boxes.append(np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3))
+    return np.concatenate(boxes)
+
+
 def pusher_hits_holder(pusher: Pose, holder: Pose, opening_m: float) -> bool:
     """Whether the pusher's volume at a TCP pose meets the holding gripper's (world poses)."""
     hc, hh = _holder_boxes(opening_m)

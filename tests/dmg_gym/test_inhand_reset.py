@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import gymnasium as gym
@@ -131,3 +132,27 @@ def test_a_20mm_slide_exists_on_the_mug_handle() -> None:
         for pose, opening in zip(c.poses_in_object, c.openings_m, strict=True)
     )
     assert n >= 50
+
+
+@pytest.mark.parametrize("family", ["in-hand", "regrasp"])
+def test_starts_and_goals_touch_with_the_fingertips_only(family: str) -> None:
+    """Stairs: grasps whose finger boxes lie in a step stay listed but are never drawn.
+
+    A seed that draws none of them keeps its start and goal (the sampler only redraws).
+    """
+    from dmg_gym.envs.inhand_goals import sample_start_goal
+
+    obj = env_object("stairs", None)
+    cands = grasp_candidates(obj)
+    touching = ~cands.fingertips_only
+    assert 100 < int(touching.sum()) < len(touching) // 4  # 195 of 1567
+    everyone = dataclasses.replace(cands, fingertips_only=np.ones(len(touching), dtype=bool))
+    kept = 0
+    for seed in range(200):
+        s, g = sample_start_goal(np.random.default_rng(seed), obj, cands, family)
+        assert cands.fingertips_only[s] and cands.fingertips_only[g], seed
+        s0, g0 = sample_start_goal(np.random.default_rng(seed), obj, everyone, family)
+        if cands.fingertips_only[s0] and cands.fingertips_only[g0]:
+            assert (s, g) == (s0, g0), seed
+            kept += 1
+    assert 100 < kept < 200  # most seeds keep their draw, some are drawn again

@@ -287,3 +287,32 @@ def test_translation_push_points_need_a_flat_patch_the_pusher_can_hold() -> None
     assert not flat_patch(mug, rim, up, half_size_m=PUSH_PATCH_HALF_M)
     assert flat_patch(mug, handle_top, up, half_size_m=PUSH_PATCH_HALF_M)
     assert not flat_patch(mug, handle_top, up, half_size_m=0.008)  # wider than the arm
+
+
+def test_closed_fingers_clear_only_where_the_finger_sides_miss_the_object() -> None:
+    """Tips across a 40 mm box: the fingers' boxes (4-10 mm outside the tips) are clear.
+
+    Widen the box to 52 mm from 15 mm behind the TCP (a handle widening towards the cup):
+    the finger boxes, reaching 34 mm back, lie inside it there; 20 mm farther forward they
+    end 1 mm in front of the widening. Empty input gives an empty answer.
+    """
+    from types import SimpleNamespace
+
+    import trimesh
+
+    from dmg_gym.envs.push_geometry import closed_fingers_clear
+
+    slab = trimesh.creation.box((0.040, 0.030, 0.060))
+    wide = trimesh.creation.box((0.052, 0.030, 0.030))
+    wide.apply_translation((0.0, 0.0, -0.030))  # z from -45 to -15 mm
+    poses = np.eye(4)[None]  # closing along x, approach along +z, TCP at the box centre
+    width = np.array([0.040])
+    assert closed_fingers_clear(SimpleNamespace(mesh=slab), poses, width).tolist() == [True]
+    stepped = trimesh.boolean.union([slab, wide])
+    assert closed_fingers_clear(SimpleNamespace(mesh=stepped), poses, width).tolist() == [False]
+    # the same grasp 20 mm forward: the finger boxes end 34 mm behind it, at z = -14 mm
+    ahead = poses.copy()
+    ahead[0, 2, 3] = 0.020
+    assert closed_fingers_clear(SimpleNamespace(mesh=stepped), ahead, width).tolist() == [True]
+    empty = closed_fingers_clear(SimpleNamespace(mesh=slab), np.zeros((0, 4, 4)), np.zeros(0))
+    assert empty.shape == (0,)

@@ -335,7 +335,9 @@ def test_executable_regrasps_try_all_candidates_after_the_spread() -> None:
     poses[:, 0, 3] = np.arange(n) * 1e-3  # farther from the centre of mass one by one
     target = 1  # the spread takes every third candidate: 0, 3, 6, ...
     fake = SimpleNamespace(
-        candidates=SimpleNamespace(poses_in_object=poses, openings_m=np.zeros(n)),
+        candidates=SimpleNamespace(
+            poses_in_object=poses, openings_m=np.zeros(n), fingertips_only=np.ones(n, dtype=bool)
+        ),
         env_object=SimpleNamespace(mesh=SimpleNamespace(center_mass=np.zeros(3))),
         regrasp_feasible=lambda a: bool(abs(a[0] - target * 1e-3) < 1e-9),
     )
