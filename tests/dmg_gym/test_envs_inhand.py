@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import gymnasium as gym
@@ -109,13 +110,19 @@ def test_translation_primitive_moves_contact_20mm(obj: str) -> None:
 
 
 def test_a_slide_that_tilts_the_object_moves_the_principal_contact_20mm() -> None:
-    # stairs seed 116: the object tilts on the spherical tips about an axis across the
-    # grasp, so the grasp centre and the two contacts move by different amounts. The
-    # slide was P-controlled on the grasp centre (19.98 mm) and the principal contact, by
-    # which the env measures the grasp, moved 17.2 mm; it is now controlled on that contact
+    # stairs seed 116 as drawn before goals were fingertips-only (its goal, unused here,
+    # put a finger side in a step and is drawn again now): the object tilts on the
+    # spherical tips about an axis across the grasp, so the grasp centre and the two
+    # contacts move by different amounts. The slide was P-controlled on the grasp centre
+    # (19.98 mm) and the principal contact, by which the env measures the grasp, moved
+    # 17.2 mm; it is now controlled on that contact
     e = gym.make(ENV_ID, object="stairs")
-    obs, _ = e.reset(seed=116)
     u: Any = e.unwrapped
+    own = u.candidates
+    u.candidates = dataclasses.replace(own, fingertips_only=np.ones(len(own.openings_m), bool))
+    obs, _ = e.reset(seed=116)
+    u.candidates = own
+    assert own.fingertips_only[u.start_index] and not own.fingertips_only[u.goal_index]
     t = next(0.02 * d for d in DIRECTIONS if u.translation_feasible(0.02 * d))
     centre = u.executor.grasp_pose(u.first)[:3, 3].copy()
     after, _, term, _, info = e.step(_action(0, t))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import gymnasium as gym
@@ -400,16 +401,23 @@ def test_expert_does_not_turn_the_slab_corner_into_the_base() -> None:
 
 
 def test_goal_no_gripper_can_come_in_to_is_met_by_a_stand_in() -> None:
-    """Stairs regrasp seed 33: the goal's finger box sits in the wall (1.8 mm), so every
-    regrasp straight to it was refused and the expert went to a candidate 15 deg off, from
-    where no turn was executable; a grasp 2 mm back is approachable and meets the goal."""
+    """Stairs regrasp seed 33 as drawn before starts and goals were fingertips-only: the
+    goal's finger box sits in the wall (1.8 mm), so every regrasp straight to it was
+    refused and the expert went to a candidate 15 deg off, from where no turn was
+    executable; a grasp 2 mm back is approachable and meets the goal. The env no longer
+    draws such goals; the state is drawn with every candidate allowed, then the env's
+    own rule is restored for the expert."""
     import planners.expert_feasible as feasible
     from planners.expert_grasp import vector_grasp
 
     e = gym.make(ENV_ID, object="stairs", task="regrasp")
     u = e.unwrapped
     ctx = u.env_object.ctx
+    own = u.candidates
+    u.candidates = dataclasses.replace(own, fingertips_only=np.ones(len(own.openings_m), bool))
     obs, _ = e.reset(seed=33)
+    u.candidates = own
+    assert not own.fingertips_only[u.goal_index]
     g = vector_grasp(ctx, obs["desired_goal"])
     goal6 = np.concatenate([g.contact_in_object, g.finger_direction_in_object])
     assert not u.grasp_approachable(goal6)
