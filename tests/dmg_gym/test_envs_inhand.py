@@ -70,13 +70,19 @@ OBJECTS = ["box", "stairs", "two-posts", "cylinder", "mug"]
 SEEDS = range(120)  # a stairs slide of 20 mm first fits the plates at seed 87
 
 
-def _first_feasible(e: gym.Env, feasible) -> tuple[dict, object]:
+def _first_feasible(e: gym.Env, feasible, seeds: range = SEEDS) -> tuple[dict, object]:
     """First (seed order) reset whose state admits an action, with that action's parameter."""
-    for seed in SEEDS:
+    for seed in seeds:
         obs, _ = e.reset(seed=seed)
         for cand in feasible(e.unwrapped):
             return obs, cand
-    pytest.fail(f"no feasible primitive in seeds {SEEDS} (see the env docstring)")
+    pytest.fail(f"no feasible primitive in seeds {seeds} (see the env docstring)")
+
+
+#: Seeds searched for a 20 mm slide where :data:`SEEDS` has none: the mug's is feasible at
+#: 1 of 300 seeded states, seed 240 (``bench_inhand_accuracy.py --primitives translation
+#: --max-seeds 300``): most push points lie on the cup, beyond the 40 mm lever.
+TRANSLATION_SEEDS = {"mug": range(240, 250)}
 
 
 def _geometry_xfail(reason: str) -> pytest.MarkDecorator:
@@ -99,7 +105,9 @@ TRANSLATION_CASES = [
 def test_translation_primitive_moves_contact_20mm(obj: str) -> None:
     e = gym.make(ENV_ID, object=obj)
     obs, t = _first_feasible(
-        e, lambda u: [0.02 * d for d in DIRECTIONS if u.translation_feasible(0.02 * d)]
+        e,
+        lambda u: [0.02 * d for d in DIRECTIONS if u.translation_feasible(0.02 * d)],
+        TRANSLATION_SEEDS.get(obj, SEEDS),
     )
     before = obs["achieved_goal"].copy()
     obs, _, term, _, info = e.step(_action(0, t))
