@@ -96,8 +96,10 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
     the one a slide is predicted to leave; the state is restored exactly after); an
     infeasible primitive returns ``info["primitive_ok"] = False`` and leaves the grasp.
     Objects without two grasp candidates of 10 mm or more (a thin-walled cup) use
-    candidates down to 3 mm. A start grasp the gripper does not keep through the settling
-    at reset is sampled again (:data:`RESET_TRIES`).
+    candidates down to 3 mm. Starts and goals touch the object with the fingertips only
+    (``candidates.fingertips_only``: the finger boxes behind the tips clear of it). A
+    start grasp the gripper does not keep through the settling at reset is sampled again
+    (:data:`RESET_TRIES`).
 
     ``wall_grasps``: also hold walls across their thickness with one finger in a cavity
     (a cup's rim, one of two posts) where the open gripper can come in

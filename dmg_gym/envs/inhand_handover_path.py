@@ -22,14 +22,14 @@ from dmg_gym.robot.motions import DualArmController, detour
 from dmg_gym.robot.path_check import PathParams, PathPrediction, Segment, predict_path
 from dmg_gym.robot.primitive_execution import bounding_sphere
 
-#: Acceptance of a handover's taker path: TCP within 25 mm and 0.08 rad of its line, joints
+#: Acceptance of a handover's taker path: TCP within 25 mm and 0.05 rad of its line, joints
 #: inside the IK's own clamp (``IKParams.limit_margin``, 0.02 rad: a joint at the clamp
-#: is tracked if the TCP stays on its line). Set on traced handovers (take / carry worst
+#: is tracked if the TCP stays on its line). Set on traced handovers (worst take / carry
 #: errors): stairs regrasp seeds 4, 20, 41 succeed with 13.9 mm / 0.036 rad, a joint at
-#: the clamp with 0.2 mm, and 16.9 mm / 0.044 rad; two-posts seeds 39 and 18 drop the
-#: object with 38.7 mm / 0.149 rad and 132 mm / 1.34 rad (the old 2 mm / 0.02 rad /
-#: 0.05 rad refused all five).
-HANDOVER_PATH = PathParams(limit_margin_rad=0.01, max_pos_error_m=0.025, max_rot_error_rad=0.08)
+#: the clamp with 0.2 mm, and 16.9 mm / 0.044 rad; two-posts seeds 31, 39 and 18 drop the
+#: object with 13.6 mm / 0.055 rad, 38.7 mm / 0.149 rad and 132 mm / 1.34 rad (the old
+#: 2 mm / 0.02 rad / 0.05 rad margin refused all six; 0.08 rad let seed 31 drop).
+HANDOVER_PATH = PathParams(limit_margin_rad=0.01, max_pos_error_m=0.025, max_rot_error_rad=0.05)
 
 
 def approach_vias(
