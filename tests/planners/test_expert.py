@@ -453,3 +453,21 @@ def test_handover_taker_not_dragged_off_by_the_holder_backing_off() -> None:
     assert info["held"] and info["contact_error_m"] <= 0.003
     assert info["angle_error_rad"] <= math.radians(5.0)
     e.close()
+
+
+def test_handover_whose_take_turns_off_its_line_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Two-posts regrasp seed 31: a take predicted 13.6 mm / 0.055 rad off its line dropped
+    the slab (accepted while the bound was 0.08 rad); the 0.05 rad bound refuses it."""
+    import dmg_gym.envs.inhand_handover_path as handover_path
+    from dmg_gym.robot.path_check import PathParams
+
+    e = gym.make(ENV_ID, object="two-posts", task="regrasp")
+    u = e.unwrapped
+    obs, _ = e.reset(seed=31)
+    lax = PathParams(limit_margin_rad=0.01, max_pos_error_m=0.025, max_rot_error_rad=0.08)
+    with monkeypatch.context() as m:
+        m.setattr(handover_path, "HANDOVER_PATH", lax)
+        action, _ = DmgExpertPolicy(e).predict(obs)
+        assert int(action["type"]) == 2 and u.regrasp_feasible(action["regrasp"])
+    assert not u.regrasp_feasible(action["regrasp"])
+    e.close()
