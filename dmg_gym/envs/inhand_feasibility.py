@@ -54,8 +54,9 @@ REAR_CLEARANCE_M = 0.0205
 MAX_PUSH_OBLIQUITY_RAD = float(np.radians(30.0))
 #: Largest obliquity of a push made as one (rad): an obliquer one is made as two pushes,
 #: along the face's normal and across it, where those are feasible. Friction carries the
-#: pusher's motion along the face only partly: on the box a 30 deg oblique 20 mm push moved
-#: the contact 5.3 mm less across the face than planned, the pusher sliding 17 mm on it.
+#: pusher's motion along the face only partly: a 30 deg oblique 20 mm push on the box ended
+#: 5.4 mm off its planned vector (4.8 mm short across the face), the pusher sliding 17 mm
+#: on the face.
 SPLIT_OBLIQUITY_RAD = float(np.radians(15.0))
 #: Half size of the flat patch a translation push point needs, m (the pusher's flat end
 #: faces on a 4 mm rim or an edge touch at one point and slip off it: the mug's rim).
