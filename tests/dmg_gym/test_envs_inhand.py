@@ -200,7 +200,7 @@ def _encode(u, i: int) -> np.ndarray:
             marks=_geometry_xfail(
                 "handovers between grasps on the handle's two side faces run, but the first "
                 "feasible state ends 5.07 mm from the planned grasp (bench_inhand_accuracy: "
-                "6 of 10 within 5 mm on 2026-12-17)"
+                "7 of 10 within 5 mm at 4b33181)"
             ),
         ),
     ],
