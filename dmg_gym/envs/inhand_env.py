@@ -155,15 +155,19 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
             rear_clearance_m=REAR_CLEARANCE_M,
             wall_pairs=wall_grasps,
         )
-        if len(self.candidates.openings_m) < 2:  # thin parts only (a cup's wall)
+        if int(self.candidates.fingertips_only.sum()) < 2:  # thin parts only (a cup's wall)
             self.candidates = grasp_candidates(
                 obj,
                 min_opening_m=MIN_THIN_OPENING_M,
                 rear_clearance_m=REAR_CLEARANCE_M,
                 wall_pairs=wall_grasps,
             )
-        if len(self.candidates.openings_m) < 2:
-            raise InvalidParameterError(f"object {object!r} has too few graspable DMG grasps")
+        if int(self.candidates.fingertips_only.sum()) < 2:
+            raise InvalidParameterError(
+                f"object {object!r} has fewer than two DMG grasps the gripper holds with its "
+                "fingertips only (its finger sides would touch the object); use a larger or "
+                "less cluttered object, or a finer DMG (dmg_params)"
+            )
         box = spaces.Box(-np.inf, np.inf, (OBS_DIM,), dtype=np.float64)
         goal = spaces.Box(-np.inf, np.inf, (GRASP_GOAL_DIM,), dtype=np.float64)
         self._fields: dict[str, Any] = {}

@@ -156,3 +156,18 @@ def test_starts_and_goals_touch_with_the_fingertips_only(family: str) -> None:
             assert (s, g) == (s0, g0), seed
             kept += 1
     assert 100 < kept < 200  # most seeds keep their draw, some are drawn again
+
+
+def test_an_object_without_fingertip_only_grasps_is_refused_at_construction(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """If every grasp would press the finger sides, the env says so instead of failing at
+    reset after 256 draws."""
+    import dmg_gym.envs.push_geometry as push_geometry
+    from planners.errors import InvalidParameterError
+
+    monkeypatch.setattr(
+        push_geometry, "closed_fingers_clear", lambda obj, poses, w: np.zeros(len(w), bool)
+    )
+    with pytest.raises(InvalidParameterError, match="fingertips only"):
+        gym.make("dmg_gym/YumiInHand-v0", object="box")
