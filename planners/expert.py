@@ -22,6 +22,7 @@ from planners.expert_feasible import (
     turns_before_slide,
 )
 from planners.expert_grasp import map_vector, vector_errors
+from planners.expert_landing import inhand_start_check
 from planners.expert_steps import REGRASP, TRANSLATE, Step, noop_action, plan_steps
 from planners.grasp_map import InfeasibleGrasp, MappedGrasp
 from planners.plan import plan
@@ -57,6 +58,7 @@ class EpisodeState:
     failed_regrasps: list[npt.NDArray[np.float64]] = field(default_factory=list)
     visited: list[npt.NDArray[np.float64]] = field(default_factory=list)
     start: MappedGrasp | None = None
+    goal: MappedGrasp | None = None
 
 
 #: Distance of the contact from a regrasp's planned one beyond which it counts as failed, m.
@@ -228,7 +230,9 @@ class DmgExpertPolicy:
 
         The same step made otherwise (:func:`~planners.expert_feasible.alternatives`), an
         executable regrasp (:func:`~planners.expert_feasible.regrasp_alternative`; first
-        grasps the episode's regrasps reached before, and the current grasp, are avoided),
+        grasps the episode's regrasps reached before, and the current grasp, are avoided,
+        and a grasp near the goal is only landed at if the in-hand plan from there can
+        start: :func:`~planners.expert_landing.inhand_start_check`),
         and for a translation last the plan's next turns made first
         (:func:`~planners.expert_feasible.turns_before_slide`; arc pushes risk more).
         """
@@ -238,8 +242,11 @@ class DmgExpertPolicy:
             if ep.start is not None:
                 g0 = ep.start.grasp
                 avoid.append(np.concatenate([g0.contact_in_object, g0.finger_direction_in_object]))
+            landing = None
+            if ep.goal is not None and hasattr(self.env, "grasp_assumed"):
+                landing = inhand_start_check(self.env, self.ctx, ep.goal, self.angles, self.cost)
             yield from regrasp_alternative(
-                self.env, self.ctx, ep.desired, step, avoid, ep.failed_regrasps
+                self.env, self.ctx, ep.desired, step, avoid, ep.failed_regrasps, landing
             )
         if step.kind == TRANSLATE and ep.start is not None:
             turns = turns_before_slide(self.ctx, ep.start, ep.steps)
@@ -288,7 +295,7 @@ class DmgExpertPolicy:
         if result.kind == "infeasible":
             self._stop(ep, INFEASIBLE if first else GAVE_UP, result.reason)
             return
-        ep.start = start
+        ep.start, ep.goal = start, goal
         ep.steps = plan_steps(
             self.ctx, result, start.grasp.contact_in_object, start.state.node, start.angle_rad
         )

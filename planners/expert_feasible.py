@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import replace
 from typing import Any
 
@@ -173,30 +173,48 @@ def executable_regrasps(
 
 #: Candidate grasps near the goal tried as the first gripper's new grasp of a regrasp.
 NEAR_GOAL_TRIES = 4
+#: Candidates near the goal examined at most when an ``executable`` check is given.
+NEAR_GOAL_SCAN = 40
 
 
-def near_goal_grasps(env: Any, goal_contact_in_object: np.ndarray) -> list[np.ndarray]:
+def near_goal_grasps(
+    env: Any,
+    goal6: np.ndarray,
+    executable: Callable[[np.ndarray], bool] | None = None,
+) -> list[np.ndarray]:
     """(6,) grasps of the env's candidates on the goal's DMG component, nearest first.
 
-    The component is that of the candidate whose principal contact is nearest to the
-    goal contact; up to :data:`NEAR_GOAL_TRIES` candidates at distinct nodes are returned.
+    Nearest by contact distance plus finger turn (1 mm weighs as 1 deg, as the expert's
+    progress score), the goal's own grasp (:func:`same_grasp`) and grasps whose finger
+    sides touch the object left out. The component is that of the candidate whose
+    principal contact is nearest to the goal contact. With ``executable`` (a check of a
+    (6,) grasp: can the in-hand plan from it to the goal start there), only grasps it
+    accepts are returned, of the :data:`NEAR_GOAL_SCAN` nearest; up to
+    :data:`NEAR_GOAL_TRIES` grasps in all.
+
+    Args:
+        env: The unwrapped YumiInHand-v0 env (``candidates``, ``env_object``).
+        goal6: (6,) goal grasp: principal contact (m) and finger direction, object frame.
+        executable: Optional filter of the returned grasps.
     """
     c = env.candidates
+    goal6 = np.asarray(goal6, dtype=np.float64)
     contacts = (
         c.poses_in_object[:, :3, 3] - 0.5 * c.openings_m[:, None] * c.poses_in_object[:, :3, 0]
     )
-    dist = np.linalg.norm(contacts - np.asarray(goal_contact_in_object), axis=1)
+    dist = np.linalg.norm(contacts - goal6[:3], axis=1)
+    turn = np.arccos(np.clip(-c.poses_in_object[:, :3, 2] @ goal6[3:6], -1.0, 1.0))
     comp = env.env_object.graph.node_component[c.states[:, 1]]
-    order = np.argsort(dist, kind="stable")
-    goal_comp = comp[order[0]]
+    goal_comp = comp[int(np.argmin(dist))]
+    score = 1e3 * dist + np.degrees(turn)
+    ok = (comp == goal_comp) & c.fingertips_only
+    order = np.flatnonzero(ok)[np.argsort(score[ok], kind="stable")]
     out: list[np.ndarray] = []
-    nodes: set[int] = set()
-    for i in order[1:].tolist():
-        node = int(c.states[i, 1])
-        if comp[i] != goal_comp or node in nodes or not c.fingertips_only[i]:
+    for i in order[: NEAR_GOAL_SCAN if executable is not None else None].tolist():
+        g = candidate_grasp6(env, i)
+        if same_grasp(g, goal6) or (executable is not None and not executable(g)):
             continue
-        nodes.add(node)
-        out.append(candidate_grasp6(env, i))
+        out.append(g)
         if len(out) >= NEAR_GOAL_TRIES:
             break
     return out
@@ -259,18 +277,20 @@ def regrasp_firsts(
     plan_first: np.ndarray | None,
     avoid: list[np.ndarray],
     stand_ins: list[np.ndarray] | None = None,
+    executable: Callable[[np.ndarray], bool] | None = None,
 ) -> list[np.ndarray]:
     """First-gripper grasps of an alternative regrasp, in order of preference.
 
     The goal grasp ``goal6``, its ``stand_ins`` (:func:`goal_stand_ins`), the plan's
-    ``grasp_first`` (if any), then :func:`near_goal_grasps`; but for the goal, grasps
+    ``grasp_first`` (if any), then :func:`near_goal_grasps` (those ``executable``
+    accepts, if given); but for the goal, grasps
     near one of ``avoid`` (:func:`same_grasp`: the current grasp, and those the episode's
     regrasps reached before, from where the next step was refused again) are left out,
     so that alternatives do not loop.
     """
     rest = list(stand_ins or [])
     rest += [] if plan_first is None else [plan_first]
-    rest += near_goal_grasps(env, goal6[:3])
+    rest += near_goal_grasps(env, goal6, executable)
     return [goal6] + [f for f in rest if not any(same_grasp(f, v) for v in avoid)]
 
 
@@ -281,6 +301,7 @@ def regrasp_alternative(
     step: Step,
     avoid: list[np.ndarray],
     failed: list[np.ndarray],
+    executable: Callable[[np.ndarray], bool] | None = None,
 ) -> Iterator[list[Step]]:
     """An executable regrasp for a refused step (one at most): to the goal, else the plan's.
 
@@ -298,7 +319,8 @@ def regrasp_alternative(
     g = vector_grasp(ctx, desired)
     goal6 = np.concatenate([g.contact_in_object, g.finger_direction_in_object])
     plan_first = step.regrasp[6:12].copy() if step.kind == REGRASP else None
-    firsts = regrasp_firsts(env, goal6, plan_first, avoid, goal_stand_ins(env, ctx, goal6))
+    stand_ins = goal_stand_ins(env, ctx, goal6)
+    firsts = regrasp_firsts(env, goal6, plan_first, avoid, stand_ins, executable)
     for a in executable_regrasps(env, firsts, failed):
         yield [Step(REGRASP, a[6:9].copy(), a[9:12].copy(), regrasp=a)]
         return

@@ -36,6 +36,10 @@ class MotionParams:
             object is blocked).
         stall_progress: See ``stall_time``, m (the P-controlled push makes at least
             ``0.001 m/s * stall_time``).
+        stall_angle: An arc push ends once the object has turned less than this over
+            ``stall_time``, rad (the P-controlled turn makes at least
+            ``0.01 rad/s * stall_time``): the pusher lost the object and would sweep on
+            along its arc into the object or the holder.
     """
 
     speed: float = 0.1
@@ -51,12 +55,18 @@ class MotionParams:
     pivot_force: float = 6.0
     stall_time: float = 0.5
     stall_progress: float = 3e-4
+    stall_angle: float = 2e-3
 
     def __post_init__(self) -> None:
         if not (self.stall_time > 0.0 and 0.0 <= self.stall_progress < 1e-3 * self.stall_time):
             raise InvalidParameterError(
                 "MotionParams: need stall_time > 0 s and 0 <= stall_progress < the slowest "
                 "push's progress over it (0.001 m/s * stall_time)"
+            )
+        if not 0.0 <= self.stall_angle < 1e-2 * self.stall_time:
+            raise InvalidParameterError(
+                "MotionParams: need 0 <= stall_angle < the slowest turn's progress over "
+                "stall_time (0.01 rad/s * stall_time)"
             )
         if self.lateral_gain < 0.0 or self.approach_speed <= 0.0:
             raise InvalidParameterError("MotionParams: lateral_gain >= 0, approach_speed > 0")

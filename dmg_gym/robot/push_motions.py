@@ -105,7 +105,11 @@ class PushMotions:
         the pusher about the holder's x axis through the holder's TCP (the grasp contact):
         linear velocity ``w x (p_pusher - p_contact)`` and angular velocity ``w`` (so the
         pusher's contact on the object does not change), ``|w|`` P-controlled on the remaining
-        angle (measured, or commanded if not ``feedback``).
+        angle (measured, or commanded if not ``feedback``). With ``feedback`` the push ends
+        early, unfinished, once the object has turned less than ``stall_angle`` over
+        ``stall_time`` (:class:`MotionParams`): the pusher has lost the object (stairs
+        regrasp 24: it slid off at 5.7 deg of 19.6, swept on along its arc for 2 s and
+        knocked the slab out of the grasp with its base).
 
         Args:
             holder: Arm holding the object.
@@ -126,6 +130,8 @@ class PushMotions:
         axis = hold_mat[:, 0] * np.sign(angle)
         self.tracker.grippers[holder].set_force(self.pivot_grip_force(holder))
         turned, t, err = 0.0, 0.0, 0.0
+        checkpoint: tuple[float, float] | None = None  # (next stall check, s; angle, rad)
+        stalled = False
         while t < timeout:
             # signed progress: a turn the wrong way (the object swinging under gravity
             # once the grip is relaxed) is not counted as done
@@ -135,6 +141,11 @@ class PushMotions:
             remaining = abs(angle) - done_angle
             if remaining < 2e-3:
                 break
+            if feedback and (checkpoint is None or t >= checkpoint[0]):
+                stalled = checkpoint is not None and done_angle - checkpoint[1] < p.stall_angle
+                if stalled:
+                    break  # the pusher lost the object: stop before it sweeps into it
+                checkpoint = (t + p.stall_time, done_angle)
             w = min(omega_max, p.push_gain * remaining + 0.01)
             lever = self.tracker.pos_des[pusher] - centre
             rel = np.concatenate([np.cross(w * axis, lever), w * axis])
@@ -143,7 +154,7 @@ class PushMotions:
             turned += w * self.dt
             t += self.dt
             err = max(err, self.tracker.tracking_error(pusher))
-        done = t < timeout or remaining < np.radians(1.0)  # stalled within 1 deg
+        done = (t < timeout and not stalled) or remaining < np.radians(1.0)  # within 1 deg
         self.tracker.grippers[holder].set_force(p.hold_force)
         self.wait(p.settle_time)
         moved = float(np.linalg.norm(self.tcp_in_object(holder) - c0))

@@ -178,6 +178,26 @@ def test_arc_push_turns_the_object_about_a_fixed_contact() -> None:
     assert min(ctl.tracker.grippers["right"].contact_forces(ctl.data, ctl.object_id)) > 10.0
 
 
+def test_arc_push_ends_soon_after_it_stops_turning_the_object() -> None:
+    """An arc push that turns nothing stops after ``stall_time``, unfinished, not at timeout.
+
+    The pusher never came in to the box, so its arc sweeps air and the box does not turn
+    (stairs regrasp 24: a pusher that slid off at 5.7 deg of 19.6 swept on along its arc
+    and knocked the slab out of the grasp with its base). With a stall time longer than
+    the timeout the same push runs to its 6 s timeout.
+    """
+    runs = []
+    for params in (MotionParams(), MotionParams(stall_time=100.0)):
+        ctl = held_object("box", params=params)
+        runs.append(ctl.push_rotation("right", np.radians(30.0), timeout=6.0))
+    stopped, timed_out = runs
+    assert not stopped.success and not timed_out.success
+    settle = MotionParams().settle_time
+    assert stopped.duration < MotionParams().stall_time + settle + 0.1
+    assert timed_out.duration > 6.0
+    assert abs(np.degrees(stopped.rotation)) < 1.0
+
+
 def _weight_twist_force(ctl: DualArmController, mass: float) -> float:
     """1.5 x the grip force whose torsional friction balances the weight's twist, N."""
     m, d = ctl.model, ctl.data
@@ -214,6 +234,8 @@ def test_slide_grip_force_carries_the_weight_twist_only_when_needed() -> None:
         {"stall_time": 0.0},
         {"stall_progress": 1e-3},
         {"stall_progress": -1e-4},
+        {"stall_angle": -1e-3},
+        {"stall_angle": 0.01},
         {"push_force": 0.0},
         {"pivot_force": 30.0},
         {"lateral_gain": -1.0},

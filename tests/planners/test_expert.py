@@ -230,7 +230,13 @@ def test_refused_slide_alternatives_split_it_along_the_tcp_axes() -> None:
 
 
 def test_near_goal_grasps_stay_on_the_goal_component_nearest_first(env: gym.Env) -> None:
-    from planners.expert_feasible import NEAR_GOAL_TRIES, near_goal_grasps
+    """Nearest by mm + deg, on the goal's component, never the goal's own grasp."""
+    from planners.expert_feasible import (
+        NEAR_GOAL_TRIES,
+        candidate_grasp6,
+        near_goal_grasps,
+        same_grasp,
+    )
 
     u = env.unwrapped
     u.reset(seed=3)
@@ -238,15 +244,24 @@ def test_near_goal_grasps_stay_on_the_goal_component_nearest_first(env: gym.Env)
     contacts = (
         c.poses_in_object[:, :3, 3] - 0.5 * c.openings_m[:, None] * c.poses_in_object[:, :3, 0]
     )
-    goal = contacts[u.goal_index]
+    goal6 = candidate_grasp6(u, u.goal_index)
     comp = u.env_object.graph.node_component[c.states[:, 1]]
-    out = near_goal_grasps(u, goal)
-    assert 0 < len(out) <= NEAR_GOAL_TRIES
+    out = near_goal_grasps(u, goal6)
+    assert len(out) == NEAR_GOAL_TRIES
     idx = [int(np.argmin(np.linalg.norm(contacts - g[:3], axis=1))) for g in out]
     assert all(comp[i] == comp[u.goal_index] for i in idx)  # the goal's DMG component
-    assert len({int(c.states[i, 1]) for i in idx}) == len(idx)  # distinct nodes
-    dist = [float(np.linalg.norm(contacts[i] - goal)) for i in idx]
-    assert dist == sorted(dist)
+    assert not any(same_grasp(g, goal6) for g in out)
+    score = [
+        1e3 * float(np.linalg.norm(g[:3] - goal6[:3]))
+        + math.degrees(math.acos(float(np.clip(g[3:6] @ goal6[3:6], -1.0, 1.0))))
+        for g in out
+    ]
+    assert score == sorted(score)
+    # a filter: only the grasps it accepts, still nearest first
+    far = [g for g in out[1:]]
+    kept = near_goal_grasps(u, goal6, lambda g: not np.allclose(g, out[0]))
+    assert not any(np.allclose(g, out[0]) for g in kept) and np.allclose(kept[0], far[0])
+    assert near_goal_grasps(u, goal6, lambda g: False) == []
 
 
 def test_a_regrasp_that_missed_is_not_sent_again(env: gym.Env, expert) -> None:
@@ -301,7 +316,7 @@ def test_alternative_regrasps_avoid_grasps_already_reached(env: gym.Env, monkeyp
     u = env.unwrapped
     obs, _ = env.reset(seed=8)
     goal = obs["desired_goal"][:3]
-    near = feasible.near_goal_grasps(u, goal)
+    near = feasible.near_goal_grasps(u, feasible.candidate_grasp6(u, u.goal_index))
     assert len(near) >= 2
     seen: list[list[np.ndarray]] = []
     monkeypatch.setattr(
