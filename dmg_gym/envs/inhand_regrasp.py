@@ -73,6 +73,18 @@ class RegraspMixin:
     set_flip: Callable[..., None]
     _pusher_home: Callable[[], None]
 
+    def release_width(self) -> float | None:
+        """Opening (m) the holder can let go with and back off without touching the object.
+
+        Its opening fingers must not land on a neighbouring face, nor drag the object along
+        as it backs off: the approach to its grasp run in reverse (:func:`approach_width`
+        of its current grasp and finger gap; stairs regrasp 30: a holder at a 10 mm
+        step opened to 50 mm, its finger side met the step and pulled the slab out of the
+        taker's grasp as it backed off). ``None`` if even narrowed its fingers touch.
+        """
+        gap = self.ctl.tracker.grippers[self.holder].width(self.ctl.data)
+        return approach_width(self.obj, self.grasp_pose(self.holder), gap)
+
     def _taker_ok(
         self,
         pos: FloatArray,
@@ -124,7 +136,8 @@ class RegraspMixin:
     ) -> tuple[Pose, Pose, bool] | None:
         """Taker poses (now, at the final object pose) and final flip state, or ``None``.
 
-        The taker's closed fingers (``s2.opening_m``) must also stay clear of the holder's
+        The holder must be able to let go (:meth:`release_width`). The taker's closed
+        fingers (``s2.opening_m``) must also stay clear of the holder's
         base as the holder backs off after the take
         (:func:`~dmg_gym.envs.pusher_volumes.fingers_meet_base`), and its arm must follow
         the straight lines of its motions, the approach, the carry and the retreat, with
@@ -142,6 +155,8 @@ class RegraspMixin:
             fingers_clear(self.obj, second_in_object, widths_m[0])
             and fingers_clear(self.obj, first_in_object, widths_m[1])
         ):
+            return None
+        if self.release_width() is None:  # the holder cannot let go without touching
             return None
         o_pos, o_mat = self.ctl.object_pose()
         take = (o_pos + o_mat @ second_in_object[:3, 3], o_mat @ second_in_object[:3, :3])
@@ -207,6 +222,7 @@ class RegraspMixin:
             return False
         take, _give, f = plan
         ctl, h, p = self.ctl, self.holder, self.pusher
+        release = self.release_width() or OPEN_WIDTH_M  # not None: checked by the plan
         self._approach_clear(p, take)
         if not (
             approach_and_grasp(
@@ -222,7 +238,7 @@ class RegraspMixin:
             self.failure = "execution"
             return False
         first_before, flip_before = self.grasp_pose(h), self.flipped
-        ok = release_and_retreat(ctl, h, STANDOFF_M).success
+        ok = release_and_retreat(ctl, h, STANDOFF_M, release).success
         ctl.leave_push(h, STANDOFF_M)
         if s2.moves:
             before = self.grasp_pose(p)

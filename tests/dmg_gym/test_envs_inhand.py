@@ -254,6 +254,34 @@ def test_a_take_that_unloads_the_holders_principal_tip_goes_on() -> None:
     e.close()
 
 
+def test_a_holder_next_to_a_step_lets_go_narrowed() -> None:
+    """Stairs regrasp 30: the holder grips a 10 mm step, fully opened its finger meets it.
+
+    Before, the holder opened to 50 mm after the take; its finger side pressed the step
+    (3-4 N) and, backing off, pulled the slab out of the taker's grasp (a drop). It now
+    opens only as wide as its approach would have come in (``release_width``), and the
+    handover to the goal ends held at the goal grasp.
+    """
+    from dmg_gym.envs.inhand_regrasp import OPEN_WIDTH_M
+    from dmg_gym.envs.push_geometry import fingers_clear
+
+    e = gym.make(ENV_ID, object="stairs", task="regrasp")
+    e.reset(seed=30)
+    u: Any = e.unwrapped
+    x = u.executor
+    gap = x.ctl.tracker.grippers[x.holder].width(x.ctl.data)
+    assert not fingers_clear(u.env_object, x.grasp_pose(x.holder), OPEN_WIDTH_M)
+    width = x.release_width()
+    assert width is not None and gap < width < OPEN_WIDTH_M
+    second = np.array([0.0057, 0.0333, 0.04, -0.866, 0.5, 0.0])
+    regrasp = np.concatenate([second, _encode(u, u.goal_index)])
+    assert u.regrasp_feasible(regrasp)
+    _obs, _, term, _, info = e.step(_action(2, regrasp=regrasp))
+    assert info["held"] and info["primitive_ok"] and not term and info["failure"] == ""
+    assert info["contact_error_m"] < 0.005
+    e.close()
+
+
 def test_plan_primitives_change_achieved_goal_by_the_primitive() -> None:
     """A DMG plan's translation / rotation, as the expert sends them, move achieved_goal so.
 
