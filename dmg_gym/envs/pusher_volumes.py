@@ -20,13 +20,19 @@ BASE_HALF = np.array([0.040, 0.025, 0.038])
 #: and the base box behind them (finger 6 x 20 x 40 mm). Rows: centres / half sizes.
 _PUSHER_CENTRES = np.array([[0.0, 0.0, -0.014], BASE_CENTRE])
 _PUSHER_HALF = np.array([[0.010, 0.010, 0.020], BASE_HALF])
+#: Sides of the pusher's closed fingers are kept this far from the object, m.
+PUSHER_SIDE_MARGIN_M = 0.0015
 #: Points of the pusher's closed fingers in its TCP frame, m: 12 mm across both fingers,
 #: 19 mm wide, from 1.5 mm short of their end faces 38.5 mm back (finger 6 x 20 x 40 mm,
-#: assets/yumi/yumi.xml); the end faces themselves touch the push point.
+#: assets/yumi/yumi.xml), plus a shell :data:`PUSHER_SIDE_MARGIN_M` outside their sides;
+#: the end faces themselves touch the push point. The shell keeps push points out of
+#: notches whose walls touch the finger sides (stairs -30 deg seed 48: the wedged fingers
+#: dragged the slab back 23 deg as the pusher left, and it slipped out of the grasp).
+_M = PUSHER_SIDE_MARGIN_M
 PUSHER_FINGER_POINTS = np.stack(
     np.meshgrid(
-        np.linspace(-0.006, 0.006, 3),
-        np.linspace(-0.0095, 0.0095, 5),
+        np.array([-0.006 - _M, -0.006, 0.0, 0.006, 0.006 + _M]),
+        np.array([-0.0095 - _M, -0.0095, -0.00475, 0.0, 0.00475, 0.0095, 0.0095 + _M]),
         np.linspace(FINGER_END_OFFSET - 0.0015, FINGER_END_OFFSET - 0.04, 6),
         indexing="ij",
     ),

@@ -193,6 +193,39 @@ def test_push_approach_refused_where_the_fingers_land_on_a_higher_step() -> None
     assert flat_patch(stairs, near, np.array([0.0, 0.0, 1.0]))  # the patch test passes
     assert not clear(0.036)  # the 19 mm wide fingers reach over the wall
     assert clear(0.045)
+    # a finger side 1 mm from the wall (x = 30 + 9.5 + 1 mm) is refused too: wedged
+    # fingers drag the object as the pusher leaves (stairs -30 deg seed 48); 3 mm is not
+    assert not clear(0.0405)
+    assert clear(0.0425)
+
+
+def test_the_turn_whose_pusher_fingers_sit_in_a_notch_is_refused(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Stairs seed 48, -30 deg: the only arc push point had the finger sides on a step.
+
+    Without the side shell (the finger points alone) the turn was accepted, and made
+    -29.95 deg before the pusher, leaving, dragged the slab out of the grasp.
+    """
+    import math
+
+    import gymnasium as gym
+
+    import dmg_gym  # noqa: F401
+    import dmg_gym.envs.inhand_feasibility as feasibility
+    from dmg_gym.envs.pusher_volumes import PUSHER_FINGER_POINTS
+
+    e = gym.make("dmg_gym/YumiInHand-v0", object="stairs")
+    e.reset(seed=48)
+    u = e.unwrapped
+    assert not u.rotation_feasible(math.radians(-30.0))
+    inner = PUSHER_FINGER_POINTS[
+        (np.abs(PUSHER_FINGER_POINTS[:, 0]) <= 0.006 + 1e-9)
+        & (np.abs(PUSHER_FINGER_POINTS[:, 1]) <= 0.0095 + 1e-9)
+    ]
+    monkeypatch.setattr(feasibility, "PUSHER_FINGER_POINTS", inner)
+    assert u.rotation_feasible(math.radians(-30.0))
+    e.close()
 
 
 def test_curved_slide_accepted_only_with_the_curved_face_tolerances() -> None:
