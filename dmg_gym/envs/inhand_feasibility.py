@@ -16,6 +16,7 @@ from dmg_gym.envs.push_geometry import (
     rear_clear_after,
 )
 from dmg_gym.envs.pusher_volumes import (
+    ARC_PUSHER_FINGER_POINTS,
     PUSHER_FINGER_POINTS,
     FloatArray,
     Pose,
@@ -182,18 +183,25 @@ class PushFeasibility:
         ends = [(centre + turn @ (pos - centre), turn @ mat) for turn in arc]
         return [(pos - STANDOFF_M * mat[:, 2], mat), (pos, mat), *ends]
 
-    def approach_clear(self, standoff: Pose, contact: Pose, object_pose: Pose) -> bool:
+    def approach_clear(
+        self,
+        standoff: Pose,
+        contact: Pose,
+        object_pose: Pose,
+        finger_points: FloatArray = PUSHER_FINGER_POINTS,
+    ) -> bool:
         """Whether the pusher's closed fingers stay out of the object on the way in.
 
         From the stand-off to the contact pose (world TCP poses, same rotation) the finger
-        points (:data:`PUSHER_FINGER_POINTS`) must lie outside the object at ``object_pose``
+        points (:data:`PUSHER_FINGER_POINTS`; arc pushes pass
+        :data:`ARC_PUSHER_FINGER_POINTS`) must lie outside the object at ``object_pose``
         (world): a push point beside a higher step or wall passes the flat-patch test, but
         the 20 mm wide fingers would land on the step and push the object out of the
         grasp before touching the push point.
         """
         o_pos, o_mat = object_pose
         pts = [
-            (1.0 - f) * standoff[0] + f * contact[0] + PUSHER_FINGER_POINTS @ contact[1].T
+            (1.0 - f) * standoff[0] + f * contact[0] + finger_points @ contact[1].T
             for f in (0.0, 0.25, 0.5, 0.75, 1.0)
         ]
         local = (np.concatenate(pts) - o_pos) @ o_mat
@@ -333,7 +341,7 @@ class PushFeasibility:
             except InvalidParameterError:
                 continue
             if self.approach_clear(
-                poses[0], poses[1], self.object_pose_at(flip)
+                poses[0], poses[1], self.object_pose_at(flip), ARC_PUSHER_FINGER_POINTS
             ) and self.pusher_reachable(poses, flip, opening):
                 return d_p
         return None

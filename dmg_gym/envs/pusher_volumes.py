@@ -20,24 +20,39 @@ BASE_HALF = np.array([0.040, 0.025, 0.038])
 #: and the base box behind them (finger 6 x 20 x 40 mm). Rows: centres / half sizes.
 _PUSHER_CENTRES = np.array([[0.0, 0.0, -0.014], BASE_CENTRE])
 _PUSHER_HALF = np.array([[0.010, 0.010, 0.020], BASE_HALF])
-#: Sides of the pusher's closed fingers are kept this far from the object, m.
-PUSHER_SIDE_MARGIN_M = 0.0015
 #: Points of the pusher's closed fingers in its TCP frame, m: 12 mm across both fingers,
 #: 19 mm wide, from 1.5 mm short of their end faces 38.5 mm back (finger 6 x 20 x 40 mm,
-#: assets/yumi/yumi.xml), plus a shell :data:`PUSHER_SIDE_MARGIN_M` outside their sides;
-#: the end faces themselves touch the push point. The shell keeps push points out of
-#: notches whose walls touch the finger sides (stairs -30 deg seed 48: the wedged fingers
-#: dragged the slab back 23 deg as the pusher left, and it slipped out of the grasp).
-_M = PUSHER_SIDE_MARGIN_M
+#: assets/yumi/yumi.xml); the end faces themselves touch the push point.
 PUSHER_FINGER_POINTS = np.stack(
     np.meshgrid(
-        np.array([-0.006 - _M, -0.006, 0.0, 0.006, 0.006 + _M]),
-        np.array([-0.0095 - _M, -0.0095, -0.00475, 0.0, 0.00475, 0.0095, 0.0095 + _M]),
+        np.linspace(-0.006, 0.006, 3),
+        np.linspace(-0.0095, 0.0095, 5),
         np.linspace(FINGER_END_OFFSET - 0.0015, FINGER_END_OFFSET - 0.04, 6),
         indexing="ij",
     ),
     axis=-1,
 ).reshape(-1, 3)
+#: Sides of an arc pusher's closed fingers are kept this far from the object, m.
+ARC_PUSHER_SIDE_MARGIN_M = 0.0015
+#: :data:`PUSHER_FINGER_POINTS` plus a shell :data:`ARC_PUSHER_SIDE_MARGIN_M` outside the
+#: fingers' sides, for arc pushes: it keeps their push points out of notches whose walls
+#: touch the finger sides (stairs -30 deg seed 48: the wedged fingers turned the slab
+#: -29.95 deg, then, leaving, dragged it back 23 deg and out of the grasp). Slides keep
+#: the bare points (the mug's one 20 mm slide pushes the handle between such walls).
+ARC_PUSHER_FINGER_POINTS = np.concatenate(
+    [
+        PUSHER_FINGER_POINTS,
+        np.stack(
+            np.meshgrid(
+                np.array([-1.0, 0.0, 1.0]) * (0.006 + ARC_PUSHER_SIDE_MARGIN_M),
+                np.linspace(-1.0, 1.0, 5) * (0.0095 + ARC_PUSHER_SIDE_MARGIN_M),
+                np.linspace(FINGER_END_OFFSET - 0.0015, FINGER_END_OFFSET - 0.04, 6),
+                indexing="ij",
+            ),
+            axis=-1,
+        ).reshape(-1, 3),
+    ]
+)
 #: Margin kept between the pusher and the holding gripper, m.
 GRIPPER_MARGIN_M = 0.003
 #: Largest step between the poses tested along a turn, rad.

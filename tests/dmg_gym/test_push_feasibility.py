@@ -10,6 +10,8 @@ import pytest
 from dmg_gym.envs.object_cache import env_object
 from dmg_gym.envs.push_geometry import contact_stays_on_face, fingers_clear, flat_patch
 from dmg_gym.envs.pusher_volumes import (
+    ARC_PUSHER_FINGER_POINTS,
+    PUSHER_FINGER_POINTS,
     axis_rotation,
     base_clear_over_turn,
     fingers_meet_base,
@@ -184,19 +186,19 @@ def test_push_approach_refused_where_the_fingers_land_on_a_higher_step() -> None
     here = (np.zeros(3), np.eye(3))  # object frame = world
     down, across = np.array([0.0, 0.0, -1.0]), np.array([0.0, 1.0, 0.0])
 
-    def clear(x: float) -> bool:
+    def clear(x: float, points: np.ndarray = PUSHER_FINGER_POINTS) -> bool:
         contact = fingertip_push_pose(np.array([x, 0.035, 0.01]), down, across)
         standoff = (contact[0] - 0.05 * contact[1][:, 2], contact[1])
-        return PushFeasibility.approach_clear(fake, standoff, contact, here)  # type: ignore[arg-type]
+        return PushFeasibility.approach_clear(fake, standoff, contact, here, points)  # type: ignore[arg-type]
 
     near = np.array([0.036, 0.035, 0.01])
     assert flat_patch(stairs, near, np.array([0.0, 0.0, 1.0]))  # the patch test passes
     assert not clear(0.036)  # the 19 mm wide fingers reach over the wall
     assert clear(0.045)
-    # a finger side 1 mm from the wall (x = 30 + 9.5 + 1 mm) is refused too: wedged
-    # fingers drag the object as the pusher leaves (stairs -30 deg seed 48); 3 mm is not
-    assert not clear(0.0405)
-    assert clear(0.0425)
+    # for an arc push a finger side 1 mm from the wall (x = 30 + 9.5 + 1 mm) is refused
+    # too: wedged fingers drag the object as the pusher leaves (stairs -30 deg seed 48)
+    assert clear(0.0405) and not clear(0.0405, ARC_PUSHER_FINGER_POINTS)
+    assert clear(0.0425, ARC_PUSHER_FINGER_POINTS)
 
 
 def test_the_turn_whose_pusher_fingers_sit_in_a_notch_is_refused(
@@ -204,7 +206,7 @@ def test_the_turn_whose_pusher_fingers_sit_in_a_notch_is_refused(
 ) -> None:
     """Stairs seed 48, -30 deg: the only arc push point had the finger sides on a step.
 
-    Without the side shell (the finger points alone) the turn was accepted, and made
+    Without the side shell (the slides' finger points) the turn was accepted, and made
     -29.95 deg before the pusher, leaving, dragged the slab out of the grasp.
     """
     import math
@@ -213,17 +215,12 @@ def test_the_turn_whose_pusher_fingers_sit_in_a_notch_is_refused(
 
     import dmg_gym  # noqa: F401
     import dmg_gym.envs.inhand_feasibility as feasibility
-    from dmg_gym.envs.pusher_volumes import PUSHER_FINGER_POINTS
 
     e = gym.make("dmg_gym/YumiInHand-v0", object="stairs")
     e.reset(seed=48)
     u = e.unwrapped
     assert not u.rotation_feasible(math.radians(-30.0))
-    inner = PUSHER_FINGER_POINTS[
-        (np.abs(PUSHER_FINGER_POINTS[:, 0]) <= 0.006 + 1e-9)
-        & (np.abs(PUSHER_FINGER_POINTS[:, 1]) <= 0.0095 + 1e-9)
-    ]
-    monkeypatch.setattr(feasibility, "PUSHER_FINGER_POINTS", inner)
+    monkeypatch.setattr(feasibility, "ARC_PUSHER_FINGER_POINTS", PUSHER_FINGER_POINTS)
     assert u.rotation_feasible(math.radians(-30.0))
     e.close()
 
