@@ -220,6 +220,35 @@ def near_goal_grasps(
     return out
 
 
+def nearest_node_grasps(env: Any, goal6: np.ndarray) -> list[np.ndarray]:
+    """(6,) grasps of the env's candidates on the goal's component, one per node.
+
+    Nearest principal contact first, whatever the finger direction, the candidate
+    nearest to the goal contact (the goal's own) left out; up to :data:`NEAR_GOAL_TRIES`.
+    The fallback landings of :func:`regrasp_alternative`: from one of them the next plan
+    may regrasp on to the goal (stairs regrasp 1: no gripper reaches the goal from the
+    start, but from a landing 7 mm / 31 deg off it one does).
+    """
+    c = env.candidates
+    contacts = (
+        c.poses_in_object[:, :3, 3] - 0.5 * c.openings_m[:, None] * c.poses_in_object[:, :3, 0]
+    )
+    dist = np.linalg.norm(contacts - np.asarray(goal6, dtype=np.float64)[:3], axis=1)
+    comp = env.env_object.graph.node_component[c.states[:, 1]]
+    order = np.argsort(dist, kind="stable")
+    out: list[np.ndarray] = []
+    nodes: set[int] = set()
+    for i in order[1:].tolist():
+        node = int(c.states[i, 1])
+        if comp[i] != comp[order[0]] or node in nodes or not c.fingertips_only[i]:
+            continue
+        nodes.add(node)
+        out.append(candidate_grasp6(env, i))
+        if len(out) >= NEAR_GOAL_TRIES:
+            break
+    return out
+
+
 def same_grasp(a: np.ndarray, b: np.ndarray) -> bool:
     """Whether two (6,) grasps (contact m, direction) agree within 2 mm and 5 deg."""
     cos = float(np.clip(np.dot(a[3:6], b[3:6]), -1.0, 1.0))
@@ -322,5 +351,13 @@ def regrasp_alternative(
     stand_ins = goal_stand_ins(env, ctx, goal6)
     firsts = regrasp_firsts(env, goal6, plan_first, avoid, stand_ins, executable)
     for a in executable_regrasps(env, firsts, failed):
+        yield [Step(REGRASP, a[6:9].copy(), a[9:12].copy(), regrasp=a)]
+        return
+    if executable is None:
+        return
+    # no regrasp lands where the in-hand plan can start: the nearest grasps, one per node
+    seen = firsts + avoid
+    more = [f for f in nearest_node_grasps(env, goal6) if not any(same_grasp(f, v) for v in seen)]
+    for a in executable_regrasps(env, more, failed):
         yield [Step(REGRASP, a[6:9].copy(), a[9:12].copy(), regrasp=a)]
         return

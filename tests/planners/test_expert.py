@@ -340,6 +340,37 @@ def test_alternative_regrasps_avoid_grasps_already_reached(env: gym.Env, monkeyp
     assert feasible.regrasp_firsts(u, firsts[0], None, [firsts[0]])[0] is firsts[0]
 
 
+def test_regrasp_alternative_falls_back_to_the_nearest_grasp_of_each_node(
+    env: gym.Env, monkeypatch
+) -> None:
+    """No landing where the in-hand plan can start is reachable: the nearest grasps next.
+
+    Stairs regrasp 1: no gripper reaches the goal from the start, nor a landing whose
+    next in-hand step is executable; from the nearest contact of another node (7 mm /
+    31 deg off) the next plan regrasps on to the goal.
+    """
+    import planners.expert_feasible as feasible
+
+    u = env.unwrapped
+    obs, _ = env.reset(seed=8)
+    seen: list[list[np.ndarray]] = []
+    monkeypatch.setattr(
+        feasible, "executable_regrasps", lambda env, firsts, avoid: seen.append(firsts) or iter(())
+    )
+    c, d = np.zeros(3), np.zeros(3)
+    ctx = DmgExpertPolicy(env).ctx
+    step = Step(TRANSLATE, c, d)
+    list(feasible.regrasp_alternative(u, ctx, obs["desired_goal"], step, [], [], lambda g: False))
+    assert len(seen) == 2  # the goal (no landing accepted), then the fallback
+    goal6 = feasible.candidate_grasp6(u, u.goal_index)
+    fallback = feasible.nearest_node_grasps(u, goal6)
+    assert fallback and all(any(feasible.same_grasp(f, g) for g in seen[1]) for f in fallback)
+    assert not any(feasible.same_grasp(f, seen[0][0]) for f in seen[1])
+    seen.clear()
+    list(feasible.regrasp_alternative(u, ctx, obs["desired_goal"], step, [], []))
+    assert len(seen) == 1  # without a landing check, one list as before
+
+
 def test_executable_regrasps_try_all_candidates_after_the_spread() -> None:
     """A second grasp outside the first spread of candidates is still found."""
     from types import SimpleNamespace
