@@ -132,9 +132,7 @@ REGRASP_TRIES = 120
 
 def candidate_grasp6(env: Any, i: int) -> np.ndarray:
     """(6,) principal contact (m) and finger direction of the env's grasp candidate ``i``."""
-    c = env.candidates
-    p = c.poses_in_object[i]
-    return np.concatenate([p[:3, 3] - 0.5 * c.openings_m[i] * p[:3, 0], -p[:3, 2]])
+    return np.asarray(env.candidates.grasps6()[i], dtype=np.float64)
 
 
 def executable_regrasps(
@@ -199,11 +197,9 @@ def near_goal_grasps(
     """
     c = env.candidates
     goal6 = np.asarray(goal6, dtype=np.float64)
-    contacts = (
-        c.poses_in_object[:, :3, 3] - 0.5 * c.openings_m[:, None] * c.poses_in_object[:, :3, 0]
-    )
-    dist = np.linalg.norm(contacts - goal6[:3], axis=1)
-    turn = np.arccos(np.clip(-c.poses_in_object[:, :3, 2] @ goal6[3:6], -1.0, 1.0))
+    grasps = c.grasps6()
+    dist = np.linalg.norm(grasps[:, :3] - goal6[:3], axis=1)
+    turn = np.arccos(np.clip(grasps[:, 3:6] @ goal6[3:6], -1.0, 1.0))
     comp = env.env_object.graph.node_component[c.states[:, 1]]
     goal_comp = comp[int(np.argmin(dist))]
     score = 1e3 * dist + np.degrees(turn)
@@ -211,10 +207,10 @@ def near_goal_grasps(
     order = np.flatnonzero(ok)[np.argsort(score[ok], kind="stable")]
     out: list[np.ndarray] = []
     for i in order[: NEAR_GOAL_SCAN if executable is not None else None].tolist():
-        g = candidate_grasp6(env, i)
+        g = grasps[i]
         if same_grasp(g, goal6) or (executable is not None and not executable(g)):
             continue
-        out.append(g)
+        out.append(g.copy())
         if len(out) >= NEAR_GOAL_TRIES:
             break
     return out
@@ -230,10 +226,8 @@ def nearest_node_grasps(env: Any, goal6: np.ndarray) -> list[np.ndarray]:
     start, but from a landing 7 mm / 31 deg off it one does).
     """
     c = env.candidates
-    contacts = (
-        c.poses_in_object[:, :3, 3] - 0.5 * c.openings_m[:, None] * c.poses_in_object[:, :3, 0]
-    )
-    dist = np.linalg.norm(contacts - np.asarray(goal6, dtype=np.float64)[:3], axis=1)
+    grasps = c.grasps6()
+    dist = np.linalg.norm(grasps[:, :3] - np.asarray(goal6, dtype=np.float64)[:3], axis=1)
     comp = env.env_object.graph.node_component[c.states[:, 1]]
     order = np.argsort(dist, kind="stable")
     out: list[np.ndarray] = []
@@ -243,7 +237,7 @@ def nearest_node_grasps(env: Any, goal6: np.ndarray) -> list[np.ndarray]:
         if comp[i] != comp[order[0]] or node in nodes or not c.fingertips_only[i]:
             continue
         nodes.add(node)
-        out.append(candidate_grasp6(env, i))
+        out.append(grasps[i].copy())
         if len(out) >= NEAR_GOAL_TRIES:
             break
     return out
@@ -294,7 +288,7 @@ def goal_stand_ins(env: Any, ctx: PlannerContext, goal6: np.ndarray) -> list[np.
         across = np.cross(n, turned)
         g = np.concatenate([c + du * turned + dv * across, turned])
         if env.grasp_approachable(g):
-            out.append(g)
+            out.append(g.copy())
             if len(out) >= GOAL_STAND_INS:
                 break
     return out

@@ -43,6 +43,16 @@ class GraspCandidates:
     states: npt.NDArray[np.int64]
     fingertips_only: npt.NDArray[np.bool_]
 
+    def grasps6(self) -> FloatArray:
+        """(C, 6) principal contact (m) and finger direction of every grasp, object frame.
+
+        The form of a regrasp action's grasps: the principal contact lies half the
+        opening along ``-x_G`` from the TCP, the fingers point along ``-z_G``.
+        """
+        p = self.poses_in_object
+        contacts = p[:, :3, 3] - 0.5 * self.openings_m[:, None] * p[:, :3, 0]
+        return np.concatenate([contacts, -p[:, :3, 2]], axis=1)
+
 
 def grasp_candidates(
     obj: EnvObject,

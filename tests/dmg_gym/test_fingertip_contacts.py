@@ -65,3 +65,22 @@ def test_push_env_fast_tip_rows_follow_the_same_rule() -> None:
         np.testing.assert_allclose(rows[0], principal, atol=1e-12)
         np.testing.assert_allclose(rows[1], secondary, atol=1e-12)
     env.close()
+
+
+def test_candidate_grasps6_put_the_principal_contact_on_the_surface() -> None:
+    """Box: every candidate's (6,) grasp has its contact on the surface, fingers unit."""
+    import trimesh
+
+    from dmg_gym.envs.object_cache import env_object
+    from dmg_gym.envs.push_geometry import grasp_candidates
+
+    obj = env_object("box")
+    c = grasp_candidates(obj)
+    g = c.grasps6()
+    assert g.shape == (len(c.openings_m), 6)
+    _, dist, _ = trimesh.proximity.closest_point(obj.mesh, g[:, :3])
+    assert float(np.max(dist)) < 1e-6
+    np.testing.assert_allclose(np.linalg.norm(g[:, 3:6], axis=1), 1.0, atol=1e-9)
+    # the secondary contact, one opening along x_G, is on the surface too
+    far = g[:, :3] + c.openings_m[:, None] * c.poses_in_object[:, :3, 0]
+    assert float(np.max(trimesh.proximity.closest_point(obj.mesh, far)[1])) < 1e-6

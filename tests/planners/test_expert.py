@@ -376,14 +376,15 @@ def test_executable_regrasps_try_all_candidates_after_the_spread() -> None:
     from types import SimpleNamespace
 
     import planners.expert_feasible as feasible
+    from dmg_gym.envs.push_geometry import GraspCandidates
 
     n = 3 * feasible.REGRASP_TRIES
     poses = np.repeat(np.eye(4)[None], n, axis=0)
     poses[:, 0, 3] = np.arange(n) * 1e-3  # farther from the centre of mass one by one
     target = 1  # the spread takes every third candidate: 0, 3, 6, ...
     fake = SimpleNamespace(
-        candidates=SimpleNamespace(
-            poses_in_object=poses, openings_m=np.zeros(n), fingertips_only=np.ones(n, dtype=bool)
+        candidates=GraspCandidates(
+            poses, np.zeros(n), np.zeros((n, 4), dtype=np.int64), np.ones(n, dtype=bool)
         ),
         env_object=SimpleNamespace(mesh=SimpleNamespace(center_mass=np.zeros(3))),
         regrasp_feasible=lambda a: bool(abs(a[0] - target * 1e-3) < 1e-9),

@@ -59,6 +59,10 @@ def test_a_landing_whose_next_primitive_is_refused_fails_the_check(
     # the goal's own state needs no step; a grasp off the surface fails
     assert check(candidate_grasp6(u, u.goal_index))
     assert not check(np.array([1.0, 1.0, 1.0, 0.0, 0.0, 1.0]))
+    # bad input is no landing, not an exception
+    assert not check(np.full(6, np.nan))
+    assert not check(np.zeros(3))
+    assert not check(np.full(6, 1e9))
     np.testing.assert_array_equal(u.data.qpos, before)  # queries only, no simulation
 
 
