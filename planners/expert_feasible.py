@@ -147,16 +147,20 @@ def executable_regrasps(
     first-gripper grasp of ``firsts`` ((6,) contact + direction, in order of preference)
     the candidates are tried until ``regrasp_feasible`` accepts one, first
     :data:`REGRASP_TRIES` of them spread over that order, then (if none is accepted with
-    any first grasp) all the others. Second grasps in ``avoid`` ((6,) each: ones that
+    any first grasp) the env's handover-only grasps (``candidates.n_task`` onwards: the
+    mug's rim), then all the others. Second grasps in ``avoid`` ((6,) each: ones that
     failed in this episode) are skipped.
     """
     avoid = avoid or []
     poses = env.candidates.poses_in_object
+    n_task = int(getattr(env.candidates, "n_task", None) or len(poses))
     com = np.asarray(env.env_object.mesh.center_mass, dtype=np.float64)
-    order = np.argsort(np.linalg.norm(poses[:, :3, 3] - com, axis=1), kind="stable")
+    dist = np.linalg.norm(poses[:, :3, 3] - com, axis=1)
+    order = np.argsort(dist[:n_task], kind="stable")
     tried = order[:: max(1, -(-len(order) // REGRASP_TRIES))].tolist()
     rest = [int(i) for i in order.tolist() if i not in set(tried)]
-    for seconds in (tried, rest):
+    walls = (n_task + np.argsort(dist[n_task:], kind="stable")).tolist()
+    for seconds in (tried, walls, rest):
         for first in firsts:
             for s in seconds:
                 if not env.candidates.fingertips_only[s]:
@@ -201,9 +205,10 @@ def near_goal_grasps(
     dist = np.linalg.norm(grasps[:, :3] - goal6[:3], axis=1)
     turn = np.arccos(np.clip(grasps[:, 3:6] @ goal6[3:6], -1.0, 1.0))
     comp = env.env_object.graph.node_component[c.states[:, 1]]
-    goal_comp = comp[int(np.argmin(dist))]
+    task = ~np.asarray(getattr(c, "handover_only", np.zeros(len(dist), bool)))
+    goal_comp = comp[int(np.flatnonzero(task)[np.argmin(dist[task])])]
     score = 1e3 * dist + np.degrees(turn)
-    ok = (comp == goal_comp) & c.fingertips_only
+    ok = (comp == goal_comp) & c.fingertips_only & task
     order = np.flatnonzero(ok)[np.argsort(score[ok], kind="stable")]
     out: list[np.ndarray] = []
     for i in order[: NEAR_GOAL_SCAN if executable is not None else None].tolist():
@@ -229,7 +234,8 @@ def nearest_node_grasps(env: Any, goal6: np.ndarray) -> list[np.ndarray]:
     grasps = c.grasps6()
     dist = np.linalg.norm(grasps[:, :3] - np.asarray(goal6, dtype=np.float64)[:3], axis=1)
     comp = env.env_object.graph.node_component[c.states[:, 1]]
-    order = np.argsort(dist, kind="stable")
+    task = ~np.asarray(getattr(c, "handover_only", np.zeros(len(dist), bool)))
+    order = np.flatnonzero(task)[np.argsort(dist[task], kind="stable")]
     out: list[np.ndarray] = []
     nodes: set[int] = set()
     for i in order[1:].tolist():

@@ -16,19 +16,34 @@ from planners.grasp_map import InfeasibleGrasp, MappedGrasp, map_grasp
 FloatArray = npt.NDArray[np.float64]
 
 
-def angle_node(ctx: PlannerContext, contact_in_object: FloatArray) -> int:
-    """The node whose component frame an env goal vector's angle is read in.
+def angle_node(
+    ctx: PlannerContext,
+    contact_in_object: npt.ArrayLike,
+    secondary_in_object: npt.ArrayLike | None = None,
+) -> int:
+    """The node whose component frame a goal vector's finger angle is read in.
 
-    Same rule as the env (``dmg_gym.envs.inhand_goals.grasp_vector``): the first node of the
-    area of the surface point nearest to the contact, else the nearest node.
+    The first node of the area of the contact: the nearest area contact whose normal
+    agrees with the grasp's outward normal at the principal contact (from the secondary
+    contact to it; without a secondary, the normal of the surface point nearest to the
+    contact), else the nearest node. The env writes goal vectors with the same rule
+    (``dmg_gym.envs.inhand_goals.grasp_vector``). A contact at an edge of its face (mug
+    handle: 0.4 mm past the bar's inner edge) lies as near to the neighbouring face, whose
+    component frame differs; read there, a grasp 6 deg off its goal measured 101 deg.
     """
     g = ctx.graph
-    q, _, fn = ctx.rays.closest_surface_point(np.asarray(contact_in_object)[None])
+    c = np.asarray(contact_in_object, dtype=np.float64).reshape(1, 3)
+    q, _, fn = ctx.rays.closest_surface_point(c)
+    if secondary_in_object is not None:
+        out = c[0] - np.asarray(secondary_in_object, dtype=np.float64).reshape(3)
+        norm = float(np.linalg.norm(out))
+        if norm > 1e-9 and math.isfinite(norm):
+            q, fn = c, (out / norm)[None]
     area = int(ctx.rays.areas_of_points(q, fn)[0])
     nodes = g.nodes_of_area(area) if area >= 0 else np.zeros(0, np.int64)
     if len(nodes):
         return int(nodes[0])
-    return int(np.argmin(np.linalg.norm(ctx.node_contacts - contact_in_object, axis=1)))
+    return int(np.argmin(np.linalg.norm(ctx.node_contacts - c[0], axis=1)))
 
 
 def surface_normal(ctx: PlannerContext, point_in_object: FloatArray) -> FloatArray:
@@ -65,7 +80,7 @@ def vector_grasp(ctx: PlannerContext, goal_vector: npt.ArrayLike) -> Grasp:
     v = np.asarray(goal_vector, dtype=np.float64).reshape(-1)
     if v.shape != (8,) or not np.all(np.isfinite(v)):
         raise PlanningError(f"a grasp goal vector has 8 finite numbers, got {v!r}")
-    node = angle_node(ctx, v[:3])
+    node = angle_node(ctx, v[:3], v[3:6])
     u, w = tangent_axes(ctx.graph, [node])
     phi = math.atan2(v[6], v[7])
     return Grasp(v[:3], v[3:6], math.cos(phi) * u[0] + math.sin(phi) * w[0])
@@ -85,7 +100,7 @@ def map_vector(
     """
     grasp = vector_grasp(ctx, goal_vector)
     g = ctx.graph
-    node = angle_node(ctx, grasp.contact_in_object)
+    node = angle_node(ctx, grasp.contact_in_object, grasp.secondary_contact_in_object)
     v = np.asarray(goal_vector, dtype=np.float64)
     base = math.atan2(v[6], v[7])
     res = g.params.angle_res_rad

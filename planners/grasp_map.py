@@ -53,15 +53,23 @@ def map_grasp(
     angle_rad: float | None = None,
     direction_in_object: npt.ArrayLike | None = None,
     secondary_contact_in_object: npt.ArrayLike | None = None,
+    max_opening_m: float | None = None,
 ) -> MappedGrasp:
     """Map a principal contact and a finger angle (or direction) to a DMG state.
 
     The contact is projected onto the surface; its area is the nearest area contact whose
     normal agrees with the surface normal there (the side the finger touches). The angle is
     in the frame of the node's component; the node is the angular component of that area
-    containing the angle's nearest bin ``phi^r``. The secondary finger is the exit point of
+    containing the angle's nearest bin ``phi^r`` (with a secondary contact, the area's
+    normal must agree with the grasp's outward direction, from the secondary to the
+    principal contact: at a face's edge the nearest surface point may lie on the next
+    face). The secondary finger is the exit point of
     the ray along ``-n`` nearest to ``secondary_contact_in_object`` if given, else the
     outermost one (where a closing gripper meets the object) whose node admits the angle.
+    With ``max_opening_m`` (the gripper's widest opening, m) and no secondary given, the
+    secondary is the farthest exit within that opening if the outermost one lies beyond it
+    (a gripper holding a cup's 4 mm wall has one finger inside the cup: the wall's inner
+    face, not the far side of the cup 88 mm away).
 
     Raises:
         PlanningError: Malformed query (point off the surface, angle out of range).
@@ -83,7 +91,7 @@ def map_grasp(
             f"object's surface (limit {MAX_OFF_SURFACE_M * 1e3:g} mm); give a point on the object, "
             "in the object frame and in the given --units"
         )
-    area = int(ctx.rays.areas_of_points(q, fn)[0])
+    area = int(ctx.rays.areas_of_points(q, _outward_hint(p, secondary_contact_in_object, fn))[0])
     if area < 0 or g.nodes_of_area(area).shape[0] == 0:
         raise InfeasibleGrasp(
             "no DMG node at that contact (the finger collides at every angle there)"
@@ -122,12 +130,40 @@ def map_grasp(
         pair = min(pairs, key=lambda i: (float(np.linalg.norm(t.hit_in_object[i] - s)), i))
     else:
         pair = min(pairs, key=lambda i: (not bool(t.outermost[i]), i))
+        if max_opening_m is not None and t.opening_m[pair] > max_opening_m:
+            within = [i for i in pairs if t.opening_m[i] <= max_opening_m]
+            if within:
+                pair = max(within, key=lambda i: (float(t.opening_m[i]), -i))
     n_area = g.area_normals_in_object[area]
     sec = _secondary_contact(ctx, q[0], n_area, t.hit_in_object[pair])
     u, v = ctx.tangent_uv
     direction = math.cos(a) * u[node] + math.sin(a) * v[node]
     state = GraspState(pair, node, int(t.secondary[pair]), b)
     return MappedGrasp(Grasp(q[0], sec, np.asarray(direction, dtype=np.float64)), state, a)
+
+
+def _outward_hint(
+    contact: npt.NDArray[np.float64],
+    secondary: npt.ArrayLike | None,
+    face_normals: npt.NDArray[np.float64],
+) -> npt.NDArray[np.float64]:
+    """(1, 3) normal the contact's area must agree with: from the secondary to the contact.
+
+    The normal of the surface point nearest to the contact (``face_normals``) if no
+    finite, distinct secondary is given. A contact at the edge of its face is as near
+    to the neighbouring face (the mug handle's side face and the bar's inner face 0.4 mm
+    away): the grasp's own closing line tells which face the finger presses.
+    """
+    if secondary is None:
+        return face_normals
+    sec = np.asarray(secondary, dtype=np.float64).reshape(-1)
+    if sec.shape != (3,):
+        return face_normals
+    out = contact - sec
+    norm = float(np.linalg.norm(out))
+    if not math.isfinite(norm) or norm < 1e-9:
+        return face_normals
+    return (out / norm)[None]
 
 
 def _secondary_contact(

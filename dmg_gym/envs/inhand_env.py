@@ -10,6 +10,7 @@ import numpy.typing as npt
 from gymnasium import spaces
 
 from dmg_gym.envs.base import YumiSceneEnv
+from dmg_gym.envs.candidates import grasp_candidates, wall_grasp_candidates, with_handover_grasps
 from dmg_gym.envs.contacts import HOLD_TIP_PRINCIPAL, HOLD_TIP_SECONDARY, ContactSensor
 from dmg_gym.envs.inhand_goals import FAMILIES, GRASP_GOAL_DIM, candidate_vector, sample_start_goal
 from dmg_gym.envs.inhand_observation import OBS_DIM, InHandObservation
@@ -18,7 +19,6 @@ from dmg_gym.envs.inhand_queries import FeasibilityQueries
 from dmg_gym.envs.inhand_second_motion import REGRASP_DIM
 from dmg_gym.envs.object_cache import env_object
 from dmg_gym.envs.poses import arm_ik, other_side, solve_tcp
-from dmg_gym.envs.push_geometry import grasp_candidates
 from dmg_gym.envs.randomization import DomainRandomization, ModelRandomizer
 from dmg_gym.robot.kinematics import Side
 from dmg_gym.robot.motions import DualArmController
@@ -103,11 +103,19 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
 
     ``wall_grasps``: also hold walls across their thickness with one finger in a cavity
     (a cup's rim, one of two posts) where the open gripper can come in
-    (:func:`~dmg_gym.envs.push_geometry.grasp_candidates` ``wall_pairs``), down to
+    (:func:`~dmg_gym.envs.candidates.grasp_candidates` ``wall_pairs``), down to
     :data:`MIN_THIN_OPENING_M`. Off by default: on the mug the rim grasps all approach
     along the cup's axis, so no handover between two of them passes the taker's checks and
     their push points lie 90 mm away or on the curved wall (measured in docs/expert.md on
     the mug's earlier torus handle).
+
+    ``handover_wall_grasps`` (on by default; no effect with ``wall_grasps``): the second
+    gripper of a regrasp may also take such a wall grasp, while starts, goals and the
+    first gripper's grasps stay on the others
+    (:func:`~dmg_gym.envs.candidates.with_handover_grasps`, ``candidates.n_task``; the
+    same seeds draw the same tasks). On the mug it takes the rim while the first gripper
+    lets go of the handle and comes in again: the 70 mm handle alone rarely leaves room
+    for two grippers 30 mm apart. Nothing changes on objects without walls.
 
     ``info``: ``is_success``, ``contact_error_m``, ``angle_error_rad``, ``primitive_ok``,
     ``held``, ``sim_unstable``, ``sim_time_s``, ``failure`` (``""`` when the primitive ran
@@ -141,6 +149,7 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
         camera_name: str = "grasp",
         push_policy: str | None = None,
         wall_grasps: bool = False,
+        handover_wall_grasps: bool = True,
     ) -> None:
         if task not in FAMILIES:
             raise InvalidParameterError(f"task must be one of {FAMILIES}, got {task!r}")
@@ -168,6 +177,11 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
                 "fingertips only (its finger sides would touch the object); use a larger or "
                 "less cluttered object, or a finer DMG (dmg_params)"
             )
+        if handover_wall_grasps and not wall_grasps:
+            walls = wall_grasp_candidates(
+                obj, min_opening_m=MIN_THIN_OPENING_M, rear_clearance_m=REAR_CLEARANCE_M
+            )
+            self.candidates = with_handover_grasps(self.candidates, walls)
         box = spaces.Box(-np.inf, np.inf, (OBS_DIM,), dtype=np.float64)
         goal = spaces.Box(-np.inf, np.inf, (GRASP_GOAL_DIM,), dtype=np.float64)
         self._fields: dict[str, Any] = {}

@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from dmg_gym.envs.candidates import GraspCandidates
 from dmg_gym.envs.object_cache import EnvObject
-from dmg_gym.envs.push_geometry import GraspCandidates
 from planners.errors import PlanningError
+from planners.expert_grasp import angle_node
 from planners.grasp import direction_to_angle
 
 FloatArray = npt.NDArray[np.float64]
@@ -24,20 +25,15 @@ def grasp_vector(
 ) -> FloatArray:
     """(8,) goal vector of a grasp given in the object frame (metres, unit direction).
 
-    The finger angle is read in the frame of the DMG component of the node nearest to the
-    principal contact (its area's first node), as ``(sin phi, cos phi)``.
+    The finger angle is read in the frame of the DMG component of the contact's node
+    (:func:`planners.expert_grasp.angle_node`: the first node of the area whose normal
+    agrees with the grasp's, from the secondary contact to the principal one), as
+    ``(sin phi, cos phi)``.
     """
     g = obj.graph
     out = np.zeros(GRASP_GOAL_DIM)
     out[:3], out[3:6] = contact, secondary
-    q, _, fn = obj.ctx.rays.closest_surface_point(contact[None])
-    area = int(obj.ctx.rays.areas_of_points(q, fn)[0])
-    nodes = g.nodes_of_area(area) if area >= 0 else np.zeros(0, np.int64)
-    node = (
-        int(nodes[0])
-        if len(nodes)
-        else int(np.argmin(np.linalg.norm(g.node_contacts_in_object - contact, axis=1)))
-    )
+    node = angle_node(obj.ctx, contact, secondary)
     try:
         phi = direction_to_angle(g, node, direction)
     except PlanningError:
@@ -74,8 +70,10 @@ def sample_start_goal(
     the same node at an angle bin at least :data:`MIN_INHAND_TURN_RAD` away: a pure rotation);
     ``regrasp``: in another component; ``any``: unconstrained (distinct candidates).
     A draw of a start or goal whose finger sides touch the object (not
-    ``cands.fingertips_only``) is drawn again.
+    ``cands.fingertips_only``) is drawn again. Only the task grasps are drawn
+    (``cands.tasks()``: a handover's extra grasps are never a start or a goal).
     """
+    cands = cands.tasks()
     st = cands.states
     comp = obj.graph.node_component[st[:, 1]]
     k = obj.graph.params.n_angles

@@ -14,10 +14,11 @@ from dmg_gym.envs.inhand_primitives import PrimitiveExecutor
 from dmg_gym.envs.inhand_regrasp import approach_width
 from dmg_gym.envs.inhand_second_motion import REGRASP_DIM, S2Motion, split_regrasp
 from dmg_gym.envs.object_cache import EnvObject
+from dmg_gym.envs.push_geometry import MAX_GRASP_OPENING_M
 from dmg_gym.robot.kinematics import Side
 from planners.errors import DmgError
 from planners.grasp import Grasp
-from planners.grasp_map import InfeasibleGrasp, map_grasp
+from planners.grasp_map import InfeasibleGrasp, MappedGrasp, map_grasp
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -58,7 +59,7 @@ class FeasibilityQueries:
         try:
             if v.shape != (6,) or not np.isfinite(v).all():
                 raise ValueError(v)
-            t_og = map_grasp(self.env_object.ctx, v[:3], direction_in_object=v[3:6]).grasp
+            t_og = self._map6(v).grasp
         except (InfeasibleGrasp, DmgError, ValueError):
             yield False
             return
@@ -90,18 +91,29 @@ class FeasibilityQueries:
         or a gripper cannot come in to its grasp even narrowed
         (:func:`~dmg_gym.envs.inhand_regrasp.approach_width`).
         """
-        ctx = self.env_object.ctx
         try:
             second, first, t2, gamma2 = split_regrasp(regrasp)
-            g2, g1 = (
-                map_grasp(ctx, v[:3], direction_in_object=v[3:6]).grasp for v in (second, first)
-            )
+            g2, g1 = (self._map6(v).grasp for v in (second, first))
         except (InfeasibleGrasp, DmgError, ValueError):
             return None
         (p2, o2, w2), (p1, _, w1) = (self._approach(g) for g in (g2, g1))
         if w2 is None or w1 is None:
             return None
         return p2, p1, S2Motion(t2, gamma2, o2), (w2, w1)
+
+    def _map6(self, v: FloatArray) -> MappedGrasp:
+        """DMG grasp of a (6,) grasp (principal contact m, finger direction), object frame.
+
+        Its secondary contact is the outermost the gripper can open to
+        (:data:`~dmg_gym.envs.push_geometry.MAX_GRASP_OPENING_M`): on a cup's rim, the
+        wall's inner face (a rim candidate of ``wall_grasps``), not the far side of the cup.
+        """
+        return map_grasp(
+            self.env_object.ctx,
+            v[:3],
+            direction_in_object=v[3:6],
+            max_opening_m=MAX_GRASP_OPENING_M,
+        )
 
     def _approach(self, g: Grasp) -> tuple[FloatArray, float, float | None]:
         """``T_O_G`` (4, 4), opening (m) and approach opening (m, or ``None``) of a grasp."""
@@ -121,7 +133,7 @@ class FeasibilityQueries:
         if v.shape != (6,) or not np.isfinite(v).all():
             return False
         try:
-            g = map_grasp(self.env_object.ctx, v[:3], direction_in_object=v[3:6]).grasp
+            g = self._map6(v).grasp
         except (InfeasibleGrasp, DmgError, ValueError):
             return False
         return self._approach(g)[2] is not None

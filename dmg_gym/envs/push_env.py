@@ -11,10 +11,10 @@ import numpy.typing as npt
 from gymnasium import spaces
 
 from dmg_gym.envs.base import check_timestep
+from dmg_gym.envs.candidates import grasp_candidates
 from dmg_gym.envs.contacts import ContactSensor
 from dmg_gym.envs.object_cache import env_object
 from dmg_gym.envs.poses import arm_ik, holding_tcp_pose, other_side, pusher_tcp_pose, solve_tcp
-from dmg_gym.envs.push_geometry import grasp_candidates
 from dmg_gym.envs.push_observation import OBS_DIM, PushObservation
 from dmg_gym.envs.push_task import ROTATION, TASKS, PushTask, PushTaskParams, sample_task
 from dmg_gym.envs.randomization import DomainRandomization, ModelRandomizer

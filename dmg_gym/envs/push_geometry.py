@@ -1,4 +1,4 @@
-"""Geometry of in-hand pushes: grasp candidates, push points (paper Fig. 10), goal checks.
+"""Geometry of in-hand pushes: push points (paper Fig. 10), goal checks, finger clearance.
 
 Frames: ``G`` is the holding gripper's TCP frame of a grasp (planners convention: ``x`` the
 closing axis from the principal to the secondary fingertip, ``z`` the approach direction from
@@ -8,148 +8,17 @@ The grasp plane is the ``yz`` plane of ``G``. Lengths in metres.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import numpy.typing as npt
 
 from dmg_gym.envs.object_cache import EnvObject
-from dmg_gym.envs.pusher_volumes import holder_finger_points
-from planners.grasp_map import state_mapped
-from planners.inhand import GraspState
 
 FloatArray = npt.NDArray[np.float64]
 
 #: Distance from the TCP back to the gripper base face (the object must stay in front), m.
 BASE_FACE_BEHIND_TCP_M = 0.0235
-
-
-@dataclass(frozen=True, eq=False)
-class GraspCandidates:
-    """Grasps a holding gripper can take: antipodal DMG pairs at free angle bins.
-
-    Attributes:
-        poses_in_object: (C, 4, 4) gripper poses ``T_O_G``.
-        openings_m: (C,) distance between the two contacts.
-        states: (C, 4) int64 DMG states (pair, node, secondary node, bin).
-        fingertips_only: (C,) bool, the grasp touches the object with its fingertips only
-            (:func:`closed_fingers_clear`). YumiInHand-v0 starts, aims and regrasps at
-            these; the others stay in the list, so that seeds drawing none of them keep
-            their states.
-    """
-
-    poses_in_object: FloatArray
-    openings_m: FloatArray
-    states: npt.NDArray[np.int64]
-    fingertips_only: npt.NDArray[np.bool_]
-
-    def grasps6(self) -> FloatArray:
-        """(C, 6) principal contact (m) and finger direction of every grasp, object frame.
-
-        The form of a regrasp action's grasps: the principal contact lies half the
-        opening along ``-x_G`` from the TCP, the fingers point along ``-z_G``.
-        """
-        p = self.poses_in_object
-        contacts = p[:, :3, 3] - 0.5 * self.openings_m[:, None] * p[:, :3, 0]
-        return np.concatenate([contacts, -p[:, :3, 2]], axis=1)
-
-
-def grasp_candidates(
-    obj: EnvObject,
-    *,
-    max_opening_m: float = 0.045,
-    min_opening_m: float = 0.01,
-    rear_clearance_m: float = 0.018,
-    bin_stride: int = 1,
-    wall_pairs: bool = False,
-) -> GraspCandidates:
-    """Antipodal grasps whose object stays clear of the gripper base.
-
-    A grasp is kept if its pair is antipodal (:func:`planners.antipodal.antipodal_pairs`),
-    its angle bin is free for both fingers, the opening is in range, and no hull vertex lies
-    more than ``rear_clearance_m`` behind the TCP (``z_G >= -rear_clearance_m``).
-
-    With ``wall_pairs``, pairs whose secondary contact is not the ray's last exit (a wall
-    held across its thickness, one finger inside a cavity: a cup's rim, one post of two)
-    are kept too where their normals are antipodal (eq. 10 with the default tolerance) and
-    the open gripper can come in to the grasp without touching the object
-    (:func:`fingers_clear`, which replaces the outward-ray test of eq. 10's pairs).
-
-    Args:
-        obj: The env object.
-        max_opening_m: Widest opening (the gripper opens 0.05 m).
-        min_opening_m: Narrowest opening.
-        rear_clearance_m: Allowed object depth behind the TCP, below
-            :data:`BASE_FACE_BEHIND_TCP_M`.
-        bin_stride: Keep every ``bin_stride``-th angle bin (fewer, more distinct grasps).
-        wall_pairs: Also keep reachable pairs whose secondary is not the last ray exit.
-
-    Returns:
-        The candidates, in DMG order (deterministic).
-    """
-    t = obj.ctx.table
-    wall = _wall_pairs(obj) if wall_pairs else np.zeros_like(obj.antipodal)
-    poses, openings, states = [], [], []
-    for pair in np.flatnonzero(obj.antipodal | wall).tolist():
-        opening = float(t.opening_m[pair])
-        if not min_opening_m <= opening <= max_opening_m:
-            continue
-        for b in np.flatnonzero(t.joint[pair]).tolist():
-            if b % bin_stride:
-                continue
-            st = GraspState(int(pair), int(t.principal[pair]), int(t.secondary[pair]), int(b))
-            pose = state_mapped(obj.ctx, st).grasp.pose_in_object()
-            v_g = (obj.hull_vertices - pose[:3, 3]) @ pose[:3, :3]
-            if v_g[:, 2].min() < -rear_clearance_m:
-                continue
-            if wall[pair] and not fingers_clear(obj, pose):
-                continue
-            poses.append(pose)
-            openings.append(opening)
-            states.append((st.pair, st.node, st.secondary_node, st.bin))
-    poses_in_object = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
-    openings_m = np.asarray(openings, dtype=np.float64)
-    return GraspCandidates(
-        poses_in_object,
-        openings_m,
-        np.asarray(states, dtype=np.int64).reshape(-1, 4),
-        closed_fingers_clear(obj, poses_in_object, openings_m),
-    )
-
-
-def closed_fingers_clear(
-    obj: EnvObject, poses_in_object: FloatArray, openings_m: FloatArray
-) -> npt.NDArray[np.bool_]:
-    """(C,) whether each grasp touches the object with its fingertips only.
-
-    The finger boxes behind the tips (:func:`~dmg_gym.envs.pusher_volumes.
-    holder_finger_points`, 0.5 mm inside their faces) must lie outside the object at the
-    grasp's opening: where they do not (the mug's handle widening towards the cup, a step
-    of the stairs beside a finger), the fingers press the object with their sides, and it
-    turns on them (the mug jumped 12 deg when the grip tightened after a turn).
-
-    Args:
-        obj: The env object.
-        poses_in_object: (C, 4, 4) gripper poses ``T_O_G``.
-        openings_m: (C,) grasp openings, m.
-    """
-    if len(openings_m) == 0:
-        return np.zeros(0, dtype=bool)
-    pts = np.stack([holder_finger_points(float(w)) for w in openings_m])  # (C, P, 3)
-    world = np.einsum("cij,cpj->cpi", poses_in_object[:, :3, :3], pts)
-    world += poses_in_object[:, None, :3, 3]
-    inside = obj.mesh.contains(world.reshape(-1, 3)).reshape(len(openings_m), -1)
-    return np.asarray(~inside.any(axis=1), dtype=bool)
-
-
-def _wall_pairs(obj: EnvObject, delta_c: float = 0.4) -> npt.NDArray[np.bool_]:
-    """(P,) bool: pairs with antipodal normals whose secondary is not the last ray exit."""
-    g, t = obj.ctx.graph, obj.ctx.table
-    n1 = g.node_normals_in_object[t.principal]
-    n2 = g.node_normals_in_object[t.secondary]
-    cross = np.linalg.norm(np.cross(n1, n2), axis=1)
-    dot = np.einsum("ij,ij->i", n1, n2)
-    return np.asarray(~t.outermost & (cross < delta_c) & (dot < 0), dtype=bool)
+#: Widest grasp opening of the candidates (the gripper opens 0.05 m), m.
+MAX_GRASP_OPENING_M = 0.045
 
 
 def last_exit(

@@ -7,10 +7,10 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from dmg_gym.envs.candidates import GraspCandidates
 from dmg_gym.envs.object_cache import EnvObject
 from dmg_gym.envs.push_geometry import (
     BASE_FACE_BEHIND_TCP_M,
-    GraspCandidates,
     contact_stays_on_face,
     rear_clear_after,
     rotation_push_point,

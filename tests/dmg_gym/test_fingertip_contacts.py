@@ -71,8 +71,8 @@ def test_candidate_grasps6_put_the_principal_contact_on_the_surface() -> None:
     """Box: every candidate's (6,) grasp has its contact on the surface, fingers unit."""
     import trimesh
 
+    from dmg_gym.envs.candidates import grasp_candidates
     from dmg_gym.envs.object_cache import env_object
-    from dmg_gym.envs.push_geometry import grasp_candidates
 
     obj = env_object("box")
     c = grasp_candidates(obj)

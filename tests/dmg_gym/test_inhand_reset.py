@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 import dmg_gym  # noqa: F401
+from dmg_gym.envs.candidates import grasp_candidates
 from dmg_gym.envs.object_cache import env_object
-from dmg_gym.envs.push_geometry import fingers_clear, grasp_candidates
+from dmg_gym.envs.push_geometry import fingers_clear
 
 
 @pytest.fixture(scope="module")
@@ -60,8 +61,12 @@ def test_wall_grasps_env_offers_the_mug_rim_next_to_its_handle() -> None:
     walls = gym.make("dmg_gym/YumiInHand-v0", object="mug", wall_grasps=True)
     u: Any = plain.unwrapped
     w: Any = walls.unwrapped
-    a, b = u.candidates.openings_m, w.candidates.openings_m
+    a, b = u.candidates.tasks().openings_m, w.candidates.tasks().openings_m
     assert a.min() > 0.013 and np.any(b < 0.006) and np.any(b > 0.013)
+    # by default the rim is there for a handover's second gripper only
+    rim = u.candidates.openings_m[u.candidates.handover_only]
+    assert rim.size > 50 and rim.max() < 0.006
+    assert not w.candidates.handover_only.any()
     plain.close()
     walls.close()
 
@@ -163,11 +168,51 @@ def test_an_object_without_fingertip_only_grasps_is_refused_at_construction(
 ) -> None:
     """If every grasp would press the finger sides, the env says so instead of failing at
     reset after 256 draws."""
-    import dmg_gym.envs.push_geometry as push_geometry
+    import dmg_gym.envs.candidates as candidates
     from planners.errors import InvalidParameterError
 
     monkeypatch.setattr(
-        push_geometry, "closed_fingers_clear", lambda obj, poses, w: np.zeros(len(w), bool)
+        candidates, "closed_fingers_clear", lambda obj, poses, w: np.zeros(len(w), bool)
     )
     with pytest.raises(InvalidParameterError, match="fingertips only"):
         gym.make("dmg_gym/YumiInHand-v0", object="box")
+
+
+def test_a_contact_at_the_edge_of_the_handle_face_reads_on_that_face() -> None:
+    """Mug regrasp seed 3: a grasp 6 deg off its goal measured 101 deg.
+
+    Its principal contact lay 0.4 mm past the bar's inner edge (x = 51.9 mm, on the
+    side face y = +7 mm), as near to the bar's inner face (normal -x) as to the side
+    face (normal +y). The grasp's closing line (secondary at y = -7 mm) says which: the
+    goal vector's angle, the DMG state and the decoded finger direction are all read on
+    the side face, where every node shares one component frame.
+    """
+    from dmg_gym.envs.inhand_goals import grasp_vector
+    from planners.expert_grasp import angle_node, vector_grasp
+    from planners.grasp_map import map_grasp
+
+    mug = env_object("mug", None)
+    ctx, g = mug.ctx, mug.graph
+    y = HANDLE_SIDE_Y_MM * 1e-3
+    contact = np.array([BAR_X_MM[0] - 0.4, HANDLE_SIDE_Y_MM, 35.9]) * 1e-3
+    secondary = contact * np.array([1.0, -1.0, 1.0])
+    # the nearest surface point alone lands on the bar's inner face
+    q, _, fn = ctx.rays.closest_surface_point(contact[None])
+    inner = int(ctx.rays.areas_of_points(q, fn)[0])
+    assert g.area_normals_in_object[inner] @ np.array([-1.0, 0.0, 0.0]) > 0.9
+    node = angle_node(ctx, contact, secondary)
+    np.testing.assert_allclose(g.node_normals_in_object[node], [0.0, 1.0, 0.0], atol=0.05)
+    # the goal vector of a finger 16 deg off the bar's axis round-trips exactly
+    direction = np.array([np.cos(np.radians(16.0)), 0.0, -np.sin(np.radians(16.0))])
+    v = grasp_vector(mug, contact, secondary, direction)
+    np.testing.assert_allclose(
+        vector_grasp(ctx, v).finger_direction_in_object, direction, atol=1e-9
+    )
+    # the same frame as a grasp well inside the face (x = 57.8 mm)
+    inside = np.array([57.8e-3, y, 35.9e-3])
+    w = grasp_vector(mug, inside, inside * np.array([1.0, -1.0, 1.0]), direction)
+    np.testing.assert_allclose(v[6:], w[6:], atol=1e-9)
+    mapped = map_grasp(
+        ctx, contact, direction_in_object=direction, secondary_contact_in_object=secondary
+    )
+    assert mapped.state.node == node or g.node_normals_in_object[mapped.state.node][1] > 0.95

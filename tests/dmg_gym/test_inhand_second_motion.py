@@ -148,9 +148,10 @@ def test_non_finite_s2_is_refused_before_touching_the_simulation() -> None:
 
 
 def test_approach_width_refuses_grasps_too_wide_to_narrow() -> None:
+    from dmg_gym.envs.candidates import grasp_candidates
     from dmg_gym.envs.inhand_regrasp import OPEN_WIDTH_M, approach_width
     from dmg_gym.envs.object_cache import env_object
-    from dmg_gym.envs.push_geometry import fingers_clear, grasp_candidates
+    from dmg_gym.envs.push_geometry import fingers_clear
 
     stairs = env_object("stairs", None)
     c = grasp_candidates(stairs, rear_clearance_m=0.0205)

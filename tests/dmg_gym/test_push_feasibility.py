@@ -241,9 +241,10 @@ def test_curved_slide_accepted_only_with_the_curved_face_tolerances() -> None:
 
 def test_grippers_come_in_narrowed_where_the_open_fingers_would_touch() -> None:
     """A grasp next to the stairs' step: the fingers opened to 50 mm land on the step."""
+    from dmg_gym.envs.candidates import grasp_candidates
     from dmg_gym.envs.inhand_regrasp import NARROW_CLEARANCE_M, OPEN_WIDTH_M, approach_width
     from dmg_gym.envs.object_cache import env_object
-    from dmg_gym.envs.push_geometry import fingers_clear, grasp_candidates
+    from dmg_gym.envs.push_geometry import fingers_clear
 
     stairs = env_object("stairs", None)
     c = grasp_candidates(stairs, rear_clearance_m=0.0205)
@@ -276,8 +277,8 @@ def test_slide_along_the_mug_handle_from_a_grasp_at_its_outer_edge() -> None:
     outward, x = 64 mm) or one that loses a margin point that closes now (8 mm inward: the
     point 4 mm ahead, x = 50 mm, lies in the handle's hole) must not.
     """
+    from dmg_gym.envs.candidates import grasp_candidates
     from dmg_gym.envs.inhand_feasibility import SLIDE_WIDTH_TOL_M, slide_keeps_grasp
-    from dmg_gym.envs.push_geometry import grasp_candidates
 
     mug = env_object("mug", None)
     grasp = _pose(
@@ -330,7 +331,7 @@ def test_closed_fingers_clear_only_where_the_finger_sides_miss_the_object() -> N
 
     import trimesh
 
-    from dmg_gym.envs.push_geometry import closed_fingers_clear
+    from dmg_gym.envs.candidates import closed_fingers_clear
 
     slab = trimesh.creation.box((0.040, 0.030, 0.060))
     wide = trimesh.creation.box((0.052, 0.030, 0.030))

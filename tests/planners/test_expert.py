@@ -376,7 +376,7 @@ def test_executable_regrasps_try_all_candidates_after_the_spread() -> None:
     from types import SimpleNamespace
 
     import planners.expert_feasible as feasible
-    from dmg_gym.envs.push_geometry import GraspCandidates
+    from dmg_gym.envs.candidates import GraspCandidates
 
     n = 3 * feasible.REGRASP_TRIES
     poses = np.repeat(np.eye(4)[None], n, axis=0)
