@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, cast
 
@@ -13,53 +11,31 @@ import numpy.typing as npt
 
 from planners.context import PlannerContext
 from planners.errors import PlanningError
+from planners.expert_alternatives import handover_now, step_allowed, step_alternatives
 from planners.expert_cache import load_or_build_graph
-from planners.expert_feasible import (
-    alternatives,
-    expert_cost,
-    regrasp_alternative,
-    step_feasible,
-    turns_before_slide,
-)
+from planners.expert_feasible import expert_cost, step_feasible
 from planners.expert_grasp import map_vector, vector_errors
-from planners.expert_landing import inhand_start_check
-from planners.expert_steps import REGRASP, TRANSLATE, Step, noop_action, plan_steps
-from planners.grasp_map import InfeasibleGrasp, MappedGrasp
+from planners.expert_state import (
+    GAVE_UP,
+    INFEASIBLE,
+    REACHED,
+    RUNNING,
+    STATUS_NAMES,
+    EpisodeState,
+)
+from planners.expert_steps import REGRASP, noop_action, plan_steps
+from planners.grasp_map import InfeasibleGrasp
 from planners.plan import plan
-from planners.plan_types import Plan
 
-#: Status codes of an episode (the policy's ``state``, one per env).
-RUNNING, REACHED, INFEASIBLE, GAVE_UP = 0, 1, 2, 3
-STATUS_NAMES = {
-    RUNNING: "running",
-    REACHED: "reached",
-    INFEASIBLE: "infeasible",
-    GAVE_UP: "gave-up",
-}
-
-
-@dataclass
-class EpisodeState:
-    """What the expert knows about one episode (mutable, owned by the policy)."""
-
-    desired: npt.NDArray[np.float64] = field(default_factory=lambda: np.full(8, np.nan))
-    steps: list[Step] = field(default_factory=list)
-    last: Step | None = None
-    before: npt.NDArray[np.float64] | None = None
-    status: int = RUNNING
-    first_kind: str = ""
-    first_plan: Plan | None = None
-    plans: int = 0
-    reason: str = ""
-    executed: int = 0
-    refused: str = ""
-    best: float = math.inf
-    stalled: int = 0
-    failed_regrasps: list[npt.NDArray[np.float64]] = field(default_factory=list)
-    visited: list[npt.NDArray[np.float64]] = field(default_factory=list)
-    start: MappedGrasp | None = None
-    goal: MappedGrasp | None = None
-
+__all__ = [
+    "GAVE_UP",
+    "INFEASIBLE",
+    "REACHED",
+    "RUNNING",
+    "STATUS_NAMES",
+    "DmgExpertPolicy",
+    "EpisodeState",
+]
 
 #: Distance of the contact from a regrasp's planned one beyond which it counts as failed, m.
 FAILED_REGRASP_M = 0.005
@@ -207,13 +183,18 @@ class DmgExpertPolicy:
             return noop_action()
         if not ep.steps:
             return self._stop(ep, GAVE_UP, "the new plan has no step that reduces the error")
+        if ep.handover_next:  # the last step was a turn for a handover: hand over now
+            ep.handover_next = False
+            ep.steps = handover_now(self.env, self.ctx, ep) + ep.steps
         step = ep.steps.pop(0)
         action = step.action(o)
-        if not self._allowed(ep, step) or not step_feasible(self.env, step, action):
-            for alt in self._alternatives(ep, step, o):
-                if self._allowed(ep, alt[0]) and step_feasible(self.env, alt[0], alt[0].action(o)):
+        if not step_allowed(ep, step) or not step_feasible(self.env, step, action):
+            alts = step_alternatives(self.env, self.ctx, ep, step, o, self.angles, self.cost)
+            for alt in alts:
+                if step_allowed(ep, alt[0]) and step_feasible(self.env, alt[0], alt[0].action(o)):
                     step, action = alt[0], alt[0].action(o)
                     ep.steps = alt[1:] + ep.steps
+                    ep.handover_next = alt is ep.turn_for_handover
                     break
             else:
                 ep.refused = ["translation", "rotation", "regrasp"][step.kind]
@@ -224,41 +205,6 @@ class DmgExpertPolicy:
         ep.executed += 1
         ep.before = np.array(achieved, dtype=np.float64)
         return action
-
-    def _alternatives(self, ep: EpisodeState, step: Step, o: Any) -> Iterator[list[Step]]:
-        """Replacements of a refused step, lazily, best first.
-
-        The same step made otherwise (:func:`~planners.expert_feasible.alternatives`), an
-        executable regrasp (:func:`~planners.expert_feasible.regrasp_alternative`; first
-        grasps the episode's regrasps reached before, and the current grasp, are avoided,
-        and a grasp near the goal is only landed at if the in-hand plan from there can
-        start: :func:`~planners.expert_landing.inhand_start_check`),
-        and for a translation last the plan's next turns made first
-        (:func:`~planners.expert_feasible.turns_before_slide`; arc pushes risk more).
-        """
-        yield from alternatives(step, o)
-        if self.env is not None:
-            avoid = list(ep.visited)
-            if ep.start is not None:
-                g0 = ep.start.grasp
-                avoid.append(np.concatenate([g0.contact_in_object, g0.finger_direction_in_object]))
-            landing = None
-            if ep.goal is not None and hasattr(self.env, "grasp_assumed"):
-                landing = inhand_start_check(self.env, self.ctx, ep.goal, self.angles, self.cost)
-            yield from regrasp_alternative(
-                self.env, self.ctx, ep.desired, step, avoid, ep.failed_regrasps, landing
-            )
-        if step.kind == TRANSLATE and ep.start is not None:
-            turns = turns_before_slide(self.ctx, ep.start, ep.steps)
-            if turns:
-                yield turns
-
-    @staticmethod
-    def _allowed(ep: EpisodeState, step: Step) -> bool:
-        """A regrasp whose second grasp failed earlier in the episode is not sent again."""
-        if step.kind != REGRASP:
-            return True
-        return not any(np.allclose(step.regrasp[:6], f, atol=1e-6) for f in ep.failed_regrasps)
 
     def _stop(self, ep: EpisodeState, status: int, reason: str) -> dict[str, Any]:
         ep.status, ep.reason, ep.steps = status, reason, []

@@ -149,7 +149,8 @@ def executable_regrasps(
     :data:`REGRASP_TRIES` of them spread over that order, then (if none is accepted with
     any first grasp) the env's handover-only grasps (``candidates.n_task`` onwards: the
     mug's rim), then all the others. Second grasps in ``avoid`` ((6,) each: ones that
-    failed in this episode) are skipped.
+    failed in this episode), and those the taker cannot come in to from here
+    (``env.takeable_candidates``, a vectorized first test), are skipped.
     """
     avoid = avoid or []
     poses = env.candidates.poses_in_object
@@ -160,11 +161,16 @@ def executable_regrasps(
     tried = order[:: max(1, -(-len(order) // REGRASP_TRIES))].tolist()
     rest = [int(i) for i in order.tolist() if i not in set(tried)]
     walls = (n_task + np.argsort(dist[n_task:], kind="stable")).tolist()
+    takeable = (
+        env.takeable_candidates()
+        if hasattr(env, "takeable_candidates")
+        else np.ones(len(poses), dtype=bool)
+    )
     for seconds in (tried, walls, rest):
         for first in firsts:
             for s in seconds:
-                if not env.candidates.fingertips_only[s]:
-                    continue  # its finger sides would touch the object
+                if not (env.candidates.fingertips_only[s] and takeable[s]):
+                    continue  # finger sides would touch the object, or no way in
                 second = candidate_grasp6(env, int(s))
                 if any(np.allclose(second, b, atol=1e-6) for b in avoid):
                     continue

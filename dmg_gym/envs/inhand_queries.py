@@ -10,8 +10,9 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
+from dmg_gym.envs.candidates import GraspCandidates
 from dmg_gym.envs.inhand_primitives import PrimitiveExecutor
-from dmg_gym.envs.inhand_regrasp import approach_width
+from dmg_gym.envs.inhand_regrasp import MIN_TCP_GAP_M, TAKER_MAX_COS, approach_width
 from dmg_gym.envs.inhand_second_motion import REGRASP_DIM, S2Motion, split_regrasp
 from dmg_gym.envs.object_cache import EnvObject
 from dmg_gym.envs.push_geometry import MAX_GRASP_OPENING_M
@@ -27,7 +28,7 @@ class FeasibilityQueries:
     """``translation_feasible`` / ``rotation_feasible`` / ``regrasp_feasible`` (env mixin).
 
     The host env provides ``model``, ``data``, ``tcp_site``, ``set_object_pose``,
-    ``env_object``, ``executor``, ``first`` and ``_get_obs``.
+    ``env_object``, ``executor``, ``candidates``, ``first`` and ``_get_obs``.
     """
 
     model: mujoco.MjModel
@@ -36,6 +37,7 @@ class FeasibilityQueries:
     set_object_pose: Any
     env_object: EnvObject
     executor: PrimitiveExecutor
+    candidates: GraspCandidates
     first: Side
     _get_obs: Any
     _assumed_backup: mujoco.MjData | None = None
@@ -181,3 +183,27 @@ class FeasibilityQueries:
             return False
         args = self._regrasp_args(a)
         return args is not None and self.executor.regrasp_plan(*args) is not None
+
+    def takeable_candidates(self, slack: float = 0.05) -> npt.NDArray[np.bool_]:
+        """(C,) grasp candidates the second gripper might take from here, vectorized.
+
+        The first tests of :meth:`regrasp_feasible`'s take at the object's current pose
+        (inside ``grasp_assumed``, the assumed one): the approach axis from above or the
+        taker's own side (cosines with the vertical and with the holder's approach at
+        most :data:`~dmg_gym.envs.inhand_regrasp.TAKER_MAX_COS`) and the TCP at least
+        :data:`~dmg_gym.envs.inhand_regrasp.MIN_TCP_GAP_M` from the holder's, each with
+        ``slack`` (cosine, and m / 2), since a regrasp action's grasp is mapped onto the
+        DMG again. A candidate outside is never accepted; one inside may still be refused.
+        """
+        o_pos, o_mat = self.executor.ctl.object_pose()
+        poses = self.candidates.poses_in_object
+        z = poses[:, :3, 2] @ o_mat.T  # (C, 3) approach axes, world
+        pos = o_pos + poses[:, :3, 3] @ o_mat.T
+        hold_pos, hold_mat = self.executor.hold_pose()
+        gap = np.linalg.norm(pos - hold_pos, axis=1)
+        return np.asarray(
+            (z[:, 2] <= TAKER_MAX_COS + slack)
+            & (z @ hold_mat[:, 2] <= TAKER_MAX_COS + slack)
+            & (gap >= MIN_TCP_GAP_M - 0.5 * slack),
+            dtype=bool,
+        )

@@ -28,6 +28,9 @@ from dmg_gym.sim.held_scene import hold_tcp_pose
 
 #: Closest allowed distance between the two grippers' TCPs of a handover, m.
 MIN_TCP_GAP_M = 0.03
+#: Largest cosine of a taker's approach axis with the vertical (it comes in from above or
+#: from its own side, not from below) and with the holder's approach axis.
+TAKER_MAX_COS = 0.3
 #: Least distance of a taker's IK solution from its joint limits, rad.
 JOINT_LIMIT_MARGIN_RAD = 0.05
 #: Opening of a gripper coming in to a grasp, m (the widest; narrower where it would
@@ -107,7 +110,7 @@ class RegraspMixin:
         pinned at its limit leaves the tracker short of the pose).
         """
         z, z_h = mat[:, 2], hold[1][:, 2]
-        if z[2] > 0.3 or float(z @ z_h) > 0.3:
+        if z[2] > TAKER_MAX_COS or float(z @ z_h) > TAKER_MAX_COS:
             return None
         if float(np.linalg.norm(pos - hold[0])) < MIN_TCP_GAP_M:
             return None

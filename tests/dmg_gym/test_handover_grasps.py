@@ -109,3 +109,37 @@ def test_handover_grasps_change_no_task_and_are_never_drawn() -> None:
             np.testing.assert_array_equal(a[key], b[key])
     on.close()
     off.close()
+
+
+def test_the_rim_is_takeable_only_with_the_cup_mouth_up_and_the_filter_keeps_all_takes() -> None:
+    """The taker comes in from above or its own side, never from below.
+
+    A rim grasp approaches along the cup's axis into its mouth (``-z`` of the object): with
+    the mouth down (object ``z`` pointing down in the world) the taker would come up from
+    below, so no rim grasp is takeable; with the mouth up some are. Every second grasp
+    that ``regrasp_feasible`` accepts is among ``takeable_candidates`` (the filter only
+    skips what the full check refuses).
+    """
+    from planners.expert_feasible import candidate_grasp6
+
+    env = gym.make("dmg_gym/YumiInHand-v0", object="mug", task="regrasp")
+    u: Any = env.unwrapped
+    rim = u.candidates.handover_only & u.candidates.fingertips_only
+    seen = {"down": 0, "up": 0}
+    for seed in range(30):
+        env.reset(seed=seed)
+        axis_z = float(u.executor.ctl.object_pose()[1][2, 2])
+        take = u.takeable_candidates()
+        if axis_z < -0.9:
+            seen["down"] += 1
+            assert not (take & rim).any(), seed
+        elif axis_z > 0.9:
+            seen["up"] += 1
+            assert (take & rim).any(), seed
+        if seed < 6:  # the invariant, on a spread of candidates
+            goal = candidate_grasp6(u, u.goal_index)
+            for s in np.flatnonzero(u.candidates.fingertips_only)[::37]:
+                if u.regrasp_feasible(np.concatenate([candidate_grasp6(u, int(s)), goal])):
+                    assert take[s], (seed, s)
+    assert seen["down"] and seen["up"], seen
+    env.close()

@@ -12,6 +12,7 @@ import pytest
 import dmg_gym  # noqa: F401
 from dmg_gym.envs.inhand_goals import candidate_vector
 from planners.expert import GAVE_UP, INFEASIBLE, REACHED, RUNNING, DmgExpertPolicy
+from planners.expert_alternatives import step_allowed
 from planners.expert_cache import graph_cache_path, load_or_build_graph
 from planners.expert_grasp import map_vector, vector_errors
 from planners.expert_steps import REGRASP, ROTATE, TRANSLATE, Step, noop_action
@@ -274,14 +275,14 @@ def test_a_regrasp_that_missed_is_not_sent_again(env: gym.Env, expert) -> None:
     a = np.arange(12, dtype=np.float64) * 0.01
     off = obs["achieved_goal"][:3] + np.array([0.02, 0.0, 0.0])
     missed = Step(REGRASP, off, np.zeros(3), regrasp=a)
-    assert DmgExpertPolicy._allowed(ep, missed)
+    assert step_allowed(ep, missed)
     ep.last, ep.plans = missed, 1
     expert._act(ep, obs["observation"], obs["achieved_goal"])
     assert len(ep.failed_regrasps) == 1 and np.allclose(ep.failed_regrasps[0], a[:6])
     again = Step(REGRASP, np.zeros(3), np.zeros(3), regrasp=np.concatenate([a[:6], -a[6:]]))
-    assert not DmgExpertPolicy._allowed(ep, again)  # same second grasp, other first grasp
+    assert not step_allowed(ep, again)  # same second grasp, other first grasp
     other = Step(REGRASP, np.zeros(3), np.zeros(3), regrasp=a + 0.001)
-    assert DmgExpertPolicy._allowed(ep, other)
+    assert step_allowed(ep, other)
 
 
 def test_turns_before_slide_only_through_free_bins(env: gym.Env, expert) -> None:
