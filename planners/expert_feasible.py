@@ -9,9 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from planners.angles import angle_to_bin
 from planners.context import PlannerContext
-from planners.expert_grasp import direction_at, surface_normal, vector_grasp
+from planners.expert_grasp import surface_normal, vector_grasp
 from planners.expert_steps import (
     MAX_ROTATION_RAD,
     MIN_ROTATION_RAD,
@@ -20,6 +19,8 @@ from planners.expert_steps import (
     ROTATE,
     TRANSLATE,
     Step,
+    swept_free,
+    turn_steps,
 )
 from planners.grasp import rotation_from_columns
 from planners.grasp_map import MappedGrasp
@@ -106,23 +107,9 @@ def turns_before_slide(ctx: PlannerContext, start: MappedGrasp, rest: list[Step]
             break
     if abs(total) < MIN_ROTATION_RAD:
         return []
-    k = ctx.graph.params.n_angles
-    n_sweep = max(2, math.ceil(abs(total) / (2.0 * math.pi / k)) * 2 + 1)
-    sweep = start.angle_rad + np.linspace(0.0, total, n_sweep)
-    if not ctx.table.joint[start.state.pair, angle_to_bin(sweep, k)].all():
+    if not swept_free(ctx, start, total):
         return []
-    n = max(1, math.ceil(abs(total) / MAX_ROTATION_RAD))
-    c = np.asarray(start.grasp.contact_in_object, dtype=np.float64)
-    node = start.state.node
-    return [
-        Step(
-            ROTATE,
-            c.copy(),
-            direction_at(ctx, node, start.angle_rad + total * (i + 1) / n, c),
-            rotation_rad=total / n,
-        )
-        for i in range(n)
-    ]
+    return turn_steps(ctx, start, total)
 
 
 #: Second-gripper candidates tried for an executable regrasp (nearest to the object's

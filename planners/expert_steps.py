@@ -8,10 +8,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from planners.angles import angle_to_bin
 from planners.context import PlannerContext
 from planners.expert_grasp import direction_at
 from planners.grasp import rotation_from_columns
-from planners.grasp_map import map_grasp
+from planners.grasp_map import MappedGrasp, map_grasp
 from planners.plan_types import GraspConfig, InHandSequence, Plan
 from planners.primitives import Rotation, Translation
 
@@ -186,3 +187,34 @@ def plan_steps(
     a1 = math.radians(g1.angle_deg)
     steps += _sequence_steps(ctx, plan.sequences["S1"], np.array(g1.contact_m), g1.node, a1)
     return steps
+
+
+def swept_free(ctx: PlannerContext, start: MappedGrasp, total_rad: float) -> bool:
+    """Whether every angle bin a turn by ``total_rad`` from ``start`` sweeps is free.
+
+    Free for both fingers at the start's DMG pair: a turn keeps the principal and the
+    secondary contact where they are.
+    """
+    k = ctx.graph.params.n_angles
+    n_sweep = max(2, math.ceil(abs(total_rad) / (2.0 * math.pi / k)) * 2 + 1)
+    sweep = start.angle_rad + np.linspace(0.0, total_rad, n_sweep)
+    return bool(ctx.table.joint[start.state.pair, angle_to_bin(sweep, k)].all())
+
+
+def turn_steps(ctx: PlannerContext, start: MappedGrasp, total_rad: float) -> list[Step]:
+    """A turn by ``total_rad`` at ``start`` as steps of at most :data:`MAX_ROTATION_RAD`.
+
+    Each step's expected grasp keeps the contact and turns the finger direction on.
+    """
+    n = max(1, math.ceil(abs(total_rad) / MAX_ROTATION_RAD - 1e-9))
+    c = np.asarray(start.grasp.contact_in_object, dtype=np.float64)
+    node = start.state.node
+    return [
+        Step(
+            ROTATE,
+            c.copy(),
+            direction_at(ctx, node, start.angle_rad + total_rad * (i + 1) / n, c),
+            rotation_rad=total_rad / n,
+        )
+        for i in range(n)
+    ]

@@ -7,28 +7,15 @@ from typing import Any
 
 import numpy as np
 
-from planners.angles import angle_to_bin
 from planners.context import PlannerContext
 from planners.expert_feasible import executable_regrasps, goal_stand_ins
 from planners.expert_grasp import direction_at, vector_grasp
-from planners.expert_steps import MAX_ROTATION_RAD, ROTATE, Step
+from planners.expert_steps import Step, swept_free, turn_steps
 from planners.grasp_map import MappedGrasp
 
 #: Turns tried (rad), least first, each way: a handover needs the object where the taker
 #: can come in from above or its own side (a mug hanging mouth down offers no rim take).
 TAKE_TURNS_RAD = tuple(math.radians(a) for a in (30.0, 60.0, 90.0, 120.0, 150.0, 180.0))
-
-
-def swept_free(ctx: PlannerContext, start: MappedGrasp, total_rad: float) -> bool:
-    """Whether every angle bin a turn by ``total_rad`` sweeps is free for both fingers.
-
-    The turn keeps the start's DMG pair (principal and secondary contact stay where they
-    are), as :func:`~planners.expert_feasible.turns_before_slide`.
-    """
-    k = ctx.graph.params.n_angles
-    n_sweep = max(2, math.ceil(abs(total_rad) / (2.0 * math.pi / k)) * 2 + 1)
-    sweep = start.angle_rad + np.linspace(0.0, total_rad, n_sweep)
-    return bool(ctx.table.joint[start.state.pair, angle_to_bin(sweep, k)].all())
 
 
 def turn_for_handover(
@@ -70,20 +57,12 @@ def turn_for_handover(
     for total in (s * a for a in TAKE_TURNS_RAD for s in (1.0, -1.0)):
         if not swept_free(ctx, start, total):
             continue
-        n = max(1, math.ceil(abs(total) / MAX_ROTATION_RAD - 1e-9))
-        if not env.rotation_feasible(total / n):
+        steps = turn_steps(ctx, start, total)
+        if not env.rotation_feasible(steps[0].rotation_rad):
             continue
         turned = np.concatenate([c, direction_at(ctx, node, start.angle_rad + total, c)])
         with env.grasp_assumed(turned) as ok:
             found = ok and next(iter(executable_regrasps(env, firsts, failed)), None) is not None
         if found:
-            return [
-                Step(
-                    ROTATE,
-                    c.copy(),
-                    direction_at(ctx, node, start.angle_rad + total * (i + 1) / n, c),
-                    rotation_rad=total / n,
-                )
-                for i in range(n)
-            ]
+            return steps
     return []

@@ -13,7 +13,7 @@ import pytest
 import planners.expert_turn_take as turn_take
 from planners.context import PlannerContext
 from planners.expert_grasp import direction_at
-from planners.expert_steps import ROTATE
+from planners.expert_steps import ROTATE, swept_free
 from planners.grasp_map import node_state
 
 
@@ -110,5 +110,5 @@ def test_a_turn_sweeping_a_blocked_angle_is_not_tried(builtin_context: Any) -> N
     st = GraspState(pair, int(t.principal[pair]), int(t.secondary[pair]), b0)
     res = ctx.graph.params.angle_res_rad
     start = MappedGrasp(state_grasp(ctx, st), st, b0 * res)
-    assert turn_take.swept_free(ctx, start, (run - 1) * res)
-    assert not turn_take.swept_free(ctx, start, (run + 0.5) * res)
+    assert swept_free(ctx, start, (run - 1) * res)
+    assert not swept_free(ctx, start, (run + 0.5) * res)
