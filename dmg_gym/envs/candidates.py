@@ -16,6 +16,12 @@ from planners.inhand import GraspState
 
 FloatArray = npt.NDArray[np.float64]
 
+#: Least depth of a wall grasp's TCP below the wall's edge, along the approach, m. The
+#: fingertip face then overlaps the wall by 15.5 mm (it reaches 5.5 mm past the contact);
+#: mug rim takes 2.8 mm below the rim (8.3 mm overlap) let the cup slip out and fall when
+#: the holder let go (accuracy bench, seeds 3 and 14), takes 10.8 mm below held it.
+MIN_WALL_DEPTH_M = 0.01
+
 
 @dataclass(frozen=True, eq=False)
 class GraspCandidates:
@@ -90,9 +96,11 @@ def grasp_candidates(
 
     With ``wall_pairs``, pairs whose secondary contact is not the ray's last exit (a wall
     held across its thickness, one finger inside a cavity: a cup's rim, one post of two)
-    are kept too where their normals are antipodal (eq. 10 with the default tolerance) and
+    are kept too where their normals are antipodal (eq. 10 with the default tolerance),
     the open gripper can come in to the grasp without touching the object
-    (:func:`fingers_clear`, which replaces the outward-ray test of eq. 10's pairs).
+    (:func:`fingers_clear`, which replaces the outward-ray test of eq. 10's pairs) and the
+    fingertips hold the wall at least :data:`MIN_WALL_DEPTH_M` below its edge
+    (:func:`wall_depth`).
 
     Args:
         obj: The env object.
@@ -170,7 +178,9 @@ def _pair_candidates(
             v_g = (obj.hull_vertices - pose[:3, 3]) @ pose[:3, :3]
             if v_g[:, 2].min() < -rear_clearance_m:
                 continue
-            if wall[pair] and not fingers_clear(obj, pose):
+            if wall[pair] and not (
+                fingers_clear(obj, pose) and wall_depth(obj, pose) >= MIN_WALL_DEPTH_M
+            ):
                 continue
             poses.append(pose)
             openings.append(opening)
@@ -183,6 +193,18 @@ def _pair_candidates(
         np.asarray(states, dtype=np.int64).reshape(-1, 4),
         closed_fingers_clear(obj, poses_in_object, openings_arr),
     )
+
+
+def wall_depth(obj: EnvObject, pose_in_object: FloatArray) -> float:
+    """How far a wall grasp's TCP lies inside the wall from its edge, back along ``-z_G``, m.
+
+    The TCP of a wall grasp lies in the wall (between its two faces); the ray from it
+    toward the gripper base leaves the wall at its edge (a cup's rim). ``inf`` if it
+    never leaves.
+    """
+    hits = obj.ctx.rays.cast(pose_in_object[None, :3, 3], -pose_in_object[None, :3, 2])
+    exits = np.flatnonzero(hits.exits)
+    return float(hits.distance[exits[0]]) if exits.size else float("inf")
 
 
 def closed_fingers_clear(

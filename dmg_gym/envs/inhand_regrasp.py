@@ -227,9 +227,14 @@ class RegraspMixin:
         ctl, h, p = self.ctl, self.holder, self.pusher
         release = self.release_width() or OPEN_WIDTH_M  # not None: checked by the plan
         self._approach_clear(p, take)
+        # re-aimed on the way in: the object may have sagged in the holder's grip while the
+        # taker came round (mug, rim take: 3 deg about the handle, the rim 6 mm away)
+        take = self._taken_at(second_in_object)
+        ctl.move_to(p, take[0] - 0.5 * STANDOFF_M * take[1][:, 2], take[1])
+        take = self._taken_at(second_in_object)
         if not (
             approach_and_grasp(
-                ctl, p, *take, approach_distance=STANDOFF_M, width=widths_m[0]
+                ctl, p, *take, approach_distance=0.5 * STANDOFF_M, width=widths_m[0]
             ).success
             # the taker's own two tips decide: its closing may unload one of the
             # holder's (stairs seed 6: 0 N), which lets go next anyway
@@ -269,6 +274,11 @@ class RegraspMixin:
         self._pusher_home()
         ctl.wait(0.2)
         return ok and grasp_state(ctl, h).held
+
+    def _taken_at(self, second_in_object: FloatArray) -> Pose:
+        """World TCP pose of the second gripper's grasp at the object's current pose."""
+        o_pos, o_mat = self.ctl.object_pose()
+        return o_pos + o_mat @ second_in_object[:3, 3], o_mat @ second_in_object[:3, :3]
 
     def _hand_back(
         self,

@@ -143,3 +143,47 @@ def test_the_rim_is_takeable_only_with_the_cup_mouth_up_and_the_filter_keeps_all
                     assert take[s], (seed, s)
     assert seen["down"] and seen["up"], seen
     env.close()
+
+
+def test_rim_grasps_hold_the_wall_at_least_10mm_below_the_rim(
+    mug: Any, rim: GraspCandidates
+) -> None:
+    """The rim is at z = 104.8 mm: a take 2.8 mm below it let the cup slip out and fall."""
+    from dmg_gym.envs.candidates import MIN_WALL_DEPTH_M, wall_depth
+
+    tcp_z_mm = 1e3 * rim.poses_in_object[:, 2, 3]
+    up = -rim.poses_in_object[:, 2, 2]  # vertical part of -z_G, toward the gripper base
+    depth_to_rim_mm = (MUG_HEIGHT_MM - tcp_z_mm) / up  # along -z_G to the plane z = 104.8
+    assert np.all(depth_to_rim_mm >= 1e3 * MIN_WALL_DEPTH_M - 1e-6)
+    depths_mm = [1e3 * wall_depth(mug, p) for p in rim.poses_in_object[::7]]
+    np.testing.assert_allclose(depths_mm, depth_to_rim_mm[::7], atol=0.5)
+
+
+def test_a_handover_by_the_rim_lands_the_handle_at_its_goal() -> None:
+    """Mug seed 3: the second gripper takes the rim, the first comes back at its goal.
+
+    Before the rim grasps kept 10 mm below the rim, the farthest one (2.8 mm below)
+    closed on one tip and the regrasp ended 34 mm off (accuracy bench).
+    """
+    from planners.expert_feasible import candidate_grasp6
+
+    env = gym.make("dmg_gym/YumiInHand-v0", object="mug")
+    u: Any = env.unwrapped
+    env.reset(seed=3)
+    c = u.candidates
+    cur = u.executor.grasp_pose(u.first)[:3, 3]
+    order = np.argsort(-np.linalg.norm(c.poses_in_object[:, :3, 3] - cur, axis=1))
+    goal = candidate_grasp6(u, u.goal_index)
+    action = next(
+        np.concatenate([candidate_grasp6(u, int(s)), goal])
+        for s in order
+        if c.handover_only[s]
+        and c.fingertips_only[s]
+        and u.regrasp_feasible(np.concatenate([candidate_grasp6(u, int(s)), goal]))
+    )
+    _, _, terminated, _, info = env.step(
+        {"type": 2, "translation_m": np.zeros(3), "rotation_rad": np.zeros(1), "regrasp": action}
+    )
+    assert info["primitive_ok"] and info["held"] and not terminated
+    assert info["contact_error_m"] < 0.005
+    env.close()
