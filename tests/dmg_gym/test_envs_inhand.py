@@ -195,14 +195,10 @@ def _encode(u, i: int) -> np.ndarray:
         ),
         "two-posts",
         "cylinder",
-        pytest.param(
-            "mug",
-            marks=_geometry_xfail(
-                "handovers between grasps on the handle's two side faces run, but the first "
-                "feasible state ends 5.07 mm from the planned grasp (bench_inhand_accuracy: "
-                "7 of 10 within 5 mm at 4b33181)"
-            ),
-        ),
+        # the first feasible state's farthest second grasp is on the rim now (a handover-
+        # only grasp): it ends 4.28 mm from the planned grasp (5.07 mm at 4b33181, when
+        # the handle alone was taken; bench_inhand_accuracy: 9 of 10 within 5 mm)
+        "mug",
     ],
 )
 def test_regrasp_ends_held_by_first_gripper_at_planned_grasp(obj: str) -> None:

@@ -48,18 +48,9 @@ def _first_with_s2(env, motions) -> tuple[np.ndarray, tuple[np.ndarray, float]]:
 @pytest.mark.parametrize(
     ("motions", "slide_m", "turn_deg"),
     [
-        pytest.param(
-            [(t, 0.0) for t in SLIDES],
-            0.010,
-            None,
-            marks=pytest.mark.xfail(
-                strict=False,
-                reason="on the 2026-12-17 machine (AMD EPYC, same packages) the first box "
-                "state's S2 slide is 9.7 mm but the first gripper's regrasp ends 10.5 mm / "
-                "7.6 deg off the planned grasp (it passed on the earlier machine); "
-                "bench_inhand_accuracy's regrasp_s2 counts it over 10 states",
-            ),
-        ),
+        # the first box state's regrasp ended 10.5 mm / 7.6 deg off the planned grasp on
+        # this machine until the taker re-aimed its take on the way in (4033f37)
+        ([(t, 0.0) for t in SLIDES], 0.010, None),
         ([(np.zeros(3), g) for g in np.radians([20.0, -20.0])], None, 20.0),
     ],
     ids=["slide-10mm", "turn-20deg"],
