@@ -11,7 +11,7 @@ from planners.context import PlannerContext
 from planners.errors import PlanningError
 from planners.finger import tangent_basis
 from planners.grasp import Grasp, tangent_axes
-from planners.grasp_map import InfeasibleGrasp, MappedGrasp, map_grasp
+from planners.grasp_map import InfeasibleGrasp, MappedGrasp, map_grasp, outward_hint
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -34,12 +34,7 @@ def angle_node(
     g = ctx.graph
     c = np.asarray(contact_in_object, dtype=np.float64).reshape(1, 3)
     q, _, fn = ctx.rays.closest_surface_point(c)
-    if secondary_in_object is not None:
-        out = c[0] - np.asarray(secondary_in_object, dtype=np.float64).reshape(3)
-        norm = float(np.linalg.norm(out))
-        if norm > 1e-9 and math.isfinite(norm):
-            q, fn = c, (out / norm)[None]
-    area = int(ctx.rays.areas_of_points(q, fn)[0])
+    area = int(ctx.rays.areas_of_points(q, outward_hint(c[0], secondary_in_object, fn))[0])
     nodes = g.nodes_of_area(area) if area >= 0 else np.zeros(0, np.int64)
     if len(nodes):
         return int(nodes[0])

@@ -91,7 +91,7 @@ def map_grasp(
             f"object's surface (limit {MAX_OFF_SURFACE_M * 1e3:g} mm); give a point on the object, "
             "in the object frame and in the given --units"
         )
-    area = int(ctx.rays.areas_of_points(q, _outward_hint(p, secondary_contact_in_object, fn))[0])
+    area = int(ctx.rays.areas_of_points(q, outward_hint(p, secondary_contact_in_object, fn))[0])
     if area < 0 or g.nodes_of_area(area).shape[0] == 0:
         raise InfeasibleGrasp(
             "no DMG node at that contact (the finger collides at every angle there)"
@@ -142,7 +142,7 @@ def map_grasp(
     return MappedGrasp(Grasp(q[0], sec, np.asarray(direction, dtype=np.float64)), state, a)
 
 
-def _outward_hint(
+def outward_hint(
     contact: npt.NDArray[np.float64],
     secondary: npt.ArrayLike | None,
     face_normals: npt.NDArray[np.float64],

@@ -216,3 +216,19 @@ def test_a_contact_at_the_edge_of_the_handle_face_reads_on_that_face() -> None:
         ctx, contact, direction_in_object=direction, secondary_contact_in_object=secondary
     )
     assert mapped.state.node == node or g.node_normals_in_object[mapped.state.node][1] > 0.95
+
+
+@pytest.mark.parametrize("secondary", [None, [np.nan, 0.0, 0.0], [0.0, 0.0], [1e9, 1e9, 1e9]])
+def test_a_malformed_secondary_reads_the_angle_on_the_nearest_face(secondary: Any) -> None:
+    """NaN, short or coincident secondaries fall back to the nearest surface point's face;
+    a huge one still points the hint somewhere: the node is a node of the mug either way."""
+    from planners.expert_grasp import angle_node
+
+    mug = env_object("mug", None)
+    inside = np.array([57.8, HANDLE_SIDE_Y_MM, 35.9]) * 1e-3
+    plain = angle_node(mug.ctx, inside)
+    node = angle_node(mug.ctx, inside, secondary)
+    assert 0 <= node < mug.graph.n_nodes
+    if secondary is None or len(secondary) != 3 or not np.all(np.isfinite(secondary)):
+        assert node == plain
+    assert angle_node(mug.ctx, inside, inside) == plain  # coincident: no direction
