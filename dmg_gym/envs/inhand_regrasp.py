@@ -20,7 +20,12 @@ from dmg_gym.envs.inhand_second_motion import (
 from dmg_gym.envs.object_cache import EnvObject
 from dmg_gym.envs.push_geometry import fingers_clear
 from dmg_gym.envs.pusher_volumes import FloatArray, Pose, fingers_meet_base, gripper_bases_meet
-from dmg_gym.robot.handover import approach_and_grasp, grasp_state, release_and_retreat
+from dmg_gym.robot.handover import (
+    approach_and_grasp,
+    grasp_state,
+    place_object,
+    release_and_retreat,
+)
 from dmg_gym.robot.kinematics import Side
 from dmg_gym.robot.motions import DualArmController
 from dmg_gym.robot.path_check import PathPrediction
@@ -302,12 +307,17 @@ class RegraspMixin:
         r_wo = hold_f[1] @ first_in_object[:3, :3].T
         p_wo = hold_f[0] - r_wo @ first_in_object[:3, 3]
         for _ in range(attempts):
-            taken = self.grasp_pose(p)
-            ctl.move_to(p, p_wo + r_wo @ taken[:3, 3], r_wo @ taken[:3, :3])
+            place_object(ctl, p, p_wo, r_wo)
             self.set_flip(flipped, park=False)
             hold = self.hold_pose()
+            # placed again at half stand-off: the object sags in the carrier's grip while
+            # the first gripper comes round (mug by its rim: 3 mm, the give 5 mm off)
+            ctl.tracker.grippers[h].open(ctl.data, width_m)
+            ctl.move_to(h, hold[0] - STANDOFF_M * hold[1][:, 2], hold[1])
+            ctl.move_to(h, hold[0] - 0.5 * STANDOFF_M * hold[1][:, 2])
+            place_object(ctl, p, p_wo, r_wo)
             if approach_and_grasp(
-                ctl, h, *hold, approach_distance=STANDOFF_M, width=width_m
+                ctl, h, *hold, approach_distance=0.5 * STANDOFF_M, width=width_m
             ).success:
                 return True
             release_and_retreat(ctl, h, STANDOFF_M, width_m)

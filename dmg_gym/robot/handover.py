@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
+from dmg_gym.robot.ik import orientation_error
 from dmg_gym.robot.kinematics import Side
 from dmg_gym.robot.model import arm_names
 from dmg_gym.robot.motions import DualArmController, MotionResult
@@ -104,6 +105,67 @@ def release_and_retreat(
     touching = max(ctl.tracker.grippers[side].contact_forces(ctl.data, ctl.object_id)) > 0.0
     return MotionResult(
         not touching, r.duration + b.duration, max_tracking_error=b.max_tracking_error
+    )
+
+
+def place_object(
+    ctl: DualArmController,
+    carrier: Side,
+    obj_pos: npt.ArrayLike,
+    obj_mat: npt.ArrayLike,
+    *,
+    tol_m: float = 5e-4,
+    tol_rad: float = 0.009,
+    moves: int = 3,
+) -> MotionResult:
+    """Carry the object held by ``carrier`` until its frame lies at (``obj_pos``, ``obj_mat``).
+
+    Closed loop on the measured object pose: each move maps the carrier's commanded TCP
+    pose by the object's remaining error, so the object's slip in the grip and the arm's
+    tracking error under its weight are both taken out (mug held by its rim: 3 mm).
+
+    Args:
+        ctl: Controller of the scene.
+        carrier: Arm holding the object.
+        obj_pos: (3,) target position of the object frame, world, m.
+        obj_mat: (3, 3) target rotation of the object frame, world.
+        tol_m: Position error at which it stops, m.
+        tol_rad: Rotation error at which it stops, rad.
+        moves: Largest number of moves (the first is the carry itself).
+
+    Returns:
+        Result whose ``success`` says the object ended within both tolerances.
+    """
+    if moves < 1 or not (tol_m > 0.0 and tol_rad > 0.0):
+        raise InvalidParameterError(
+            f"place_object needs moves >= 1 and positive tolerances, got {moves}, "
+            f"{tol_m}, {tol_rad}"
+        )
+    pos = np.asarray(obj_pos, dtype=np.float64).reshape(3)
+    mat = np.asarray(obj_mat, dtype=np.float64).reshape(3, 3)
+    tr = ctl.tracker
+    duration, err = 0.0, 0.0
+    for _ in range(moves):
+        if _object_at(ctl, pos, mat, tol_m, tol_rad):
+            break
+        o_pos, o_mat = ctl.object_pose()
+        d_rot = mat @ o_mat.T
+        r = ctl.move_to(
+            carrier, d_rot @ (tr.pos_des[carrier] - o_pos) + pos, d_rot @ tr.mat_des[carrier]
+        )
+        duration, err = duration + r.duration, max(err, r.max_tracking_error)
+    placed = _object_at(ctl, pos, mat, tol_m, tol_rad)
+    return MotionResult(placed, duration, max_tracking_error=err)
+
+
+def _object_at(
+    ctl: DualArmController, pos: FloatArray, mat: FloatArray, tol_m: float, tol_rad: float
+) -> bool:
+    """Whether the object frame lies within ``tol_m`` and ``tol_rad`` of (pos, mat)."""
+    o_pos, o_mat = ctl.object_pose()
+    return bool(
+        np.linalg.norm(pos - o_pos) <= tol_m
+        and np.linalg.norm(orientation_error(o_mat, mat)) <= tol_rad
     )
 
 

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dmg_gym.robot.handover import grasp_state, hand_over
+from dmg_gym.robot.handover import grasp_state, hand_over, place_object
 from dmg_gym.sim.held_scene import held_object
+from planners.errors import InvalidParameterError
 
 #: Taker's grasp centre in each object's frame, m (10 mm below the top, closing along the
 #: holder's closing axis, pointing down).
@@ -36,3 +37,39 @@ def test_handover_leaves_the_object_in_the_second_gripper(name: str) -> None:
     angle = np.arccos(np.clip((np.trace(r1 @ r0.T) - 1.0) / 2.0, -1.0, 1.0))
     assert np.degrees(angle) < 0.5
     assert grasp_state(ctl, "left").held
+
+
+def _rot_z(angle_rad: float) -> np.ndarray:
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def test_place_object_brings_the_held_object_to_the_target_pose() -> None:
+    ctl = held_object("box")
+    pos0, mat0 = ctl.object_pose()
+    target_pos = pos0 + np.array([0.0, 0.02, 0.01])  # 22.4 mm away
+    target_mat = _rot_z(np.radians(5.0)) @ mat0  # and turned 5 deg about the world z
+    res = place_object(ctl, "right", target_pos, target_mat, tol_m=5e-4, tol_rad=0.009)
+    assert res.success
+    pos1, mat1 = ctl.object_pose()
+    assert np.linalg.norm(pos1 - target_pos) <= 5e-4
+    turn = np.arccos(np.clip((np.trace(mat1 @ target_mat.T) - 1.0) / 2.0, -1.0, 1.0))
+    assert turn <= 0.009
+    assert grasp_state(ctl, "right").held  # carried, not pushed out of the grip
+
+
+def test_place_object_at_the_current_pose_does_not_move() -> None:
+    ctl = held_object("box")
+    pos0, mat0 = ctl.object_pose()
+    res = place_object(ctl, "right", pos0, mat0)
+    assert res.success and res.duration == 0.0
+
+
+@pytest.mark.parametrize(
+    "kwargs", [{"moves": 0}, {"tol_m": 0.0}, {"tol_rad": -1.0}, {"tol_m": float("nan")}]
+)
+def test_place_object_refuses_bad_parameters(kwargs: dict[str, float]) -> None:
+    ctl = held_object("box")
+    pos0, mat0 = ctl.object_pose()
+    with pytest.raises(InvalidParameterError, match="place_object"):
+        place_object(ctl, "right", pos0, mat0, **kwargs)  # type: ignore[arg-type]
