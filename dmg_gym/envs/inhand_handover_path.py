@@ -12,11 +12,15 @@ follow them with :func:`~dmg_gym.robot.path_check.predict_path`.
 
 from __future__ import annotations
 
+import math
+
 import mujoco
+import numpy as np
 import trimesh
 
 from dmg_gym.envs.inhand_feasibility import STANDOFF_M
-from dmg_gym.envs.pusher_volumes import FloatArray, Pose
+from dmg_gym.envs.pusher_volumes import FloatArray, Pose, axis_rotation
+from dmg_gym.robot.ik import orientation_error
 from dmg_gym.robot.kinematics import Side
 from dmg_gym.robot.motions import DualArmController, detour
 from dmg_gym.robot.path_check import PathParams, PathPrediction, Segment, predict_path
@@ -64,11 +68,40 @@ def approach_segments(
     ]
 
 
-def carry_segments(ctl: DualArmController, give: Pose) -> list[Segment]:
-    """The taker's carry to ``give`` (world TCP pose) and its retreat from there."""
+#: Carries turning the object more than this go through a half-way pose, both ways round,
+#: rad. Near a half turn the rotation's direction is not fixed by the end poses (its
+#: axis-angle flips sign with a small change of the start): stairs regrasp seed 0's carry
+#: turns 179.99 deg, the prediction went one way and ``move_to`` the other, which pinned
+#: joints 1 and 6 at their limits 152 mm short. 5 deg from a half turn, the re-aimed take
+#: (about 1 deg) cannot flip it.
+CARRY_SPLIT_RAD = math.radians(175.0)
+
+
+def carry_vias(start: Pose, give: Pose) -> list[Pose | None]:
+    """Half-way TCP poses (world) of a carry from ``start`` to ``give``, to try in order.
+
+    ``[None]`` (straight) for a turn up to :data:`CARRY_SPLIT_RAD`; otherwise the poses
+    half-way along the turn the short way and the long way round, each about a quarter
+    turn from both ends, so ``move_to`` turns through them unambiguously.
+    """
+    rot = orientation_error(start[1], give[1])
+    angle = float(np.linalg.norm(rot))
+    if angle <= CARRY_SPLIT_RAD:
+        return [None]
+    axis = rot / angle
+    mid_pos = 0.5 * (start[0] + give[0])
+    return [
+        (mid_pos, axis_rotation(axis, 0.5 * angle) @ start[1]),
+        (mid_pos, axis_rotation(axis, 0.5 * angle - math.pi) @ start[1]),
+    ]
+
+
+def carry_segments(ctl: DualArmController, give: Pose, via: Pose | None = None) -> list[Segment]:
+    """The taker's carry to ``give`` (world TCP pose), through ``via``, and its retreat."""
     pos, mat = give
     v = ctl.params.speed
-    return [Segment(pos, mat, v), Segment(pos - STANDOFF_M * mat[:, 2], None, v)]
+    through = [] if via is None else [Segment(via[0], via[1], v)]
+    return [*through, Segment(pos, mat, v), Segment(pos - STANDOFF_M * mat[:, 2], None, v)]
 
 
 def take_path(
@@ -102,15 +135,22 @@ def take_path(
     return path if path.ok(HANDOVER_PATH) else None
 
 
-def carry_clear(
+def carry_route(
     ctl: DualArmController, taker: Side, work: mujoco.MjData, taken: PathPrediction, give: Pose
-) -> bool:
-    """Whether the taker gets from the end of ``taken`` to ``give`` (world) and backs off.
+) -> list[Pose] | None:
+    """Via poses of a clear carry from the end of ``taken`` to ``give`` (world), or ``None``.
+
+    ``[]`` is a straight carry; otherwise the one half-way pose of :func:`carry_vias`
+    along which the taker follows the carry and backs off clear of its joint limits.
 
     ``work``: scratch ``MjData`` holding the rest of the scene's joints (as
     :func:`take_path` left it); the taker's joints in it are overwritten.
     """
     ik = ctl.tracker.ik[taker]
-    work.qpos[ik.qpos_adr] = taken.q
-    path = predict_path(ik, work, taken.pos, taken.mat, carry_segments(ctl, give), HANDOVER_PATH)
-    return path.ok(HANDOVER_PATH)
+    for via in carry_vias((taken.pos, taken.mat), give):
+        work.qpos[ik.qpos_adr] = taken.q
+        segments = carry_segments(ctl, give, via)
+        path = predict_path(ik, work, taken.pos, taken.mat, segments, HANDOVER_PATH)
+        if path.ok(HANDOVER_PATH):
+            return [] if via is None else [via]
+    return None

@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 
 from dmg_gym.envs.inhand_feasibility import STANDOFF_M
-from dmg_gym.envs.inhand_handover_path import approach_vias, carry_clear, take_path
+from dmg_gym.envs.inhand_handover_path import approach_vias, carry_route, take_path
 from dmg_gym.envs.inhand_second_motion import (
     NO_S2,
     S2Motion,
@@ -141,8 +141,11 @@ class RegraspMixin:
         first_in_object: FloatArray,
         s2: S2Motion = NO_S2,
         widths_m: tuple[float, float] = (OPEN_WIDTH_M, OPEN_WIDTH_M),
-    ) -> tuple[Pose, Pose, bool] | None:
-        """Taker poses (now, at the final object pose) and final flip state, or ``None``.
+    ) -> tuple[Pose, Pose, bool, list[Pose]] | None:
+        """Taker poses (now, at the final object pose), flip state and carry vias, or ``None``.
+
+        The vias are world TCP poses the taker carries the object through
+        (:func:`~dmg_gym.envs.inhand_handover_path.carry_route`).
 
         The holder must be able to let go (:meth:`release_width`). The taker's closed
         fingers (``s2.opening_m``) must also stay clear of the holder's
@@ -204,8 +207,9 @@ class RegraspMixin:
                 taken = take_path(self.ctl, self.obj.mesh, self.pusher, take, start, layout)
                 if taken is None:
                     return None
-            if carry_clear(self.ctl, self.pusher, start, taken, give):
-                return take, give, f
+            vias = carry_route(self.ctl, self.pusher, start, taken, give)
+            if vias is not None:
+                return take, give, f, vias
         return None
 
     def regrasp(
@@ -228,7 +232,7 @@ class RegraspMixin:
         if plan is None:
             self.failure = "no_handover"
             return False
-        take, _give, f = plan
+        take, _give, f, vias = plan
         ctl, h, p = self.ctl, self.holder, self.pusher
         release = self.release_width() or OPEN_WIDTH_M  # not None: checked by the plan
         self._approach_clear(p, take)
@@ -266,6 +270,8 @@ class RegraspMixin:
                     ctl.wait(0.2)
                 self.failure = failure
                 return False
+        for via in vias:  # a carry near a half turn: through its planned half-way pose
+            ctl.move_to(p, *via)
         if not self._hand_back(first_in_object, f, REGRASP_ATTEMPTS, widths_m[1]):
             # the first gripper missed its new grasp twice: give the object back at the
             # grasp it had (reachable a moment ago), the regrasp itself failed
@@ -316,8 +322,10 @@ class RegraspMixin:
             ctl.move_to(h, hold[0] - STANDOFF_M * hold[1][:, 2], hold[1])
             ctl.move_to(h, hold[0] - 0.5 * STANDOFF_M * hold[1][:, 2])
             place_object(ctl, p, p_wo, r_wo)
+            # closed gently: the other gripper's grip gives (an instant close met the mug's
+            # handle at 530 N and turned the cup 12 deg in the rim grip, 5.4 mm off)
             if approach_and_grasp(
-                ctl, h, *hold, approach_distance=0.5 * STANDOFF_M, width=width_m
+                ctl, h, *hold, approach_distance=0.5 * STANDOFF_M, width=width_m, gentle=True
             ).success:
                 return True
             release_and_retreat(ctl, h, STANDOFF_M, width_m)

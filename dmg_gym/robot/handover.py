@@ -16,6 +16,9 @@ from planners.errors import InvalidParameterError
 
 FloatArray = npt.NDArray[np.float64]
 
+#: Time step of :func:`close_gently`'s commanded opening, s.
+CLOSE_TICK_S = 0.01
+
 
 @dataclass(frozen=True)
 class GraspState:
@@ -64,6 +67,7 @@ def approach_and_grasp(
     approach_distance: float = 0.05,
     width: float = 0.05,
     force: float | None = None,
+    gentle: bool = False,
 ) -> MotionResult:
     """Open, come in along the approach axis, and close on the object with ``force``.
 
@@ -75,6 +79,7 @@ def approach_and_grasp(
         approach_distance: Start this far back along the approach axis, m.
         width: Opening during the approach, m (<= 0.05).
         force: Grip force, N (default ``params.hold_force``).
+        gentle: Close at ``params.close_speed`` (:func:`close_gently`) instead of at once.
 
     Returns:
         Result whose ``success`` says both fingertips press the object.
@@ -86,9 +91,37 @@ def approach_and_grasp(
     ctl.tracker.grippers[side].open(ctl.data, width)
     a = ctl.move_to(side, pos - mat[:, 2] * approach_distance, mat)
     b = ctl.move_to(side, pos, speed=ctl.params.approach_speed)
-    g = ctl.grasp(side, force)
+    g = close_gently(ctl, side, force) if gentle else ctl.grasp(side, force)
     err = max(a.max_tracking_error, b.max_tracking_error)
     return MotionResult(g.success, a.duration + b.duration + g.duration, max_tracking_error=err)
+
+
+def close_gently(ctl: DualArmController, side: Side, force: float | None = None) -> MotionResult:
+    """Close the gripper of ``side`` on the object at ``params.close_speed``, then grip.
+
+    The servo's commanded opening comes down in steps of :data:`CLOSE_TICK_S` until both
+    fingertips touch the object (or it reaches 0), with the force limit at the grip force
+    already, so the fingertips meet the object slowly and the force builds up smoothly.
+
+    Args:
+        ctl: Controller of the scene.
+        side: Closing arm.
+        force: Grip force, N (default ``params.hold_force``).
+
+    Returns:
+        Result whose ``success`` says both fingertips press the object.
+    """
+    gripper = ctl.tracker.grippers[side]
+    gripper.set_force(force or ctl.params.hold_force)
+    width = gripper.width(ctl.data)
+    step = ctl.params.close_speed * CLOSE_TICK_S
+    duration = 0.0
+    while width > 0.0 and min(gripper.contact_forces(ctl.data, ctl.object_id)) <= 0.0:
+        width = max(0.0, width - step)
+        gripper.command_width(ctl.data, width)
+        duration += ctl.wait(CLOSE_TICK_S).duration
+    g = ctl.grasp(side, force)
+    return MotionResult(g.success, duration + g.duration)
 
 
 def release_and_retreat(
@@ -117,12 +150,18 @@ def place_object(
     tol_m: float = 5e-4,
     tol_rad: float = 0.009,
     moves: int = 3,
+    max_correction_m: float = 0.02,
+    max_correction_rad: float = 0.2,
 ) -> MotionResult:
     """Carry the object held by ``carrier`` until its frame lies at (``obj_pos``, ``obj_mat``).
 
-    Closed loop on the measured object pose: each move maps the carrier's commanded TCP
-    pose by the object's remaining error, so the object's slip in the grip and the arm's
-    tracking error under its weight are both taken out (mug held by its rim: 3 mm).
+    The first move carries the object with the grasp as it is (the TCP's measured pose in
+    the object frame). Each further move, while the object is still within
+    ``max_correction_m`` and ``max_correction_rad`` of its target but not within the
+    tolerances, maps the carrier's commanded TCP pose by the object's remaining error, so
+    the object's sag in the grip and the arm's tracking error under its weight are taken
+    out (mug held by its rim: 3 mm). A larger miss means the arm cannot get there, and
+    another move would not help.
 
     Args:
         ctl: Controller of the scene.
@@ -132,41 +171,46 @@ def place_object(
         tol_m: Position error at which it stops, m.
         tol_rad: Rotation error at which it stops, rad.
         moves: Largest number of moves (the first is the carry itself).
+        max_correction_m: Largest position error a further move corrects, m.
+        max_correction_rad: Largest rotation error a further move corrects, rad.
 
     Returns:
         Result whose ``success`` says the object ended within both tolerances.
     """
-    if moves < 1 or not (tol_m > 0.0 and tol_rad > 0.0):
+    if moves < 1 or not (
+        tol_m > 0.0 and tol_rad > 0.0 and max_correction_m > 0.0 and max_correction_rad > 0.0
+    ):
         raise InvalidParameterError(
-            f"place_object needs moves >= 1 and positive tolerances, got {moves}, "
-            f"{tol_m}, {tol_rad}"
+            f"place_object needs moves >= 1 and positive tolerances, got moves={moves}, "
+            f"tol_m={tol_m}, tol_rad={tol_rad}, max_correction_m={max_correction_m}, "
+            f"max_correction_rad={max_correction_rad}"
         )
     pos = np.asarray(obj_pos, dtype=np.float64).reshape(3)
     mat = np.asarray(obj_mat, dtype=np.float64).reshape(3, 3)
     tr = ctl.tracker
     duration, err = 0.0, 0.0
-    for _ in range(moves):
-        if _object_at(ctl, pos, mat, tol_m, tol_rad):
-            break
+    for k in range(moves):
         o_pos, o_mat = ctl.object_pose()
+        miss_m, miss_rad = _object_error(ctl, pos, mat)
+        if miss_m <= tol_m and miss_rad <= tol_rad:
+            break
+        if k == 0:  # the carry: from the TCP's measured pose
+            tcp_pos, tcp_mat = tr.tcp_pose(carrier)
+        elif miss_m <= max_correction_m and miss_rad <= max_correction_rad:
+            tcp_pos, tcp_mat = tr.pos_des[carrier], tr.mat_des[carrier]
+        else:
+            break
         d_rot = mat @ o_mat.T
-        r = ctl.move_to(
-            carrier, d_rot @ (tr.pos_des[carrier] - o_pos) + pos, d_rot @ tr.mat_des[carrier]
-        )
+        r = ctl.move_to(carrier, d_rot @ (tcp_pos - o_pos) + pos, d_rot @ tcp_mat)
         duration, err = duration + r.duration, max(err, r.max_tracking_error)
-    placed = _object_at(ctl, pos, mat, tol_m, tol_rad)
-    return MotionResult(placed, duration, max_tracking_error=err)
+    miss_m, miss_rad = _object_error(ctl, pos, mat)
+    return MotionResult(miss_m <= tol_m and miss_rad <= tol_rad, duration, max_tracking_error=err)
 
 
-def _object_at(
-    ctl: DualArmController, pos: FloatArray, mat: FloatArray, tol_m: float, tol_rad: float
-) -> bool:
-    """Whether the object frame lies within ``tol_m`` and ``tol_rad`` of (pos, mat)."""
+def _object_error(ctl: DualArmController, pos: FloatArray, mat: FloatArray) -> tuple[float, float]:
+    """Distance (m) and rotation angle (rad) of the object frame from (pos, mat)."""
     o_pos, o_mat = ctl.object_pose()
-    return bool(
-        np.linalg.norm(pos - o_pos) <= tol_m
-        and np.linalg.norm(orientation_error(o_mat, mat)) <= tol_rad
-    )
+    return float(np.linalg.norm(pos - o_pos)), float(np.linalg.norm(orientation_error(o_mat, mat)))
 
 
 def hand_over(

@@ -40,6 +40,10 @@ class MotionParams:
             ``stall_time``, rad (the P-controlled turn makes at least
             ``0.01 rad/s * stall_time``): the pusher lost the object and would sweep on
             along its arc into the object or the holder.
+        close_speed: Speed at which a handover grasp's commanded opening comes down until
+            both fingertips touch, m/s (:func:`~dmg_gym.robot.handover.close_gently`;
+            an instant close met the mug's handle at 530 N and turned the cup 12 deg in
+            the other gripper's grip).
     """
 
     speed: float = 0.1
@@ -56,6 +60,7 @@ class MotionParams:
     stall_time: float = 0.5
     stall_progress: float = 3e-4
     stall_angle: float = 2e-3
+    close_speed: float = 0.05
 
     def __post_init__(self) -> None:
         if not (self.stall_time > 0.0 and 0.0 <= self.stall_progress < 1e-3 * self.stall_time):
@@ -70,11 +75,15 @@ class MotionParams:
             )
         if self.lateral_gain < 0.0 or self.approach_speed <= 0.0:
             raise InvalidParameterError("MotionParams: lateral_gain >= 0, approach_speed > 0")
+        if not 0.0 < self.close_speed <= 1.0:
+            raise InvalidParameterError(
+                f"MotionParams: close_speed must be in (0, 1] m/s, got {self.close_speed}"
+            )
         if self.tilt_gain < 0.0 or self.clearance < 0.0:
             raise InvalidParameterError("MotionParams: tilt_gain >= 0 and clearance >= 0")
         if not 0.0 < self.pivot_force <= self.hold_force:
             raise InvalidParameterError("MotionParams: need 0 < pivot_force <= hold_force")
-        if min(self.speed, self.push_speed, self.push_gain, self.hold_force) <= 0.0:
+        if not min(self.speed, self.push_speed, self.push_gain, self.hold_force) > 0.0:
             raise InvalidParameterError("MotionParams: speeds, gain and forces must be > 0")
         if not 0.0 < self.push_force <= self.hold_force <= 20.0:
             raise InvalidParameterError("MotionParams: need 0 < push_force <= hold_force <= 20 N")

@@ -85,10 +85,6 @@ def _first_feasible(e: gym.Env, feasible, seeds: range = SEEDS) -> tuple[dict, o
 TRANSLATION_SEEDS = {"mug": range(240, 250)}
 
 
-def _geometry_xfail(reason: str) -> pytest.MarkDecorator:
-    return pytest.mark.xfail(reason=reason, strict=False)
-
-
 TRANSLATION_CASES = [
     "box",
     "stairs",
@@ -182,17 +178,11 @@ def _encode(u, i: int) -> np.ndarray:
     "obj",
     [
         "box",
-        pytest.param(
-            "stairs",
-            marks=_geometry_xfail(
-                "on the 2026-12-17 machine (AMD EPYC; same packages, and at 0d3925b too) the "
-                "first feasible state (seed 0) fails: the take holds, but the taker's carry "
-                "ends 152 mm short of its target with joints 1 and 6 at their lower limits "
-                "(the path check predicts it clear), so the first gripper closes on nothing "
-                "twice and gets the object back (failure 'execution'); it passed on the "
-                "earlier machine"
-            ),
-        ),
+        # the first feasible state (seed 0) carries the slab a half turn (179.99 deg): the
+        # prediction turned one way, move_to the other, and the carry ended 152 mm short
+        # with joints 1 and 6 at their limits; carries near a half turn now go through a
+        # planned half-way pose (inhand_handover_path.carry_vias)
+        "stairs",
         "two-posts",
         "cylinder",
         # the first feasible state's farthest second grasp is on the rim now (a handover-

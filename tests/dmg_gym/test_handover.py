@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dmg_gym.robot.handover import grasp_state, hand_over, place_object
+from dmg_gym.robot.handover import approach_and_grasp, grasp_state, hand_over, place_object
+from dmg_gym.robot.motion_types import MotionParams
 from dmg_gym.sim.held_scene import held_object
 from planners.errors import InvalidParameterError
 
@@ -73,3 +74,40 @@ def test_place_object_refuses_bad_parameters(kwargs: dict[str, float]) -> None:
     pos0, mat0 = ctl.object_pose()
     with pytest.raises(InvalidParameterError, match="place_object"):
         place_object(ctl, "right", pos0, mat0, **kwargs)  # type: ignore[arg-type]
+
+
+def _peak_tip_force_while_closing(gentle: bool) -> tuple[float, bool]:
+    """Left gripper comes in to the box held by the right one: peak tip force, both press."""
+    ctl = held_object("box")
+    pos0, mat0 = ctl.object_pose()
+    take = pos0 + mat0 @ np.array(TAKE_IN_OBJECT["box"])
+    peak = [0.0]
+    wait = ctl.wait
+
+    def watched(duration: float):  # the largest tip force at every 2 ms of the closing
+        out = None
+        for _ in range(max(1, round(duration / 0.002))):
+            out = wait(0.002)
+            forces = ctl.tracker.grippers["left"].contact_forces(ctl.data, ctl.object_id)
+            peak[0] = max(peak[0], *forces)
+        return out
+
+    ctl.wait = watched  # type: ignore[method-assign]
+    res = approach_and_grasp(ctl, "left", take, TAKE_MAT, approach_distance=0.05, gentle=gentle)
+    return peak[0], res.success and min(grasp_state(ctl, "left").tip_forces) > 10.0
+
+
+def test_gentle_close_meets_the_object_without_an_impact() -> None:
+    force = MotionParams().hold_force
+    peak, held = _peak_tip_force_while_closing(gentle=True)
+    assert held
+    assert peak < 1.2 * force, peak  # the force builds up to the grip force (15.0 N)
+    instant, held_instant = _peak_tip_force_while_closing(gentle=False)
+    assert held_instant
+    assert instant > 1.5 * force  # an instant close hits it (box: 34 N, mug handle: 530 N)
+
+
+@pytest.mark.parametrize("speed", [0.0, -0.05, 2.0, float("nan")])
+def test_close_speed_out_of_range_is_refused(speed: float) -> None:
+    with pytest.raises(InvalidParameterError, match="close_speed"):
+        MotionParams(close_speed=speed)
