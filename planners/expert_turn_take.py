@@ -8,7 +8,8 @@ from typing import Any
 import numpy as np
 
 from planners.context import PlannerContext
-from planners.expert_feasible import executable_regrasps, goal_stand_ins
+from planners.expert_feasible import executable_regrasps
+from planners.expert_goal_grasps import goal_stand_ins
 from planners.expert_grasp import direction_at, vector_grasp
 from planners.expert_steps import Step, swept_free, turn_steps
 from planners.grasp_map import MappedGrasp

@@ -232,12 +232,8 @@ def test_refused_slide_alternatives_split_it_along_the_tcp_axes() -> None:
 
 def test_near_goal_grasps_stay_on_the_goal_component_nearest_first(env: gym.Env) -> None:
     """Nearest by mm + deg, on the goal's component, never the goal's own grasp."""
-    from planners.expert_feasible import (
-        NEAR_GOAL_TRIES,
-        candidate_grasp6,
-        near_goal_grasps,
-        same_grasp,
-    )
+    from planners.expert_feasible import candidate_grasp6
+    from planners.expert_goal_grasps import NEAR_GOAL_TRIES, near_goal_grasps, same_grasp
 
     u = env.unwrapped
     u.reset(seed=3)
@@ -456,6 +452,7 @@ def test_goal_no_gripper_can_come_in_to_is_met_by_a_stand_in() -> None:
     draws such goals; the state is drawn with every candidate allowed, then the env's
     own rule is restored for the expert."""
     import planners.expert_feasible as feasible
+    import planners.expert_goal_grasps as goal_grasps
     from planners.expert_grasp import vector_grasp
 
     e = gym.make(ENV_ID, object="stairs", task="regrasp")
@@ -472,11 +469,11 @@ def test_goal_no_gripper_can_come_in_to_is_met_by_a_stand_in() -> None:
     assert not u.grasp_approachable(np.full(6, np.nan))
     for bad in (np.zeros(0), goal6[:5], np.concatenate([goal6, goal6]), np.full(6, 1e9)):
         assert not u.grasp_approachable(bad)  # empty, short, long, far off the object
-    stand_ins = feasible.goal_stand_ins(u, ctx, goal6)
-    assert 1 <= len(stand_ins) <= feasible.GOAL_STAND_INS
+    stand_ins = goal_grasps.goal_stand_ins(u, ctx, goal6)
+    assert 1 <= len(stand_ins) <= goal_grasps.GOAL_STAND_INS
     for s in stand_ins:
         assert u.grasp_approachable(s)
-        assert np.linalg.norm(s[:3] - goal6[:3]) <= feasible.MAX_STAND_IN_SHIFT_M + 1e-9
+        assert np.linalg.norm(s[:3] - goal6[:3]) <= goal_grasps.MAX_STAND_IN_SHIFT_M + 1e-9
         assert math.degrees(math.acos(np.clip(s[3:] @ goal6[3:], -1, 1))) <= 3.0 + 1e-6
     c, d = np.zeros(3), np.zeros(3)
     (alt,) = list(
@@ -486,7 +483,7 @@ def test_goal_no_gripper_can_come_in_to_is_met_by_a_stand_in() -> None:
     # the stand-in lies up to 2 mm / 3 deg off the goal, so the regrasp meets the env's
     # success (5 mm / 10 deg), with the stand-in's own offset plus the handover's error
     assert info["primitive_ok"] and info["held"] and info["is_success"]
-    assert info["contact_error_m"] <= feasible.MAX_STAND_IN_SHIFT_M + 0.002
+    assert info["contact_error_m"] <= goal_grasps.MAX_STAND_IN_SHIFT_M + 0.002
     e.close()
 
 
