@@ -26,7 +26,7 @@ from dmg_gym.robot.handover import (
     place_object,
     release_and_retreat,
 )
-from dmg_gym.robot.kinematics import Side
+from dmg_gym.robot.kinematics import MAX_GRIP_FORCE, Side
 from dmg_gym.robot.motions import DualArmController
 from dmg_gym.robot.path_check import PathPrediction
 from dmg_gym.sim.held_scene import hold_tcp_pose
@@ -45,6 +45,10 @@ OPEN_WIDTH_M = 0.05
 NARROW_CLEARANCE_M = 0.006
 #: Tries of the first gripper's grasp at the end of a regrasp.
 REGRASP_ATTEMPTS = 2
+#: Grip force of the second gripper's take, N (the Smart gripper's maximum): it carries the
+#: whole object, and at 15 N the mug taken by its 4 mm rim rocked in the grip (one tip at
+#: 0 N at times) and fell out while the first gripper came in (accuracy bench seed 31).
+TAKE_FORCE_N = MAX_GRIP_FORCE
 
 
 def approach_width(obj: EnvObject, pose_in_object: FloatArray, opening_m: float) -> float | None:
@@ -243,7 +247,12 @@ class RegraspMixin:
         take = self._taken_at(second_in_object)
         if not (
             approach_and_grasp(
-                ctl, p, *take, approach_distance=0.5 * STANDOFF_M, width=widths_m[0]
+                ctl,
+                p,
+                *take,
+                approach_distance=0.5 * STANDOFF_M,
+                width=widths_m[0],
+                force=TAKE_FORCE_N,
             ).success
             # the taker's own two tips decide: its closing may unload one of the
             # holder's (stairs seed 6: 0 N), which lets go next anyway
