@@ -86,7 +86,7 @@ def carry_vias(start: Pose, give: Pose) -> list[Pose | None]:
     """
     rot = orientation_error(start[1], give[1])
     angle = float(np.linalg.norm(rot))
-    if angle <= CARRY_SPLIT_RAD:
+    if not angle > CARRY_SPLIT_RAD:  # also a non-finite pose: predict_path refuses it
         return [None]
     axis = rot / angle
     mid_pos = 0.5 * (start[0] + give[0])

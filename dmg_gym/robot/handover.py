@@ -185,13 +185,23 @@ def place_object(
             f"tol_m={tol_m}, tol_rad={tol_rad}, max_correction_m={max_correction_m}, "
             f"max_correction_rad={max_correction_rad}"
         )
-    pos = np.asarray(obj_pos, dtype=np.float64).reshape(3)
-    mat = np.asarray(obj_mat, dtype=np.float64).reshape(3, 3)
+    pos = np.asarray(obj_pos, dtype=np.float64).reshape(-1)
+    flat = np.asarray(obj_mat, dtype=np.float64).reshape(-1)
+    if (
+        pos.shape != (3,)
+        or flat.shape != (9,)
+        or not (np.isfinite(pos).all() and np.isfinite(flat).all())
+    ):
+        raise InvalidParameterError(
+            "place_object needs a finite (3,) position and (3, 3) rotation of the object, "
+            f"got {pos.size} and {flat.size} values"
+        )
+    mat = flat.reshape(3, 3)
     tr = ctl.tracker
     duration, err = 0.0, 0.0
     for k in range(moves):
         o_pos, o_mat = ctl.object_pose()
-        miss_m, miss_rad = _object_error(ctl, pos, mat)
+        miss_m, miss_rad = _pose_error(o_pos, o_mat, pos, mat)
         if miss_m <= tol_m and miss_rad <= tol_rad:
             break
         if k == 0:  # the carry: from the TCP's measured pose
@@ -203,14 +213,17 @@ def place_object(
         d_rot = mat @ o_mat.T
         r = ctl.move_to(carrier, d_rot @ (tcp_pos - o_pos) + pos, d_rot @ tcp_mat)
         duration, err = duration + r.duration, max(err, r.max_tracking_error)
-    miss_m, miss_rad = _object_error(ctl, pos, mat)
+    miss_m, miss_rad = _pose_error(*ctl.object_pose(), pos, mat)
     return MotionResult(miss_m <= tol_m and miss_rad <= tol_rad, duration, max_tracking_error=err)
 
 
-def _object_error(ctl: DualArmController, pos: FloatArray, mat: FloatArray) -> tuple[float, float]:
-    """Distance (m) and rotation angle (rad) of the object frame from (pos, mat)."""
-    o_pos, o_mat = ctl.object_pose()
-    return float(np.linalg.norm(pos - o_pos)), float(np.linalg.norm(orientation_error(o_mat, mat)))
+def _pose_error(
+    pos: FloatArray, mat: FloatArray, target_pos: FloatArray, target_mat: FloatArray
+) -> tuple[float, float]:
+    """Distance (m) and rotation angle (rad) of the pose (pos, mat) from the target."""
+    return float(np.linalg.norm(target_pos - pos)), float(
+        np.linalg.norm(orientation_error(mat, target_mat))
+    )
 
 
 def hand_over(

@@ -45,3 +45,10 @@ def test_a_half_turn_gets_two_vias_a_quarter_turn_from_both_ends(turn_deg: float
     # the two ways round are opposite: they meet only at the ends
     assert _angle(short[1], long[1]) == pytest.approx(math.pi, abs=1e-6)
     assert turn > CARRY_SPLIT_RAD
+
+
+def test_a_non_finite_pose_gets_no_half_way_pose() -> None:
+    # left to predict_path, which refuses non-finite poses with a clear error
+    start = (np.zeros(3), np.eye(3))
+    give = (np.zeros(3), np.full((3, 3), np.nan))
+    assert carry_vias(start, give) == [None]

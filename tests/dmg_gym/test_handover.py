@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dmg_gym.robot.handover import approach_and_grasp, grasp_state, hand_over, place_object
+from dmg_gym.robot.handover import (
+    approach_and_grasp,
+    close_gently,
+    grasp_state,
+    hand_over,
+    place_object,
+)
 from dmg_gym.robot.motion_types import MotionParams
 from dmg_gym.sim.held_scene import held_object
 from planners.errors import InvalidParameterError
@@ -111,3 +117,28 @@ def test_gentle_close_meets_the_object_without_an_impact() -> None:
 def test_close_speed_out_of_range_is_refused(speed: float) -> None:
     with pytest.raises(InvalidParameterError, match="close_speed"):
         MotionParams(close_speed=speed)
+
+
+@pytest.mark.parametrize(
+    ("pos", "mat"),
+    [
+        ([np.nan, 0.0, 0.2], np.eye(3)),  # non-finite
+        ([0.4, 0.0, np.inf], np.eye(3)),
+        ([0.4, 0.0], np.eye(3)),  # short
+        ([0.4, 0.0, 0.2], np.eye(2)),  # wrong rotation shape
+        ([], np.eye(3)),  # empty
+    ],
+)
+def test_place_object_refuses_a_bad_target_before_moving(pos: list[float], mat: np.ndarray) -> None:
+    ctl = held_object("box")
+    before = ctl.data.time
+    with pytest.raises(InvalidParameterError, match="place_object"):
+        place_object(ctl, "right", pos, mat)
+    assert ctl.data.time == before  # nothing simulated
+
+
+@pytest.mark.parametrize("force", [25.0, -1.0])
+def test_gentle_close_refuses_a_grip_force_out_of_range(force: float) -> None:
+    ctl = held_object("box")
+    with pytest.raises(InvalidParameterError, match="grip force"):
+        close_gently(ctl, "left", force)
