@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, cast
 
@@ -15,6 +16,7 @@ from planners.expert_alternatives import handover_now, step_allowed, step_altern
 from planners.expert_cache import load_or_build_graph
 from planners.expert_feasible import expert_cost, step_feasible
 from planners.expert_grasp import map_vector, vector_errors
+from planners.expert_lookahead import episode_copy, step_leads_to_goal
 from planners.expert_state import (
     GAVE_UP,
     INFEASIBLE,
@@ -23,7 +25,7 @@ from planners.expert_state import (
     STATUS_NAMES,
     EpisodeState,
 )
-from planners.expert_steps import REGRASP, noop_action, plan_steps
+from planners.expert_steps import REGRASP, Step, noop_action, plan_steps
 from planners.grasp_map import InfeasibleGrasp
 from planners.plan import plan
 
@@ -79,6 +81,11 @@ class DmgExpertPolicy:
         contact_tol_m: Goal tolerance on the principal contact, m.
         angle_tol_rad: Goal tolerance on the finger angle, rad.
         max_plans: Plans allowed per episode (the first included).
+        lookahead: Judge each step by a dry run of the expert's next decisions from where
+            it leads (:func:`~planners.expert_lookahead.step_leads_to_goal`): a step that
+            ends in a refused one is passed over for the next alternative, and an episode
+            none of whose first steps leads to the goal is declared infeasible before any
+            motion.
     """
 
     def __init__(
@@ -88,6 +95,7 @@ class DmgExpertPolicy:
         contact_tol_m: float = 0.003,
         angle_tol_rad: float = math.radians(5.0),
         max_plans: int = 20,
+        lookahead: bool = True,
     ) -> None:
         obj = env.unwrapped.env_object
         self.env = env.unwrapped if hasattr(env.unwrapped, "rotation_feasible") else None
@@ -100,6 +108,7 @@ class DmgExpertPolicy:
         self.contact_tol_m = contact_tol_m
         self.angle_tol_rad = angle_tol_rad
         self.max_plans = max_plans
+        self.lookahead = lookahead
         self.episodes: list[EpisodeState] = []
 
     @property
@@ -156,7 +165,9 @@ class DmgExpertPolicy:
         status = np.array([e.status for e in self.episodes], dtype=np.int64)
         return (actions if batched else actions[0]), status
 
-    def _act(self, ep: EpisodeState, o: Any, achieved: Any) -> dict[str, Any]:
+    def _act(
+        self, ep: EpisodeState, o: Any, achieved: Any, lookahead: bool = True
+    ) -> dict[str, Any]:
         if ep.status != RUNNING:
             return noop_action()
         if ep.plans and (o[13] <= 0.0 or o[14] <= 0.0):
@@ -187,24 +198,68 @@ class DmgExpertPolicy:
             ep.handover_next = False
             ep.steps = handover_now(self.env, self.ctx, ep) + ep.steps
         step = ep.steps.pop(0)
+        chosen = self._choose(ep, step, o, achieved, lookahead)
+        if chosen is None:
+            ep.refused = ["translation", "rotation", "regrasp"][step.kind]
+            return self._stop(
+                ep, GAVE_UP, f"the env refuses the plan's next {ep.refused} (no alternative)"
+            )
+        if isinstance(chosen, str):
+            return self._stop(ep, INFEASIBLE, chosen)
+        step, rest, ep.handover_next = chosen
+        ep.steps = rest + ep.steps
         action = step.action(o)
-        if not step_allowed(ep, step) or not step_feasible(self.env, step, action):
-            alts = step_alternatives(self.env, self.ctx, ep, step, o, self.angles, self.cost)
-            for alt in alts:
-                if step_allowed(ep, alt[0]) and step_feasible(self.env, alt[0], alt[0].action(o)):
-                    step, action = alt[0], alt[0].action(o)
-                    ep.steps = alt[1:] + ep.steps
-                    ep.handover_next = alt is ep.turn_for_handover
-                    break
-            else:
-                ep.refused = ["translation", "rotation", "regrasp"][step.kind]
-                return self._stop(
-                    ep, GAVE_UP, f"the env refuses the plan's next {ep.refused} (no alternative)"
-                )
         ep.last = step
         ep.executed += 1
         ep.before = np.array(achieved, dtype=np.float64)
         return action
+
+    def _choose(
+        self, ep: EpisodeState, step: Step, o: Any, achieved: Any, lookahead: bool
+    ) -> tuple[Step, list[Step], bool] | str | None:
+        """The step to send as (or instead of) ``step``, or why there is none.
+
+        Returns ``(step, steps after it, handover next)``; ``None`` if the env refuses it
+        and every alternative; a reason (str) if the episode is infeasible: nothing was
+        executed yet, and every executable choice leads, by the lookahead, to a refused
+        step.
+
+        The plan's step comes first, then :func:`step_alternatives`, each sent only if
+        :func:`step_allowed` and :func:`step_feasible`; with ``lookahead`` (and
+        :attr:`lookahead`) only if the expert's own next decisions from where it leads
+        reach the goal (:func:`~planners.expert_lookahead.step_leads_to_goal`). If none
+        does after the first step, the first executable one is sent (the prediction may
+        be wrong, and the object has moved already).
+        """
+        judge = lookahead and self.lookahead and self.env is not None
+        first: tuple[Step, list[Step], bool] | None = None
+
+        def options() -> Iterator[tuple[Step, list[Step], bool]]:
+            yield step, [], False
+            for alt in step_alternatives(self.env, self.ctx, ep, step, o, self.angles, self.cost):
+                yield alt[0], alt[1:], alt is ep.turn_for_handover
+
+        for cand in options():
+            ok = step_allowed(ep, cand[0]) and step_feasible(self.env, cand[0], cand[0].action(o))
+            if not ok:
+                continue
+            if not judge:
+                return cand
+            first = first or cand
+            trial = episode_copy(ep)
+            trial.steps, trial.handover_next = cand[1] + ep.steps, cand[2]
+            if step_leads_to_goal(self.env, self._decide, trial, cand[0], achieved, o):
+                return cand
+        if first is None or ep.executed > 0:
+            return first
+        return (
+            "no executable plan: every step the env accepts from the start leads to a "
+            "refused one (lookahead)"
+        )
+
+    def _decide(self, ep: EpisodeState, o: Any, achieved: Any) -> dict[str, Any]:
+        """The expert's decision without lookahead (the lookahead's dry runs)."""
+        return self._act(ep, o, achieved, lookahead=False)
 
     def _stop(self, ep: EpisodeState, status: int, reason: str) -> dict[str, Any]:
         ep.status, ep.reason, ep.steps = status, reason, []

@@ -149,6 +149,54 @@ class PrimitiveExecutor(PushFeasibility, RegraspMixin):
         self.ctl.wait(0.2)
         self.flipped = flipped
 
+    def flip_after(self, kind: int, value: FloatArray) -> bool:
+        """The flip state the holder's wrist is in after a translation or rotation action.
+
+        The state :meth:`translate` (``kind`` 0, ``value`` the action's (3,) holder-TCP
+        ``translation_m``) or :meth:`rotate` (``kind`` 1, ``value`` the action's
+        ``(rotation_rad,)``: the object turns by it) would turn the wrist to before its
+        (last) push; the current state for anything else or a refused push.
+        """
+        v = np.asarray(value, dtype=np.float64).reshape(-1)
+        if kind == 1 and v.size == 1 and abs(float(v[0])) >= 1e-3:
+            return self.rotation_flip(float(v[0]))
+        if kind != 0 or v.size != 3:
+            return self.flipped
+        t = np.array([0.0, v[1], v[2]])
+        opening = self.ctl.tracker.grippers[self.holder].width(self.ctl.data)
+        legs = self.translation_legs(t, opening) if float(np.linalg.norm(t)) >= 1e-4 else None
+        now = self.flipped
+        try:
+            for leg in legs or []:
+                f = self.translation_flip(leg)
+                self.flipped = self.flipped if f is None else f
+            return self.flipped
+        finally:
+            self.flipped = now
+
+    def assume_flip(self, flipped: bool) -> bool:
+        """Put the holder's wrist in flip state ``flipped`` kinematically (no dynamics).
+
+        For queries only (``YumiInHand-v0.grasp_assumed``, which restores the state): the
+        holder's joints are set by IK to the two quarter turns :meth:`set_flip` moves
+        through, and :attr:`flipped` is set. ``False`` if the IK misses a quarter turn by
+        more than 1 mm / 0.02 rad (the state is then partly changed).
+        """
+        if flipped == self.flipped:
+            return True
+        d = self.ctl.data
+        ik = self.ctl.tracker.ik[self.holder]
+        pos, mat = self.ctl.tracker.tcp_pose(self.holder)
+        s = FLIP_TURN_SIGN[self.holder] * (1.0 if flipped else -1.0)
+        for turn in (_rz(s), _rz(s) @ _rz(s)):
+            res = ik.solve(d, pos, mat @ turn, max_iter=200)
+            if not (res.pos_error < 1e-3 and res.rot_error < 0.02):
+                return False
+            d.qpos[ik.qpos_adr] = res.q
+            mujoco.mj_forward(self.ctl.model, d)
+        self.flipped = flipped
+        return True
+
     def _park_pusher(self) -> None:
         """Move the pusher out of the sphere the object sweeps when the wrist turns."""
         p = self.ctl.tracker.pos_des[self.pusher]

@@ -40,10 +40,11 @@ class FeasibilityQueries:
     candidates: GraspCandidates
     first: Side
     _get_obs: Any
-    _assumed_backup: mujoco.MjData | None = None
+    _assumed_backups: list[mujoco.MjData] | None = None
+    _assumed_depth: int = 0
 
     @contextmanager
-    def grasp_assumed(self, grasp: npt.ArrayLike) -> Iterator[bool]:
+    def grasp_assumed(self, grasp: npt.ArrayLike, flipped: bool | None = None) -> Iterator[bool]:
         """Ask the feasibility queries as if the holding gripper held the object at ``grasp``.
 
         Inside the ``with`` block the object is placed (kinematics only, ``mj_forward``) so
@@ -52,10 +53,15 @@ class FeasibilityQueries:
         they are, so this is the state a slide or a turn predicts (the object moves in the
         grasp, the holder does not). On exit every ``MjData`` field is restored exactly
         (``mj_copyData``), so the simulation goes on as if nothing had been asked. Only
-        queries belong in the block, never ``step``.
+        queries belong in the block, never ``step``. Blocks nest (each level keeps its own
+        backup): a query asked inside one may assume another grasp in turn.
+        ``flipped``: the holder's wrist flip state to assume as well (its joints set by IK,
+        :meth:`~dmg_gym.envs.inhand_primitives.PrimitiveExecutor.assume_flip`; default: as
+        it is), e.g. the state a turn leaves it in (``executor.flip_after``).
 
         Yields:
-            Whether the grasp maps to the DMG (``False``: the state is left as it is).
+            Whether the grasp maps to the DMG and the flip state was reached (``False``:
+            the state is as it was).
         """
         v = np.asarray(grasp, dtype=np.float64).reshape(-1)
         try:
@@ -67,19 +73,37 @@ class FeasibilityQueries:
             return
         pose = t_og.pose_in_object()
         m, d = self.model, self.data
-        if self._assumed_backup is None:
-            self._assumed_backup = mujoco.MjData(m)
-        backup = self._assumed_backup
+        if self._assumed_backups is None:
+            self._assumed_backups = []
+        if len(self._assumed_backups) <= self._assumed_depth:
+            self._assumed_backups.append(mujoco.MjData(m))
+        backup = self._assumed_backups[self._assumed_depth]
         mujoco.mj_copyData(backup, m, d)
+        self._assumed_depth += 1
+        flip_before = self.executor.flipped
         try:
             mujoco.mj_forward(m, d)  # the TCP of this qpos (a step leaves xpos one behind)
+            if flipped is not None and not self.executor.assume_flip(bool(flipped)):
+                mujoco.mj_copyData(d, m, backup)
+                yield False
+                return
             site = self.tcp_site[self.first]
             r_wo = d.site_xmat[site].reshape(3, 3) @ pose[:3, :3].T
             self.set_object_pose(d.site_xpos[site] - r_wo @ pose[:3, 3], r_wo)
             mujoco.mj_forward(m, d)
             yield True
         finally:
+            self._assumed_depth -= 1
+            self.executor.flipped = flip_before
             mujoco.mj_copyData(d, m, backup)
+
+    def observation_now(self) -> dict[str, FloatArray]:
+        """The observation dict of the current state (copies).
+
+        Inside ``grasp_assumed``: the observation the assumed grasp would give (contact
+        forces aside).
+        """
+        return {k: np.array(v) for k, v in self._get_obs().items()}
 
     def observation_vector(self) -> FloatArray:
         """(17,) the ``observation`` entry of the current state (a copy; see the env)."""
