@@ -53,7 +53,8 @@ def markdown(cells: list[dict[str, Any]]) -> str:
         f = c["failures"]
         rows.append(
             f"| {c['object']} | {c['task']} | {c['episodes']} | {c['solved']} | "
-            f"{c['infeasible']} | {_pct(c['feasible_success_rate'])} | "
+            f"{c['infeasible']} | {_pct(c['feasible_success_rate'])} "
+            f"({c['solved_feasible']}/{c['episodes'] - c['infeasible']}) | "
             f"{_pct(c['success_rate'])} | {_num(c['mean_final_contact_error_mm'])} | "
             f"{_num(c['mean_final_angle_error_deg'])} | {f['execution_slip']} | {f['drop']} | "
             f"{f['timeout']} | {c['seconds']:.0f} |"
@@ -76,6 +77,7 @@ def main() -> None:
         for t in a.tasks.split(",")
     ]
     solved = sum(int(c["solved"]) for c in cells)
+    solved_feasible = sum(int(c["solved_feasible"]) for c in cells)
     feasible = sum(int(c["episodes"]) - int(c["infeasible"]) for c in cells)
     commit = subprocess.run(
         ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=False
@@ -88,7 +90,8 @@ def main() -> None:
         "solved": solved,
         "episodes": sum(int(c["episodes"]) for c in cells),
         "feasible": feasible,
-        "solved_of_feasible": solved / feasible if feasible else None,
+        "solved_feasible": solved_feasible,
+        "solved_of_feasible": solved_feasible / feasible if feasible else None,
         "cells": cells,
     }
     if a.markdown is not None:

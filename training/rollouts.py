@@ -185,14 +185,18 @@ def _mean(xs: list[float]) -> float | None:
 def summarize(records: list[EpisodeRecord], seconds: float) -> dict[str, Any]:
     """The JSON report of a rollout (success rate, errors, failures by class).
 
-    ``success_rate`` is solved / episodes and ``feasible_success_rate`` solved / episodes
-    the planner did not declare infeasible. Final errors are means over the feasible
+    ``success_rate`` is solved / episodes (the env's ``is_success`` at the end) and
+    ``feasible_success_rate`` is ``solved_feasible`` / the episodes the planner did not
+    declare infeasible: an episode declared infeasible is not counted as solved there,
+    even if its start already lies within the env's success tolerance (mug in-hand seed
+    2 starts 4.3 mm / 9.6 deg from its goal). Final errors are means over the feasible
     episodes that ended with the object held (a dropped object has no grasp to measure).
     """
     s = [r.summary for r in records]
     n = len(s)
     solved = sum(bool(x["success"]) for x in s)
     infeasible = sum(bool(x["infeasible"]) for x in s)
+    solved_feasible = sum(bool(x["success"]) and not x["infeasible"] for x in s)
     measured = [x for x in s if not x["infeasible"] and x["held"]]
     failures = {c: [x["index"] for x in s if x["failure"] == c] for c in FAILURE_CLASSES}
     feasible = n - infeasible
@@ -202,7 +206,8 @@ def summarize(records: list[EpisodeRecord], seconds: float) -> dict[str, Any]:
         "solved": solved,
         "success_rate": solved / n if n else 0.0,
         "infeasible": infeasible,
-        "feasible_success_rate": solved / feasible if feasible else None,
+        "solved_feasible": solved_feasible,
+        "feasible_success_rate": solved_feasible / feasible if feasible else None,
         "mean_final_contact_error_mm": _mean([x["final_contact_error_mm"] for x in measured]),
         "mean_final_angle_error_deg": _mean([x["final_angle_error_deg"] for x in measured]),
         "mean_steps": _mean([float(x["steps"]) for x in s]),

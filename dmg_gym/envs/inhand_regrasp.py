@@ -45,10 +45,23 @@ OPEN_WIDTH_M = 0.05
 NARROW_CLEARANCE_M = 0.006
 #: Tries of the first gripper's grasp at the end of a regrasp.
 REGRASP_ATTEMPTS = 2
-#: Grip force of the second gripper's take, N (the Smart gripper's maximum): it carries the
-#: whole object, and at 15 N the mug taken by its 4 mm rim rocked in the grip (one tip at
-#: 0 N at times) and fell out while the first gripper came in (accuracy bench seed 31).
+#: Grip force of the second gripper's take across a thin wall, N (the Smart gripper's
+#: maximum): at the hold force (15 N) the mug taken by its 4 mm rim rocked in the grip (one
+#: tip at 0 N at times) and fell out while the first gripper came in (accuracy bench seed
+#: 31). Thicker takes close with the hold force: a 20 N instant close on the stairs' 10 mm
+#: wall knocked the slab out of the holder's grasp (expert stairs in-hand seed 22).
 TAKE_FORCE_N = MAX_GRIP_FORCE
+#: Takes narrower than this (the second grasp's opening, m) are across a thin wall.
+THIN_WALL_M = 0.008
+
+
+def take_force(opening_m: float) -> float | None:
+    """Grip force of a take whose grasp opens ``opening_m`` (m), N.
+
+    :data:`TAKE_FORCE_N` across a thin wall (under :data:`THIN_WALL_M`; an opening not
+    known, 0, counts as thin: the firmer grip), else ``None`` (the controller's hold force).
+    """
+    return TAKE_FORCE_N if opening_m < THIN_WALL_M else None
 
 
 def approach_width(obj: EnvObject, pose_in_object: FloatArray, opening_m: float) -> float | None:
@@ -252,7 +265,7 @@ class RegraspMixin:
                 *take,
                 approach_distance=0.5 * STANDOFF_M,
                 width=widths_m[0],
-                force=TAKE_FORCE_N,
+                force=take_force(s2.opening_m),
             ).success
             # the taker's own two tips decide: its closing may unload one of the
             # holder's (stairs seed 6: 0 N), which lets go next anyway

@@ -80,3 +80,59 @@ def test_a_grasp_off_the_dmg_is_not_assumed(box: Any, bad: np.ndarray) -> None:
     with u.grasp_assumed(bad) as mapped:
         assert not mapped
         assert np.array_equal(u.data.qpos, q)
+
+
+def test_assumed_grasps_nest_and_each_level_is_restored(box: Any) -> None:
+    obs, _ = box.reset(seed=0)
+    u = box.unwrapped
+    q0, x0 = np.array(u.data.qpos), np.array(u.data.xpos[u.object_body])
+    with u.grasp_assumed(grasp6(u, obs["desired_goal"])) as outer:
+        assert outer
+        x1 = np.array(u.data.xpos[u.object_body])
+        assert np.linalg.norm(x1 - x0) > 1e-3
+        with u.grasp_assumed(grasp6(u, obs["achieved_goal"])) as inner:
+            assert inner and np.linalg.norm(u.data.xpos[u.object_body] - x0) < 1e-3
+        assert np.array_equal(u.data.xpos[u.object_body], x1)  # the outer level again
+    assert np.array_equal(u.data.qpos, q0)
+
+
+def test_an_assumed_flip_turns_the_holders_wrist_half_a_turn(box: Any) -> None:
+    obs, _ = box.reset(seed=0)
+    u = box.unwrapped
+    flipped = u.executor.flipped
+    p0, r0 = (np.array(x) for x in u.executor.ctl.tracker.tcp_pose(u.first))
+    q0 = np.array(u.data.qpos)
+    with u.grasp_assumed(grasp6(u, obs["achieved_goal"]), not flipped) as mapped:
+        assert mapped and u.executor.flipped is (not flipped)
+        p1, r1 = u.executor.ctl.tracker.tcp_pose(u.first)
+        assert np.linalg.norm(p1 - p0) < 1e-3
+        turn = r0.T @ r1  # half a turn about the approach axis z
+        assert turn[2, 2] > 0.999 and turn[0, 0] < -0.999
+        seen = u._get_obs()["achieved_goal"]  # still held at the grasp assumed
+        pos, ang = vector_errors(seen, obs["achieved_goal"])
+        assert pos < 1e-3 and ang < math.radians(1.0)
+    assert u.executor.flipped is flipped
+    assert np.array_equal(u.data.qpos, q0)
+
+
+def test_the_flip_state_a_turn_leaves_is_predicted() -> None:
+    env = gym.make(ENV_ID, object="box", task="in-hand")
+    u = env.unwrapped
+    flips = set()
+    for gamma in (0.4, -0.4):
+        env.reset(seed=0)
+        if not u.rotation_feasible(gamma):
+            continue
+        predicted = u.executor.flip_after(1, np.array([gamma]))
+        flips.add(predicted)
+        action = {
+            "type": 1,
+            "translation_m": np.zeros(3),
+            "rotation_rad": np.array([gamma]),
+            "regrasp": np.zeros(16),
+        }
+        info = env.step(action)[-1]
+        assert info["primitive_ok"]
+        assert u.executor.flipped is predicted, gamma
+    assert flips == {False, True}  # one way round turns the wrist, the other does not
+    env.close()

@@ -166,3 +166,23 @@ def test_malformed_dataset_id_is_one_error_line(datasets, capsys, bad_id) -> Non
     err = capsys.readouterr().err
     assert code == 2 and err.startswith("error:") and err.count("\n") == 1
     assert "-v<version>" in err and not (dataset_dir("rt/one-v0").parent / "no-version").exists()
+
+
+def test_an_episode_declared_infeasible_is_not_solved_among_the_feasible() -> None:
+    from types import SimpleNamespace
+
+    from training.rollouts import summarize
+
+    base = {"held": True, "final_contact_error_mm": 1.0, "final_angle_error_deg": 2.0}
+    base |= {"steps": 1, "seconds": 1.0, "expert_first_plan": "in-hand"}
+    outcomes = [(True, False, ""), (False, False, "execution_slip"), (True, True, "")]
+    recs = [
+        SimpleNamespace(summary={**base, "index": i, "success": s, "infeasible": x, "failure": f})
+        for i, (s, x, f) in enumerate(outcomes)
+    ]
+    rep = summarize(recs, 1.0)  # type: ignore[arg-type]
+    # the third starts within the env's tolerance, but the planner declared it infeasible
+    assert rep["solved"] == 2 and rep["success_rate"] == pytest.approx(2 / 3)
+    assert rep["infeasible"] == 1 and rep["solved_feasible"] == 1
+    assert rep["feasible_success_rate"] == pytest.approx(0.5)
+    assert rep["mean_final_angle_error_deg"] == pytest.approx(2.0)
