@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
@@ -9,10 +10,15 @@ from typing import Any
 import numpy as np
 
 from planners.expert_state import REACHED, RUNNING, EpisodeState
-from planners.expert_steps import REGRASP, Step
+from planners.expert_steps import REGRASP, ROTATE, Step
 
 #: Decisions the lookahead follows after the step in question (a longer way is not judged).
 LOOKAHEAD_STEPS = 16
+#: Fraction of a turn by which the lookahead also assumes it ends short or over: arc pushes
+#: end a few degrees off (30 deg turns made 30.2-32.8 deg in the accuracy bench; mug in-hand
+#: seed 24: a 25.0 deg turn made 27.2 deg, after which the next turn, accepted at the
+#: planned grasp and 1.25 deg beyond it, was refused and the expert gave up 47 deg off).
+TURN_ERROR_FRACTION = 0.1
 
 #: ``act(episode, observation (17,), achieved_goal (8,)) -> action``: the expert's own
 #: decision, without lookahead (it may stop the episode: ``episode.status``).
@@ -36,6 +42,26 @@ def flip_after(env: Any, action: dict[str, Any]) -> bool:
     return bool(env.executor.flip_after(kind, value))
 
 
+def turned_by(step: Step, before_direction: Any, scale: float) -> Step:
+    """``step`` (a turn) as if it turned ``scale`` times as far (0.9: 10 % short).
+
+    The expected finger direction is turned from ``before_direction`` (3,) toward the
+    step's own (and on, for ``scale`` > 1) by ``scale`` times the angle between them, about
+    their common normal.
+    """
+    d0 = np.asarray(before_direction, dtype=np.float64)
+    d0 = d0 / np.linalg.norm(d0)
+    d1 = np.asarray(step.expected_direction, dtype=np.float64)
+    axis = np.cross(d0, d1)
+    sin = float(np.linalg.norm(axis))
+    if sin < 1e-9:
+        return step
+    k = axis / sin
+    a = scale * math.atan2(sin, float(d0 @ d1))
+    d = d0 * math.cos(a) + np.cross(k, d0) * math.sin(a) + k * float(k @ d0) * (1 - math.cos(a))
+    return replace(step, expected_direction=d)
+
+
 def step_leads_to_goal(
     env: Any,
     decide: Decide,
@@ -44,6 +70,7 @@ def step_leads_to_goal(
     achieved: Any,
     observation: Any,
     max_steps: int = LOOKAHEAD_STEPS,
+    turn_error: float = TURN_ERROR_FRACTION,
 ) -> bool:
     """Whether the expert, after ``step`` has gone as planned, would reach the goal.
 
@@ -56,7 +83,9 @@ def step_leads_to_goal(
     expert replans from wherever they land), or after ``max_steps`` decisions (not judged);
     it fails when the expert stops (a refused step with no alternative, no plan, no
     progress) or a grasp it expects does not map to the DMG. The holding tips' forces of
-    ``observation`` are kept (the assumed state has no contact dynamics).
+    ``observation`` are kept (the assumed state has no contact dynamics). A turn must
+    lead to the goal also when it ends ``turn_error`` of its angle short or over
+    (:func:`turned_by`, from the holder's current finger direction).
 
     Args:
         env: The unwrapped YumiInHand-v0 env (``grasp_assumed``, ``observation_now``).
@@ -66,15 +95,38 @@ def step_leads_to_goal(
         achieved: (8,) the observed grasp before ``step``.
         observation: (17,) the env observation before ``step``.
         max_steps: Decisions to follow.
+        turn_error: Fraction of a turn it is also assumed to end short or over (0: none).
     """
     if step.kind == REGRASP:
         return True
+    flipped = flip_after(env, step.action(observation))
+    if not _dry_run(env, decide, ep, step, achieved, observation, flipped, max_steps):
+        return False
+    if step.kind != ROTATE or turn_error <= 0.0:
+        return True
+    before = -np.asarray(env.executor.grasp_pose(env.first))[:3, 2]  # finger direction now
+    turns = (turned_by(step, before, 1.0 + k * turn_error) for k in (1.0, -1.0))
+    return all(
+        _dry_run(env, decide, ep, s, achieved, observation, flipped, max_steps) for s in turns
+    )
+
+
+def _dry_run(
+    env: Any,
+    decide: Decide,
+    ep: EpisodeState,
+    step: Step,
+    achieved: Any,
+    observation: Any,
+    flipped: bool,
+    max_steps: int,
+) -> bool:
+    """One dry run of :func:`step_leads_to_goal` from ``step``'s expected grasp."""
     sim = episode_copy(ep)
     sim.last, sim.executed = step, sim.executed + 1
     sim.before = np.array(achieved, dtype=np.float64)
     held = np.asarray(observation, dtype=np.float64)[13:17]
     nxt: Step = step
-    flipped = flip_after(env, step.action(observation))
     for _ in range(max_steps):
         grasp6 = np.concatenate([nxt.expected_contact, nxt.expected_direction])
         with env.grasp_assumed(grasp6, flipped) as mapped:

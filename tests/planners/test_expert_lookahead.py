@@ -24,6 +24,9 @@ class _Executor:
     def __init__(self) -> None:
         self.flipped = False
 
+    def grasp_pose(self, side: str) -> np.ndarray:
+        return np.diag([1.0, 1.0, -1.0, 1.0])  # the finger along +z of the object
+
     def flip_after(self, kind: int, value: Any) -> bool:
         return kind == ROTATE  # every turn leaves the wrist flipped
 
@@ -33,6 +36,7 @@ class _AssumingEnv:
 
     def __init__(self) -> None:
         self.executor = _Executor()
+        self.first = "right"
         self.assumed: list[tuple[np.ndarray, bool | None]] = []
         self.inside = False
 
@@ -85,7 +89,7 @@ def _run(plan: list[Any], first: Step | None = None, **kw: Any) -> tuple[bool, A
 
 def test_the_dry_run_follows_each_expected_grasp_and_flip_to_the_goal() -> None:
     plan = [_step(TRANSLATE, 0.01), _step(ROTATE, 0.02), REACHED]
-    ok, env, ep = _run(plan)
+    ok, env, ep = _run(plan, turn_error=0.0)
     assert ok
     # the first step's grasp with the flip it leaves (a turn), then each decision's own
     xs = [float(g[0]) for g, _ in env.assumed]
@@ -113,6 +117,34 @@ def test_a_regrasp_is_not_dry_run_and_an_unmapped_grasp_is_a_dead_end() -> None:
     assert ok and env.assumed == []
     bad = Step(TRANSLATE, np.full(3, np.nan), np.array([0.0, 0.0, 1.0]))
     assert _run([REACHED], first=bad)[0] is False
+
+
+def test_a_turn_ended_short_or_over_turns_the_direction_about_the_same_axis() -> None:
+    from planners.expert_lookahead import turned_by
+
+    before = np.array([1.0, 0.0, 0.0])
+    step = Step(ROTATE, np.zeros(3), np.array([0.0, 1.0, 0.0]), rotation_rad=math.pi / 2)
+    for scale, deg in ((1.1, 99.0), (0.9, 81.0), (1.0, 90.0)):
+        d = turned_by(step, before, scale).expected_direction
+        assert np.linalg.norm(d) == pytest.approx(1.0) and d[2] == pytest.approx(0.0)
+        assert math.degrees(math.atan2(d[1], d[0])) == pytest.approx(deg)
+    assert turned_by(step, step.expected_direction, 1.1) is step  # no turn to scale
+
+
+def test_a_turn_must_lead_to_the_goal_also_ended_short_and_over() -> None:
+    env, ep = _AssumingEnv(), EpisodeState()
+    turn = Step(ROTATE, np.zeros(3), np.array([0.0, 1.0, 0.0]), rotation_rad=math.pi / 2)
+    seen: list[np.ndarray] = []
+
+    def decide(ep_: EpisodeState, o: Any, achieved: Any) -> dict[str, Any]:
+        seen.append(env.assumed[-1][0][3:6])
+        ep_.status = REACHED
+        return noop_action()
+
+    assert step_leads_to_goal(env, decide, ep, turn, np.zeros(8), _observation())
+    # planned, 10 % over, 10 % short (from +z toward +y)
+    tilts = [math.degrees(math.atan2(d[1], d[2])) for d in seen]
+    assert tilts == pytest.approx([90.0, 99.0, 81.0])
 
 
 @pytest.fixture(scope="module")
