@@ -38,9 +38,11 @@ def _num(x: Any) -> str:
     return "—" if x is None else f"{float(x):.1f}"
 
 
-def cell(obj: str, task: str, episodes: int, seed: int, workers: int) -> dict[str, Any]:
+def cell(
+    obj: str, task: str, episodes: int, seed: int, workers: int, lookahead: bool = True
+) -> dict[str, Any]:
     """The rollout summary of one cell."""
-    cfg = RolloutConfig("dmg_gym/YumiInHand-v0", obj, task, episodes, seed)
+    cfg = RolloutConfig("dmg_gym/YumiInHand-v0", obj, task, episodes, seed, lookahead=lookahead)
     t0 = time.perf_counter()
     recs = collect(cfg, workers=workers)
     return {"object": obj, "task": task, **summarize(recs, time.perf_counter() - t0)}
@@ -70,9 +72,12 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--markdown", type=Path, default=None)
+    ap.add_argument(
+        "--no-lookahead", action="store_true", help="the expert without its dry runs (as before)"
+    )
     a = ap.parse_args()
     cells = [
-        cell(o, t, a.episodes, a.seed, a.workers)
+        cell(o, t, a.episodes, a.seed, a.workers, not a.no_lookahead)
         for o in a.objects.split(",")
         for t in a.tasks.split(",")
     ]
@@ -87,6 +92,7 @@ def main() -> None:
         "commit": commit,
         "episodes_per_cell": a.episodes,
         "seed": a.seed,
+        "lookahead": not a.no_lookahead,
         "solved": solved,
         "episodes": sum(int(c["episodes"]) for c in cells),
         "feasible": feasible,

@@ -30,6 +30,8 @@ class RolloutConfig:
         seed: Seed of episode 0.
         push_policy: ``model.zip`` of a learned push run instead of the scripted push
             (the env's ``push_policy`` kwarg), or ``None``.
+        lookahead: The expert judges its steps by dry runs of its next decisions
+            (``DmgExpertPolicy(lookahead=...)``; ``False``: the expert before it).
     """
 
     env_id: str = "dmg_gym/YumiInHand-v0"
@@ -38,12 +40,15 @@ class RolloutConfig:
     episodes: int = 10
     seed: int = 0
     push_policy: str | None = None
+    lookahead: bool = True
 
     def __post_init__(self) -> None:
         if self.task not in TASKS:
             raise InvalidParameterError(f"--task must be one of {TASKS}, got {self.task!r}")
         if self.episodes < 1:
             raise InvalidParameterError(f"--episodes must be >= 1, got {self.episodes}")
+        if not isinstance(self.lookahead, bool):
+            raise InvalidParameterError(f"lookahead must be True or False, got {self.lookahead!r}")
         if self.push_policy is not None and not Path(self.push_policy).is_file():
             raise InvalidParameterError(
                 f"--push-policy {self.push_policy!r} does not exist; pass a model.zip "
@@ -51,10 +56,16 @@ class RolloutConfig:
             )
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON form (``push_policy`` only when set, so older scratch folders still match)."""
+        """JSON form.
+
+        ``push_policy`` only when set and ``lookahead`` only when off, so that older
+        scratch folders still match.
+        """
         out = asdict(self)
         if out["push_policy"] is None:
             del out["push_policy"]
+        if out["lookahead"]:
+            del out["lookahead"]
         return out
 
     def env_kwargs(self) -> dict[str, Any]:
@@ -67,7 +78,7 @@ class RolloutConfig:
 
 @functools.lru_cache(maxsize=2)
 def _env_and_expert(
-    env_id: str, obj: str, task: str, push_policy: str | None = None
+    env_id: str, obj: str, task: str, push_policy: str | None = None, lookahead: bool = True
 ) -> tuple[Any, Any]:
     """One env and expert per (process, config), reused across that process's episodes."""
     import gymnasium as gym
@@ -77,12 +88,14 @@ def _env_and_expert(
 
     extra: dict[str, Any] = {} if push_policy is None else {"push_policy": push_policy}
     env = gym.make(env_id, object=obj, task=task, **extra)
-    return env, DmgExpertPolicy(env)
+    return env, DmgExpertPolicy(env, lookahead=lookahead)
 
 
 def run_one(config: RolloutConfig, index: int) -> EpisodeRecord:
     """Run episode ``index`` of ``config`` in this process."""
-    env, expert = _env_and_expert(config.env_id, config.object, config.task, config.push_policy)
+    env, expert = _env_and_expert(
+        config.env_id, config.object, config.task, config.push_policy, config.lookahead
+    )
     try:
         return run_episode(env, expert, index, config.seed + index)
     except RuntimeError as exc:  # the env cannot set up a task of this family

@@ -47,6 +47,11 @@ def register(subparsers: Any) -> None:
         "--resume", action="store_true", help="reuse the finished episodes of an interrupted run"
     )
     mode.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
+    p.add_argument(
+        "--no-lookahead",
+        action="store_true",
+        help="the expert sends steps without dry runs of its next decisions (as before)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.set_defaults(func=run)
@@ -66,7 +71,13 @@ def run(args: argparse.Namespace) -> int:
     from training.rollouts import RolloutConfig, summarize, timed_collect
 
     config = RolloutConfig(
-        args.env, args.object, args.task, args.episodes, args.seed, args.push_policy
+        args.env,
+        args.object,
+        args.task,
+        args.episodes,
+        args.seed,
+        args.push_policy,
+        lookahead=not args.no_lookahead,
     )
     dataset_id = args.dataset_id or default_dataset_id(args.object, args.task)
     check_free(dataset_id, args.overwrite)

@@ -186,10 +186,7 @@ def test_a_turn_into_a_dead_end_is_passed_over_for_one_that_reaches_the_goal(mug
 def test_an_episode_of_dead_ends_only_is_infeasible_before_any_motion(mug: gym.Env) -> None:
     # mug in-hand seed 23: every step the env accepts from the start (a turn) ends in a
     # refused one; without the lookahead the expert turns the cup and gives up there
-    blind = DmgExpertPolicy(mug, lookahead=False)
-    _episode(mug, blind, 23)
-    assert blind.episode_summary()["status"] == "gave-up"
-    assert blind.episode_summary()["executed"] >= 1
+    # (tests/training/test_rollouts.py::test_no_lookahead_runs_the_expert_without_its_dry_runs)
     seeing = DmgExpertPolicy(mug)
     obs, _ = mug.reset(seed=23)
     q = np.array(mug.unwrapped.data.qpos)

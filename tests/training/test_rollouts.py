@@ -186,3 +186,40 @@ def test_an_episode_declared_infeasible_is_not_solved_among_the_feasible() -> No
     assert rep["infeasible"] == 1 and rep["solved_feasible"] == 1
     assert rep["feasible_success_rate"] == pytest.approx(0.5)
     assert rep["mean_final_angle_error_deg"] == pytest.approx(2.0)
+
+
+def test_no_lookahead_runs_the_expert_without_its_dry_runs(datasets, capsys) -> None:
+    # mug in-hand seed 23: every first step the env accepts ends in a refused one. With
+    # the lookahead the expert declares it infeasible before any motion; without it, it
+    # turns the cup and gives up there (an execution slip), as before the lookahead.
+    argv = ["rollouts", "--object", "mug", "--task", "in-hand", "--seed", "23"]
+    reports = {}
+    for name, extra in (("seeing", []), ("blind", ["--no-lookahead"])):
+        code = main(
+            [
+                *argv,
+                "--episodes",
+                "1",
+                "--dataset-id",
+                f"rt/mug-{name}-v0",
+                *extra,
+                "--no-progress",
+                "--json",
+            ]
+        )
+        assert code == 0
+        reports[name] = json.loads(capsys.readouterr().out)
+    assert reports["seeing"]["failures"]["planner_infeasible"] == 1
+    assert reports["seeing"]["infeasible"] == 1
+    assert reports["blind"]["failures"]["execution_slip"] == 1
+    assert reports["blind"]["infeasible"] == 0
+    assert reports["blind"]["config"]["lookahead"] is False
+    assert "lookahead" not in reports["seeing"]["config"]
+
+
+@pytest.mark.parametrize("bad", [None, 1, "yes"])
+def test_lookahead_must_be_a_bool(bad) -> None:
+    from planners.errors import InvalidParameterError
+
+    with pytest.raises(InvalidParameterError, match="lookahead"):
+        RolloutConfig(lookahead=bad)
