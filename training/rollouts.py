@@ -238,6 +238,7 @@ def summarize(records: list[EpisodeRecord], seconds: float) -> dict[str, Any]:
             for x in s
         ),
         "failed_episodes": failures,
+        "infeasible_episodes": [x["index"] for x in s if x["infeasible"]],
         "seconds": seconds,
         "episode_seconds_total": work_s,
         "episodes_per_minute_per_core": 60.0 * n / work_s if work_s > 0 else math.nan,

@@ -185,6 +185,7 @@ def test_an_episode_declared_infeasible_is_not_solved_among_the_feasible() -> No
     assert rep["solved"] == 2 and rep["success_rate"] == pytest.approx(2 / 3)
     assert rep["infeasible"] == 1 and rep["solved_feasible"] == 1
     assert rep["feasible_success_rate"] == pytest.approx(0.5)
+    assert rep["infeasible_episodes"] == [2] and rep["failed_episodes"]["execution_slip"] == [1]
     assert rep["mean_final_angle_error_deg"] == pytest.approx(2.0)
 
 
