@@ -231,7 +231,7 @@ class DmgExpertPolicy:
         does after the first step, the first executable one is sent (the prediction may
         be wrong, and the object has moved already).
         """
-        judge = lookahead and self.lookahead and self.env is not None
+        judge = lookahead and self.lookahead and hasattr(self.env, "grasp_assumed")
         first: tuple[Step, list[Step], bool] | None = None
 
         def options() -> Iterator[tuple[Step, list[Step], bool]]:
