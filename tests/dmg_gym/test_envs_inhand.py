@@ -268,6 +268,7 @@ def test_a_holder_next_to_a_step_lets_go_narrowed() -> None:
     e.close()
 
 
+@pytest.mark.slow  # 226 s (fa094f2 and now); bench/bench_expert.py sends the same actions
 def test_plan_primitives_change_achieved_goal_by_the_primitive() -> None:
     """A DMG plan's translation / rotation, as the expert sends them, move achieved_goal so.
 
