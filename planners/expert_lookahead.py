@@ -100,14 +100,12 @@ def step_leads_to_goal(
     if step.kind == REGRASP:
         return True
     flipped = flip_after(env, step.action(observation))
-    if not _dry_run(env, decide, ep, step, achieved, observation, flipped, max_steps):
-        return False
-    if step.kind != ROTATE or turn_error <= 0.0:
-        return True
-    before = -np.asarray(env.executor.grasp_pose(env.first))[:3, 2]  # finger direction now
-    turns = (turned_by(step, before, 1.0 + k * turn_error) for k in (1.0, -1.0))
+    outcomes = [step]  # as planned first, then ended over and short
+    if step.kind == ROTATE and turn_error > 0.0:
+        before = -np.asarray(env.executor.grasp_pose(env.first))[:3, 2]  # finger direction now
+        outcomes += [turned_by(step, before, 1.0 + k * turn_error) for k in (1.0, -1.0)]
     return all(
-        _dry_run(env, decide, ep, s, achieved, observation, flipped, max_steps) for s in turns
+        _dry_run(env, decide, ep, s, achieved, observation, flipped, max_steps) for s in outcomes
     )
 
 

@@ -142,12 +142,17 @@ class PrimitiveExecutor(PushFeasibility, RegraspMixin):
             return
         if park:
             self._park_pusher()
-        pos, mat = self.ctl.tracker.tcp_pose(self.holder)
-        s = FLIP_TURN_SIGN[self.holder] * (1.0 if flipped else -1.0)
-        self.ctl.move_to(self.holder, pos, mat @ _rz(s))
-        self.ctl.move_to(self.holder, pos, mat @ _rz(s) @ _rz(s))
+        pos, mats = self._flip_turns(flipped)
+        for mat in mats:
+            self.ctl.move_to(self.holder, pos, mat)
         self.ctl.wait(0.2)
         self.flipped = flipped
+
+    def _flip_turns(self, flipped: bool) -> tuple[FloatArray, list[FloatArray]]:
+        """The holder's TCP position and the two quarter-turn rotations toward ``flipped``."""
+        pos, mat = self.ctl.tracker.tcp_pose(self.holder)
+        s = FLIP_TURN_SIGN[self.holder] * (1.0 if flipped else -1.0)
+        return pos, [mat @ _rz(s), mat @ _rz(s) @ _rz(s)]
 
     def flip_after(self, kind: int, value: FloatArray) -> bool:
         """The flip state the holder's wrist is in after a translation or rotation action.
@@ -186,10 +191,9 @@ class PrimitiveExecutor(PushFeasibility, RegraspMixin):
             return True
         d = self.ctl.data
         ik = self.ctl.tracker.ik[self.holder]
-        pos, mat = self.ctl.tracker.tcp_pose(self.holder)
-        s = FLIP_TURN_SIGN[self.holder] * (1.0 if flipped else -1.0)
-        for turn in (_rz(s), _rz(s) @ _rz(s)):
-            res = ik.solve(d, pos, mat @ turn, max_iter=200)
+        pos, mats = self._flip_turns(flipped)
+        for mat in mats:
+            res = ik.solve(d, pos, mat, max_iter=200)
             if not (res.pos_error < 1e-3 and res.rot_error < 0.02):
                 return False
             d.qpos[ik.qpos_adr] = res.q

@@ -107,7 +107,7 @@ class FeasibilityQueries:
 
     def observation_vector(self) -> FloatArray:
         """(17,) the ``observation`` entry of the current state (a copy; see the env)."""
-        return np.array(self._get_obs()["observation"])
+        return self.observation_now()["observation"]
 
     def _regrasp_args(self, regrasp: FloatArray) -> tuple[Any, ...] | None:
         """Arguments of the executor's regrasp for a regrasp action (12 or 16 values).
