@@ -136,3 +136,27 @@ def test_the_flip_state_a_turn_leaves_is_predicted() -> None:
         assert u.executor.flipped is predicted, gamma
     assert flips == {False, True}  # one way round turns the wrist, the other does not
     env.close()
+
+
+@pytest.mark.parametrize(
+    ("kind", "value"),
+    [
+        (1, np.array([np.nan])),
+        (1, np.zeros(0)),
+        (1, np.array([1e-5])),  # below the turn the env executes
+        (0, np.array([np.nan, 0.0, 0.01])),
+        (0, np.zeros(2)),
+        (0, np.zeros(3)),  # no slide
+        (2, np.zeros(16)),  # a regrasp: no push
+    ],
+    ids=["nan-turn", "empty", "tiny-turn", "nan-slide", "short-slide", "zero-slide", "regrasp"],
+)
+def test_the_flip_after_an_action_with_no_push_is_the_current_one(
+    box: Any, kind: int, value: np.ndarray
+) -> None:
+    box.reset(seed=0)
+    x = box.unwrapped.executor
+    for flipped in (False, True):
+        x.flipped = flipped
+        assert x.flip_after(kind, value) is flipped
+    x.flipped = False
