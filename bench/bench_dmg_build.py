@@ -20,9 +20,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-from planners.dmg import build_dmg
-from planners.objects import load_builtin
-from planners.params import DmgParams
+from planners.dmg.build import build_dmg
+from planners.dmg.params import DmgParams
+from planners.mesh.objects import load_builtin
 
 TABLE = Path(__file__).resolve().parents[1].parent / "shared/reference/paper_table1.json"
 OBJECTS = {"stairs": "stairs", "two-posts": "two-posts", "mug": "ycb-mug"}
@@ -129,9 +129,9 @@ def main() -> int:
 _COLD = """
 import json, sys, time
 t0, c0 = time.perf_counter(), time.process_time()
-from planners.dmg import build_dmg
-from planners.objects import load_builtin
-from planners.params import DmgParams
+from planners.dmg.build import build_dmg
+from planners.mesh.objects import load_builtin
+from planners.dmg.params import DmgParams
 t1 = time.perf_counter()
 mesh = load_builtin(sys.argv[1])
 params = DmgParams.from_edge_units(area_res_mm=float(sys.argv[2]), angle_res_deg=5)

@@ -63,7 +63,7 @@ class _PushRun:
     """YumiPush-v0 stepped in blocks: env step time and the raw mj_step time of those steps."""
 
     def __init__(self, steps: int, kwargs: dict[str, Any]) -> None:
-        from dmg_gym.envs import push_env
+        from dmg_gym.envs.push import env as push_env
 
         self.module = push_env
         self.timed = _TimedMujoco()
@@ -113,7 +113,7 @@ def push_rate(steps: int, kwargs: dict[str, Any]) -> dict[str, float]:
 
 def scripted_push_success(episodes: int, kwargs: dict[str, Any]) -> dict[str, Any]:
     """The scripted push on reset seeds 1000.. per layout and task: success at the last step."""
-    from dmg_gym.envs.scripted_push import ScriptedPushPolicy
+    from dmg_gym.envs.push.scripted import ScriptedPushPolicy
 
     out: dict[str, Any] = {}
     for layout, task in itertools.product(("flat", "side"), ("translation", "rotation")):
@@ -227,7 +227,7 @@ def main() -> None:
     p.add_argument("--primitives", type=int, default=3)
     p.add_argument("--push-episodes", type=int, default=20)
     args = p.parse_args()
-    from dmg_gym.envs.push_env import push_physics
+    from dmg_gym.envs.push.env import push_physics
 
     default = PHYSICS[DEFAULT_PHYSICS]
     assert push_physics("flat") == (default["timestep_s"], default["frame_skip"])

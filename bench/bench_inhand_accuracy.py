@@ -24,7 +24,7 @@ import gymnasium as gym
 import numpy as np
 
 import dmg_gym  # noqa: F401  (registers the ids)
-from planners.expert_feasible import candidate_grasp6
+from planners.expert.feasible import candidate_grasp6
 
 OBJECTS = ("box", "stairs", "two-posts", "cylinder", "mug")
 PRIMITIVES = ("translation", "rotation+", "rotation-", "regrasp", "regrasp_s2")

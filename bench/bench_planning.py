@@ -11,11 +11,11 @@ import time
 
 import numpy as np
 
-from planners.context import PlannerContext
-from planners.dmg import build_dmg
-from planners.objects import load_builtin
-from planners.params import DmgParams
-from planners.plan import NodeAngle, plan
+from planners.dmg.build import build_dmg
+from planners.dmg.params import DmgParams
+from planners.mesh.objects import load_builtin
+from planners.planning.context import PlannerContext
+from planners.planning.plan import NodeAngle, plan
 
 
 def bench_object(name: str, n: int, seed: int) -> dict[str, object]:

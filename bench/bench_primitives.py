@@ -22,7 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from dmg_gym.robot.handover import grasp_state, hand_over
 from dmg_gym.robot.primitive_execution import execute_rotation, execute_translation
 from dmg_gym.sim.held_scene import held_object
-from planners.objects import load_builtin
+from planners.mesh.objects import load_builtin
 
 PALM_GRASP = ((0.02, 0.0, 0.003), (0.02, 0.04, 0.003), (0.0, 0.0, 1.0))
 TAKE_MAT = np.column_stack([(1.0, 0, 0), (0, -1.0, 0), (0, 0, -1.0)])

@@ -11,8 +11,8 @@ __all__ = ["__version__"]
 #: Registered env ids -> (entry point, max_episode_steps). Entry points are strings, so
 #: importing ``dmg_gym`` does not import MuJoCo.
 ENV_IDS: dict[str, tuple[str, int]] = {
-    "dmg_gym/YumiPush-v0": ("dmg_gym.envs.push_env:YumiPushEnv", 100),
-    "dmg_gym/YumiInHand-v0": ("dmg_gym.envs.inhand_env:YumiInHandEnv", 20),
+    "dmg_gym/YumiPush-v0": ("dmg_gym.envs.push.env:YumiPushEnv", 100),
+    "dmg_gym/YumiInHand-v0": ("dmg_gym.envs.inhand.env:YumiInHandEnv", 20),
 }
 
 for _id, (_entry, _steps) in ENV_IDS.items():

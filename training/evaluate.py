@@ -185,7 +185,7 @@ def evaluate_push(
     model, cfg = load_run(model_path)
     gym = require("gymnasium")
     import dmg_gym  # noqa: F401  (registers the ids)
-    from dmg_gym.envs.scripted_push import ScriptedPushPolicy
+    from dmg_gym.envs.push.scripted import ScriptedPushPolicy
 
     kwargs = eval_env_kwargs(cfg, randomize)
     seeds = list(range(seed, seed + episodes))

@@ -11,12 +11,17 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
-from dmg_gym.envs.contacts import HOLD_TIP_PRINCIPAL, HOLD_TIP_SECONDARY, PUSHER, ContactSensor
-from dmg_gym.envs.poses import other_side, pusher_tcp_pose
-from dmg_gym.envs.push_env import OBS_DIM, YumiPushEnv, push_physics
-from dmg_gym.envs.push_geometry import rotation_push_point, translation_push_point
-from dmg_gym.envs.twist_control import ArmTwistController
+from dmg_gym.envs.common.contacts import (
+    HOLD_TIP_PRINCIPAL,
+    HOLD_TIP_SECONDARY,
+    PUSHER,
+    ContactSensor,
+)
+from dmg_gym.envs.common.poses import other_side, pusher_tcp_pose
+from dmg_gym.envs.common.push_geometry import rotation_push_point, translation_push_point
+from dmg_gym.envs.push.env import OBS_DIM, YumiPushEnv, push_physics
 from dmg_gym.robot.kinematics import Side
+from dmg_gym.robot.twist_control import ArmTwistController
 from planners.errors import InvalidParameterError
 
 FloatArray = npt.NDArray[np.float64]
@@ -118,7 +123,7 @@ class PushOutcome:
 class LearnedPushPrimitive:
     """Runs a policy trained on ``YumiPush-v0`` for one translation or rotation primitive.
 
-    Works on any :class:`dmg_gym.envs.base.YumiSceneEnv` (e.g. ``YumiInHand-v0``) whose
+    Works on any :class:`dmg_gym.envs.common.base.YumiSceneEnv` (e.g. ``YumiInHand-v0``) whose
     holding gripper grips the object: :meth:`push` rebuilds the 30-d YumiPush observation
     (holding-TCP frame, fingertip/pusher forces, previous action) and goal, maps actions
     exactly as :meth:`YumiPushEnv.step` (pusher twist by per-step DLS, holder kept, grip
@@ -130,7 +135,7 @@ class LearnedPushPrimitive:
     A residual model (``residual_scale`` in its run config, :mod:`training.residual`) runs
     as scripted action plus residual, exactly as in training. A push kind the model was not
     trained on (a rotation for a ``task="translation"`` model) runs the YumiPush scripted
-    push (:class:`~dmg_gym.envs.scripted_push.ScriptedPushPolicy`, same approach and
+    push (:class:`~dmg_gym.envs.push.scripted.ScriptedPushPolicy`, same approach and
     observation) and says so in :attr:`PushOutcome.policy`. Models trained in the side
     layout (``layout="side"``) hold the object as ``YumiInHand-v0`` does; flat-layout models
     never saw gravity in the grasp plane.
@@ -149,7 +154,7 @@ class LearnedPushPrimitive:
     def __init__(
         self, model_path: str | Path, max_steps: int = 100, stop_on_success: bool = True
     ) -> None:
-        from dmg_gym.envs.scripted_push import ScriptedPushPolicy
+        from dmg_gym.envs.push.scripted import ScriptedPushPolicy
         from training.config import env_kwargs
         from training.evaluate import load_run
 
@@ -366,7 +371,7 @@ def _moment_arm(pose: FloatArray, point: FloatArray, normal: FloatArray) -> floa
     """Moment arm about the grasp axis ``x_G`` of a push along ``-normal`` at ``point``, m.
 
     ``pose`` is the TCP pose in the object frame; point and normal are in the object frame
-    (the sign convention of :func:`dmg_gym.envs.push_task.sample_task`).
+    (the sign convention of :func:`dmg_gym.envs.push.task.sample_task`).
     """
     n_g = pose[:3, :3].T @ normal
     r = pose[:3, :3].T @ (point - pose[:3, 3])

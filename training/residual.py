@@ -1,7 +1,7 @@
 """Residual RL on the scripted push: the policy outputs a bounded correction of its action.
 
 The applied ``YumiPush-v0`` action is ``clip(a_s + scale * clip(a_r, -1, 1), -1, 1)``, with
-``a_s`` the :class:`~dmg_gym.envs.scripted_push.ScriptedPushPolicy` action of the current
+``a_s`` the :class:`~dmg_gym.envs.push.scripted.ScriptedPushPolicy` action of the current
 observation and ``a_r`` the learned residual. The learner sees the env's observation plus
 ``a_s`` (key :data:`BASE_KEY`), so a zero residual is the scripted push and the policy only
 has to learn where to deviate from it. HER does not apply: relabelling the goal changes
@@ -17,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 from gymnasium import spaces
 
-from dmg_gym.envs.scripted_push import ScriptedPushPolicy
+from dmg_gym.envs.push.scripted import ScriptedPushPolicy
 from planners.errors import InvalidParameterError
 
 FloatArray = npt.NDArray[np.float64]

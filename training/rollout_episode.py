@@ -10,8 +10,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from planners.expert import INFEASIBLE, RUNNING, DmgExpertPolicy
-from planners.expert_grasp import vector_errors
+from planners.expert.policy import INFEASIBLE, RUNNING, DmgExpertPolicy
+from planners.planning.goal_grasp import vector_errors
 
 #: Failure classes of the JSON report.
 FAILURE_CLASSES = ("planner_infeasible", "execution_slip", "drop", "timeout")

@@ -84,7 +84,7 @@ def _env_and_expert(
     import gymnasium as gym
 
     import dmg_gym  # noqa: F401  (registers the envs)
-    from planners.expert import DmgExpertPolicy
+    from planners.expert.policy import DmgExpertPolicy
 
     extra: dict[str, Any] = {} if push_policy is None else {"push_policy": push_policy}
     env = gym.make(env_id, object=obj, task=task, **extra)

@@ -67,8 +67,8 @@ def simulate(name: str, out_dir: Path, seed: int | None, max_frames: int = 900) 
     import gymnasium as gym
 
     import dmg_gym  # noqa: F401
-    from planners.expert import RUNNING, DmgExpertPolicy
-    from planners.plan_plot import plot_plan
+    from planners.expert.policy import RUNNING, DmgExpertPolicy
+    from planners.viz.plan_plot import plot_plan
 
     env = gym.make(
         "dmg_gym/YumiInHand-v0",

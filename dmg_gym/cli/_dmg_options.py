@@ -11,10 +11,10 @@ from typing import Any
 import numpy as np
 import trimesh
 
+from planners.dmg.graph import DexterousManipulationGraph
+from planners.dmg.params import DmgParams
 from planners.errors import InvalidParameterError
-from planners.graph import DexterousManipulationGraph
-from planners.mesh_io import UNITS_M, load_object
-from planners.params import DmgParams
+from planners.mesh.io import UNITS_M, load_object
 
 _EXAMPLES = {
     "area_res_mm": "10",
@@ -106,7 +106,7 @@ def params_from_args(args: argparse.Namespace) -> DmgParams:
 
 
 def load_object_reporting(spec: str, units: str) -> tuple[trimesh.Trimesh, str, list[str]]:
-    """:func:`planners.mesh_io.load_object`, printing its repair warnings as ``warning:`` lines.
+    """:func:`planners.mesh.io.load_object`, printing its repair warnings as ``warning:`` lines.
 
     Returns:
         ``(mesh, name, warnings)``: the mesh in metres, the object name and the messages.
@@ -122,7 +122,7 @@ def load_object_reporting(spec: str, units: str) -> tuple[trimesh.Trimesh, str, 
 
 def build_graph(mesh: trimesh.Trimesh, params: DmgParams, name: str) -> DexterousManipulationGraph:
     """Build the DMG (imported lazily so that ``--help`` stays fast)."""
-    from planners.dmg import build_dmg
+    from planners.dmg.build import build_dmg
 
     return build_dmg(mesh, params, name=name)
 

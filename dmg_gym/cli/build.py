@@ -18,8 +18,8 @@ from dmg_gym.cli._dmg_options import (
     summary_lines,
 )
 from planners.errors import InvalidParameterError
-from planners.mesh_io import mesh_report
-from planners.objects import BUILTIN_OBJECTS
+from planners.mesh.io import mesh_report
+from planners.mesh.objects import BUILTIN_OBJECTS
 
 
 def register(subparsers: Any) -> None:
@@ -59,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
     mesh, name, warnings = load_object_reporting(args.object, args.units)
     graph = build_graph(mesh, params, name)
     if output is not None:
-        from planners.graph_io import save_graph
+        from planners.dmg.graph_io import save_graph
 
         save_graph(graph, output)
     if args.json:

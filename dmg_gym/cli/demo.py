@@ -8,9 +8,9 @@ from pathlib import Path
 from typing import Any
 
 from dmg_gym.cli._dmg_options import build_graph, summary_lines
+from planners.dmg.params import DmgParams
 from planners.errors import InvalidParameterError
-from planners.objects import BUILTIN_OBJECTS, describe_builtin, load_builtin
-from planners.params import DmgParams
+from planners.mesh.objects import BUILTIN_OBJECTS, describe_builtin, load_builtin
 
 
 def register(subparsers: Any) -> None:
@@ -63,8 +63,8 @@ def run(args: argparse.Namespace) -> int:
     mesh = load_builtin(name)
     graph = build_graph(mesh, DmgParams(), name)
 
-    from planners.graph_io import save_graph
-    from planners.plot import plot_graph
+    from planners.dmg.graph_io import save_graph
+    from planners.viz.dmg_plot import plot_graph
 
     graph_path = out_dir / f"{name}.npz"
     picture_path = out_dir / f"{name}.png"
@@ -102,13 +102,13 @@ def _planning_step(graph: Any, mesh: Any, name: str, out_dir: Path) -> list[str]
         return [f"(no demo planning query for {name!r}; try: dmg-gym plan {name} --help)"]
     import math
 
-    from planners.plan import PointAngle, plan
-    from planners.plan_plot import plot_plan
+    from planners.planning.plan import PointAngle, plan
+    from planners.viz.plan_plot import plot_plan
 
     def query(q: tuple[float, ...]) -> PointAngle:
         return PointAngle((q[0] * 1e-3, q[1] * 1e-3, q[2] * 1e-3), math.radians(q[3]))
 
-    from planners.context import PlannerContext
+    from planners.planning.context import PlannerContext
 
     start, goal = _DEMO_QUERIES[name]
     ctx = PlannerContext(graph, mesh)

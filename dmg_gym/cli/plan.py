@@ -18,11 +18,11 @@ from dmg_gym.cli._dmg_options import (
     load_object_reporting,
     params_from_args,
 )
-from planners.angle_sequence import STRATEGIES
+from planners.dmg.graph import DexterousManipulationGraph
 from planners.errors import GraphFileError, InvalidParameterError
-from planners.graph import DexterousManipulationGraph
-from planners.mesh_io import UNITS_M
-from planners.plan_types import Plan
+from planners.mesh.io import UNITS_M
+from planners.planning.angle_sequence import STRATEGIES
+from planners.planning.plan_types import Plan
 
 
 def register(subparsers: Any) -> None:
@@ -55,9 +55,9 @@ def register(subparsers: Any) -> None:
 def _load(args: argparse.Namespace) -> tuple[DexterousManipulationGraph, trimesh.Trimesh]:
     spec = str(args.object)
     if spec.lower().endswith(".npz"):
-        from planners.dmg import mesh_digest
-        from planners.graph_io import load_graph
-        from planners.objects import is_builtin, load_builtin
+        from planners.dmg.build import mesh_digest
+        from planners.dmg.graph_io import load_graph
+        from planners.mesh.objects import is_builtin, load_builtin
 
         graph = load_graph(spec)
         if args.mesh:
@@ -81,7 +81,7 @@ def _load(args: argparse.Namespace) -> tuple[DexterousManipulationGraph, trimesh
 
 
 def _query(args: argparse.Namespace, which: str, scale: float) -> Any:
-    from planners.plan import NodeAngle, PointAngle
+    from planners.planning.plan import NodeAngle, PointAngle
 
     point = getattr(args, which)
     node = getattr(args, f"{which}_node")
@@ -120,8 +120,8 @@ def _summary(plan: Plan) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``dmg-gym plan``; exit code 0 for any plan (also infeasible), 2 on bad input."""
-    from planners.context import PlannerContext
-    from planners.plan import plan
+    from planners.planning.context import PlannerContext
+    from planners.planning.plan import plan
 
     if args.units not in UNITS_M:
         raise InvalidParameterError(f"unknown --units {args.units!r}; use one of m, cm, mm")
@@ -131,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
     ctx = PlannerContext(graph, mesh)
     result = plan(graph, mesh, start, goal, args.angles, context=ctx)
     if args.output:
-        from planners.plan_plot import plot_plan
+        from planners.viz.plan_plot import plot_plan
 
         plot_plan(ctx, result, Path(args.output))
     if args.json:

@@ -17,9 +17,9 @@ from dmg_gym.cli._dmg_options import (
     params_from_args,
     summary_lines,
 )
+from planners.dmg.graph import DexterousManipulationGraph
 from planners.errors import GraphFileError, InvalidParameterError
-from planners.graph import DexterousManipulationGraph
-from planners.objects import is_builtin, load_builtin
+from planners.mesh.objects import is_builtin, load_builtin
 
 
 def register(subparsers: Any) -> None:
@@ -52,7 +52,7 @@ def load_graph_file(path: Path) -> DexterousManipulationGraph:
     """Load a graph file, with a clear error when it does not exist."""
     if not path.is_file():
         raise GraphFileError(f"graph file {str(path)!r} does not exist; check the path")
-    from planners.graph_io import load_graph
+    from planners.dmg.graph_io import load_graph
 
     return load_graph(path)
 
@@ -77,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
                 "without the mesh (pass --mesh PATH to draw it)\n"
             )
         if mesh is not None:
-            from planners.dmg import mesh_digest
+            from planners.dmg.build import mesh_digest
 
             if mesh_digest(mesh) != graph.object_digest:
                 sys.stderr.write(
@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
         mesh, name, _ = load_object_reporting(args.target, args.units)
         graph = build_graph(mesh, params, name)
 
-    from planners.plot import plot_graph
+    from planners.viz.dmg_plot import plot_graph
 
     plot_graph(graph, output, mesh=mesh)
     sys.stdout.write("\n".join([*summary_lines(graph), f"  picture written to {output}"]) + "\n")

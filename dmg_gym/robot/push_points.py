@@ -8,8 +8,8 @@ import numpy as np
 import numpy.typing as npt
 import trimesh
 
+from planners.dmg.raycast import make_intersector
 from planners.errors import InvalidParameterError
-from planners.raycast import make_intersector
 
 FloatArray = npt.NDArray[np.float64]
 

@@ -11,7 +11,7 @@ import trimesh
 
 from dmg_gym.sim.convex import DecompositionParams, convex_pieces
 from planners.errors import InvalidParameterError, MeshError
-from planners.objects import builtin_boxes, load_builtin
+from planners.mesh.objects import builtin_boxes, load_builtin
 
 #: Name of the object's body, free joint and visual geom prefix in the scene.
 OBJECT_BODY = "object"
@@ -105,7 +105,7 @@ def add_object(
     """Add the object as a free body of ``spec``'s world.
 
     The body frame is the object frame of the mesh (for built-ins, the frame of
-    ``planners.objects``), so points ``*_in_object`` of the planners are body-frame points.
+    ``planners.mesh.objects``), so points ``*_in_object`` of the planners are body-frame points.
     Inertia: the solid mesh's, scaled to ``physics.mass`` (set explicitly on the body).
     Geoms: ``{name}/collision_{i}`` (boxes or convex meshes, contype = conaffinity = 1,
     group 3) and ``{name}/visual`` (the mesh, group 2, no collision).

@@ -10,9 +10,9 @@ import trimesh
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
-from planners.angles import circular_runs
-from planners.graph import DexterousManipulationGraph
-from planners.params import DmgParams
+from planners.dmg.angles import circular_runs
+from planners.dmg.graph import DexterousManipulationGraph
+from planners.dmg.params import DmgParams
 
 BlockFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -128,9 +128,9 @@ def make_box_graph() -> Callable[..., tuple[DexterousManipulationGraph, trimesh.
 @pytest.fixture(scope="session")
 def builtin_context() -> Callable[[str], object]:
     """Factory of (cached) PlannerContexts of built-in objects, DMGs at default parameters."""
-    from planners.context import PlannerContext
-    from planners.dmg import build_dmg
-    from planners.objects import load_builtin
+    from planners.dmg.build import build_dmg
+    from planners.mesh.objects import load_builtin
+    from planners.planning.context import PlannerContext
 
     cache: dict[str, PlannerContext] = {}
 

@@ -12,7 +12,7 @@ import yaml
 from rl_helpers import ENV_ID, cli, error_lines, evaluate_json, tiny_config
 
 import dmg_gym  # noqa: F401  (registers the ids)
-from dmg_gym.envs.scripted_push import ScriptedPushPolicy
+from dmg_gym.envs.push.scripted import ScriptedPushPolicy
 from dmg_gym.sim.held_scene import hold_tcp_pose
 from planners.errors import InvalidParameterError
 from training.config import CONFIG_DIR, RunConfig, resolve

@@ -12,7 +12,7 @@ import yaml
 from rl_helpers import ENV_ID, cli, error_lines, evaluate_json, tiny_config
 
 from dmg_gym.cli import main
-from dmg_gym.envs.scripted_push import ScriptedPushPolicy
+from dmg_gym.envs.push.scripted import ScriptedPushPolicy
 from training.evaluate import run_episode, summarize
 
 ROOT = Path(__file__).resolve().parents[2]

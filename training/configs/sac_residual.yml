@@ -1,5 +1,5 @@
 # Residual SAC on the scripted push (training/residual.py): the applied action is the
-# scripted push's (dmg_gym/envs/scripted_push.py) plus residual_scale x the policy's.
+# scripted push's (dmg_gym/envs/push/scripted.py) plus residual_scale x the policy's.
 # Trained under the domain randomization, in YumiInHand-v0's side layout, translations and
 # rotations ("mixed"), so the same model runs the pushes of the DMG expert.
 #   dmg-gym train --algo sac --config training/configs/sac_residual.yml ...

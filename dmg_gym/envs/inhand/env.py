@@ -1,0 +1,349 @@
+"""YumiInHand-v0: one DMG primitive per step (translation, rotation, regrasp) toward a grasp."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+from gymnasium import spaces
+
+from dmg_gym.envs.common.base import YumiSceneEnv
+from dmg_gym.envs.common.candidates import (
+    grasp_candidates,
+    wall_grasp_candidates,
+    with_handover_grasps,
+)
+from dmg_gym.envs.common.contacts import HOLD_TIP_PRINCIPAL, HOLD_TIP_SECONDARY, ContactSensor
+from dmg_gym.envs.common.object_cache import env_object
+from dmg_gym.envs.common.poses import arm_ik, other_side, solve_tcp
+from dmg_gym.envs.common.randomization import DomainRandomization, ModelRandomizer
+from dmg_gym.envs.inhand.goals import FAMILIES, GRASP_GOAL_DIM, candidate_vector, sample_start_goal
+from dmg_gym.envs.inhand.observation import OBS_DIM, InHandObservation
+from dmg_gym.envs.inhand.primitives import REAR_CLEARANCE_M, PrimitiveExecutor
+from dmg_gym.envs.inhand.queries import FeasibilityQueries
+from dmg_gym.envs.inhand.second_motion import REGRASP_DIM
+from dmg_gym.robot.kinematics import Side
+from dmg_gym.robot.motions import DualArmController
+from dmg_gym.sim.held_scene import hold_tcp_pose
+from dmg_gym.sim.object_body import ObjectPhysics
+from planners.dmg.params import DmgParams
+from planners.errors import InvalidParameterError
+from planners.planning.grasp import rotation_from_columns
+
+FloatArray = npt.NDArray[np.float64]
+TRANSLATE, ROTATE, REGRASP = 0, 1, 2
+#: ``info["failure"]`` values: the primitive was refused before any motion (unreachable
+#: direction, no push point, no handover poses), it ran but failed (``execution``), the
+#: object was dropped, or the simulation diverged.
+FAILURES = ("unreachable", "no_push_point", "no_handover", "execution", "drop", "sim_unstable")
+#: Narrowest grasp opening of objects without a candidate of 10 mm or more (e.g. a cup
+#: held only across its 4 mm wall), m.
+MIN_THIN_OPENING_M = 0.003
+#: Narrowest grasp opening of the candidates otherwise, m.
+DEFAULT_MIN_OPENING_M = 0.01
+#: Start grasps sampled at most per reset until the gripper keeps the object.
+RESET_TRIES = 10
+
+
+class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
+    """Primitive-level grasp reconfiguration of an object held by the first gripper.
+
+    Action ``Dict``: ``type`` ``Discrete(3)`` (0 translation, 1 rotation, 2 regrasp);
+    ``translation_m`` ``Box(-1, 1, (3,))``: the plan's translation ``t`` of the principal
+    contact on the object, expressed in the holding TCP frame, m (its grasp-plane part
+    ``y, z`` is executed, at most 0.05 m long; ``R_object_TCP t`` is the change of
+    ``achieved_goal[:3]``); ``rotation_rad`` ``Box(-1, 1, (1,))``: the plan's rotation
+    ``gamma = phi_next - phi`` of the finger angle ``phi`` in the principal node's DMG
+    component frame (paper V-D), rad, i.e. the change of the angle in ``achieved_goal``
+    (the finger turns by ``-gamma`` about the TCP closing axis, which points into the
+    object, opposite to the contact's outward normal; larger turns take several
+    primitives); ``regrasp`` ``Box(-1, 1, (16,))``: second
+    gripper grasp (principal contact (3) m, finger direction (3)) then the first gripper's
+    regrasp (contact (3), direction (3)), object frame, then the optional in-hand motion
+    in the second gripper (``S2``, paper VI-D) between the first gripper's release and its
+    regrasp: a slide (3, m, the second TCP frame; its ``y, z`` part) and a turn (1, rad,
+    the ``rotation_rad`` convention), zeros for none (a 12-value regrasp is accepted as
+    one without ``S2``). Only the field of ``type`` is used.
+
+    Observation ``Dict``: ``observation`` (17,) float64: object position (3, m) and rotation
+    columns x, y (6) in the holding TCP frame, holding side one-hot (left, right) (2),
+    openings of the left and right grippers (2, m), normal forces of the holding principal,
+    holding secondary, other principal and other secondary fingertips on the object (4, N);
+    ``achieved_goal`` / ``desired_goal`` (8,): principal contact (3, m), secondary contact
+    (3, m), finger angle ``(sin, cos)`` in the DMG component frame of the contact.
+    Success: principal contact within 5 mm and angle within 10 deg, object held.
+
+    Layout and execution (issue 5): the first gripper holds the object in the side layout
+    of :mod:`dmg_gym.sim.held_scene` (approach axis horizontal toward the other arm, grasp
+    plane vertical, base behind the contacts); the primitives run the measured robot-side
+    procedures (:func:`~dmg_gym.robot.primitive_execution.execute_translation` /
+    ``execute_rotation`` with the other gripper pushing tip first from above or from its
+    own side, :mod:`dmg_gym.robot.handover` for regrasps). Restrictions: a translation needs
+    ``t_z >= 0`` (no push from the holder's side) and a push point at most 40 mm from the
+    grasp centre on a face within 30 deg of the push (else it is made as two pushes, along
+    the pushed face's normal and across it), reachable by the pusher's IK clear of the
+    holding gripper; an arc push needs a flat patch at its push point; both signs of
+    ``t_y`` and of the rotation are reachable because the holder flips its wrist half a
+    turn about its approach axis when needed (the TCP frame then has its y axis up; the
+    observation stays in the current TCP frame). A regrasp's second grasp must be
+    approachable from above or the second arm's side, 30 mm or more from the holder's TCP,
+    both at the current object pose and at the pose that puts the first gripper's new
+    grasp at the layout's holding pose (the second gripper carries the object there, the
+    first grasps it, the second lets go), and both open grippers must be able to come in
+    without touching the object. A handover whose second grasp fails leaves the object in
+    the first gripper (``failure = "execution"``). The other arm starts and parks outside
+    the sphere the held object sweeps when the wrist turns. :meth:`translation_feasible`,
+    :meth:`rotation_feasible` and :meth:`regrasp_feasible` tell without simulating (inside ``with
+    env.grasp_assumed(grasp):`` they answer for another grasp of the holding gripper, e.g.
+    the one a slide is predicted to leave; the state is restored exactly after); an
+    infeasible primitive returns ``info["primitive_ok"] = False`` and leaves the grasp.
+    Objects without two grasp candidates of 10 mm or more (a thin-walled cup) use
+    candidates down to 3 mm. Starts and goals touch the object with the fingertips only
+    (``candidates.fingertips_only``: the finger boxes behind the tips clear of it). A
+    start grasp the gripper does not keep through the settling at reset is sampled again
+    (:data:`RESET_TRIES`).
+
+    ``wall_grasps``: also hold walls across their thickness with one finger in a cavity
+    (a cup's rim, one of two posts) where the open gripper can come in
+    (:func:`~dmg_gym.envs.common.candidates.grasp_candidates` ``wall_pairs``), down to
+    :data:`MIN_THIN_OPENING_M`. Off by default: on the mug the rim grasps all approach
+    along the cup's axis, so no handover between two of them passes the taker's checks and
+    their push points lie 90 mm away or on the curved wall (measured in docs/expert.md on
+    the mug's earlier torus handle).
+
+    ``handover_wall_grasps`` (on by default; no effect with ``wall_grasps``): the second
+    gripper of a regrasp may also take such a wall grasp, while starts, goals and the
+    first gripper's grasps stay on the others
+    (:func:`~dmg_gym.envs.common.candidates.with_handover_grasps`, ``candidates.n_task``; the
+    same seeds draw the same tasks). On the mug it takes the rim while the first gripper
+    lets go of the handle and comes in again: the 70 mm handle alone rarely leaves room
+    for two grippers 30 mm apart. Nothing changes on objects without walls.
+
+    ``info``: ``is_success``, ``contact_error_m``, ``angle_error_rad``, ``primitive_ok``,
+    ``held``, ``sim_unstable``, ``sim_time_s``, ``failure`` (``""`` when the primitive ran
+    and the object is held, else one of :data:`FAILURES`), ``reward_success`` (the reward),
+    ``contact_slip_m`` (distance of the principal contact from where the step should have
+    left it: moved by the executed slide, kept by a turn or a refused step, at the planned
+    first grasp after a regrasp), the true grasp ``grasp_contact_in_object``,
+    ``grasp_secondary_contact_in_object``, ``grasp_finger_direction_in_object`` (object
+    frame; the env has no camera noise), ``s2_slide_m`` / ``s2_turn_rad``
+    (how far the second gripper's grasp moved and turned on the object in this step's
+    ``S2``, measured; 0 without), ``goal_node`` (the desired grasp's principal DMG node)
+    and ``goal_component`` (its DMG component).
+
+    ``push_policy``: path of a ``model.zip`` trained on ``YumiPush-v0`` by ``dmg-gym train``;
+    its policy then executes the translation and rotation pushes instead of the scripted
+    push (:class:`training.learned_push.LearnedPushPrimitive`; needs the ``rl`` extra).
+    Regrasps stay scripted.
+    """
+
+    def __init__(
+        self,
+        object: str = "box",
+        task: str = "any",
+        holding_side: Side = "right",
+        frame_skip: int = 10,
+        settle_steps: int = 100,
+        dmg_params: DmgParams | None = None,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 480,
+        camera_name: str = "grasp",
+        push_policy: str | None = None,
+        wall_grasps: bool = False,
+        handover_wall_grasps: bool = True,
+    ) -> None:
+        if task not in FAMILIES:
+            raise InvalidParameterError(f"task must be one of {FAMILIES}, got {task!r}")
+        self.task = task
+        self.first: Side = holding_side
+        self.settle_steps = settle_steps
+        obj = env_object(object, dmg_params)
+        self.candidates = grasp_candidates(
+            obj,
+            # walls are thin (a cup's rim is 4 mm): wall grasps go down to the thin opening
+            min_opening_m=MIN_THIN_OPENING_M if wall_grasps else DEFAULT_MIN_OPENING_M,
+            rear_clearance_m=REAR_CLEARANCE_M,
+            wall_pairs=wall_grasps,
+        )
+        if int(self.candidates.fingertips_only.sum()) < 2:  # thin parts only (a cup's wall)
+            self.candidates = grasp_candidates(
+                obj,
+                min_opening_m=MIN_THIN_OPENING_M,
+                rear_clearance_m=REAR_CLEARANCE_M,
+                wall_pairs=wall_grasps,
+            )
+        if int(self.candidates.fingertips_only.sum()) < 2:
+            raise InvalidParameterError(
+                f"object {object!r} has fewer than two DMG grasps the gripper holds with its "
+                "fingertips only (its finger sides would touch the object); use a larger or "
+                "less cluttered object, or a finer DMG (dmg_params)"
+            )
+        if handover_wall_grasps and not wall_grasps:
+            walls = wall_grasp_candidates(
+                obj, min_opening_m=MIN_THIN_OPENING_M, rear_clearance_m=REAR_CLEARANCE_M
+            )
+            self.candidates = with_handover_grasps(self.candidates, walls)
+        box = spaces.Box(-np.inf, np.inf, (OBS_DIM,), dtype=np.float64)
+        goal = spaces.Box(-np.inf, np.inf, (GRASP_GOAL_DIM,), dtype=np.float64)
+        self._fields: dict[str, Any] = {}
+        self.action_space = spaces.Dict(
+            {
+                "type": spaces.Discrete(3),
+                "translation_m": spaces.Box(-1.0, 1.0, (3,), dtype=np.float64),
+                "rotation_rad": spaces.Box(-1.0, 1.0, (1,), dtype=np.float64),
+                "regrasp": spaces.Box(-1.0, 1.0, (REGRASP_DIM,), dtype=np.float64),
+            }
+        )
+        self._fields = dict(self.action_space.spaces)
+        obs_space = spaces.Dict({"observation": box, "achieved_goal": goal, "desired_goal": goal})
+        super().__init__(
+            obj, ObjectPhysics(), frame_skip, obs_space, render_mode, width, height, camera_name
+        )
+        m, d = self.model, self.data
+        self.sensors = {s: ContactSensor(m, self.object_geoms, s) for s in ("left", "right")}
+        self.randomizer = ModelRandomizer(
+            m, self.object_body, self.object_geoms, np.array(list(self.gripper_act.values()))
+        )
+        mujoco.mj_resetData(m, d)
+        self.set_home()
+        self.hold_pose = hold_tcp_pose(holding_side)
+        q, ok = solve_tcp(arm_ik(m, holding_side), d, *self.hold_pose)
+        if not ok:
+            raise InvalidParameterError("the holding TCP pose is out of reach")
+        self.q_hold = q
+        self.hold_pos0, self.hold_mat0 = self.hold_pose
+        self.ctl = DualArmController(m, d)
+        self.push_policy = push_policy
+        push = None
+        if push_policy is not None:
+            from training.learned_push import LearnedPushPrimitive  # torch + SB3, lazily
+
+            push = LearnedPushPrimitive(push_policy)
+        self.executor = PrimitiveExecutor(self.ctl, obj, holding_side, push, self)
+        self._desired = np.zeros(GRASP_GOAL_DIM)
+        self.homes: dict[Side, tuple[FloatArray, FloatArray]] = {}
+
+    def reset_model(self) -> dict[str, FloatArray]:  # type: ignore[override]
+        """Sample start and goal grasps (task family) and hold the object at the start grasp.
+
+        A start grasp the gripper does not keep through the settling (both fingertips
+        pressing) is sampled again, up to :data:`RESET_TRIES` times, from ``np_random``.
+        """
+        rng = self.np_random
+        self.randomizer.reset(DomainRandomization(), rng)
+        for _ in range(RESET_TRIES):
+            s, g = sample_start_goal(rng, self.env_object, self.candidates, self.task)
+            if self._hold_at(s):
+                break
+        self._desired = candidate_vector(self.env_object, self.candidates, g)
+        self.goal_index = g
+        self.start_index = s
+        self.homes = {side: self.ctl.tracker.tcp_pose(side) for side in ("left", "right")}
+        self.executor.homes = self.homes
+        return self._get_obs()
+
+    def _hold_at(self, start: int) -> bool:
+        """Arms home, the object in the first gripper at candidate ``start``, settled.
+
+        Returns:
+            Whether both fingertips of the holding gripper press the object afterwards.
+        """
+        m, d, h = self.model, self.data, self.first
+        mujoco.mj_resetData(m, d)
+        self.set_home()
+        d.qpos[self.arm_qpos_adr[h]] = self.q_hold
+        t_og = self.candidates.poses_in_object[start]
+        r_wo = self.hold_mat0 @ t_og[:3, :3].T
+        self.set_object_pose(self.hold_pos0 - r_wo @ t_og[:3, 3], r_wo)
+        d.qpos[self.finger_qpos_adr[h]] = 0.5 * float(self.candidates.openings_m[start]) + 5e-4
+        mujoco.mj_forward(m, d)
+        self.ctl.tracker.sync()
+        self.executor.home_qpos = np.array(d.qpos)
+        self._clear_other_arm()
+        self.executor.flipped = False
+        self.ctl.grasp(h)
+        mujoco.mj_step(m, d, nstep=self.settle_steps)
+        self.ctl.tracker.sync()
+        forces = self.sensors[h].forces(d)
+        return bool(forces[HOLD_TIP_PRINCIPAL] > 0.0 and forces[HOLD_TIP_SECONDARY] > 0.0)
+
+    def _clear_other_arm(self) -> None:
+        """Start the other arm outside the sphere the held object sweeps (large objects)."""
+        side = other_side(self.first)
+        pos, mat = self.ctl.tracker.tcp_pose(side)
+        parked = self.executor.parked(pos)
+        if parked is None:
+            return
+        q, ok = solve_tcp(arm_ik(self.model, side), self.data, parked, mat)
+        if ok:
+            self.data.qpos[self.arm_qpos_adr[side]] = q
+            mujoco.mj_forward(self.model, self.data)
+            self.ctl.tracker.sync()
+
+    def _get_reset_info(self) -> dict[str, Any]:
+        """Reset info: the goal's principal DMG node and component."""
+        node = int(self.candidates.states[self.goal_index, 1])
+        return {
+            "goal_node": node,
+            "goal_component": int(self.env_object.graph.node_component[node]),
+        }
+
+    def step(  # type: ignore[override]
+        self, action: dict[str, Any]
+    ) -> tuple[dict[str, FloatArray], float, bool, bool, dict[str, Any]]:
+        """Execute one primitive (many physics steps) with the scripted controller."""
+        if not isinstance(action, dict) or set(action) != set(self._fields):
+            raise ValueError(f"YumiInHand-v0 actions are dicts with keys {sorted(self._fields)}")
+        kind = int(np.asarray(action["type"]).reshape(-1)[0])
+        fields = {
+            k: np.asarray(action[k], dtype=np.float64).reshape(-1)
+            for k in ("translation_m", "rotation_rad", "regrasp")
+        }
+        if fields["regrasp"].shape[0] == 12:  # no S2 (the action before S2 was added)
+            fields["regrasp"] = np.concatenate([fields["regrasp"], np.zeros(4)])
+        if fields["regrasp"].shape[0] != REGRASP_DIM:
+            raise ValueError(f"action['regrasp'] has 12 or {REGRASP_DIM} values")
+        if kind not in (0, 1, 2) or not all(np.isfinite(v).all() for v in fields.values()):
+            raise ValueError("action type must be 0, 1 or 2 and every field finite (no NaN/inf)")
+        for k, v in fields.items():
+            sp = self._fields[k]
+            np.clip(v, sp.low, sp.high, out=v)
+        t = fields["translation_m"]
+        t *= min(1.0, 0.05 / max(float(np.linalg.norm(t)), 1e-12))
+        ok = True
+        self.executor.failure = ""
+        self.executor.s2_measured = (0.0, 0.0)
+        before = self._get_obs()
+        if kind == TRANSLATE:
+            ok = self.executor.translate(fields["translation_m"])
+        elif kind == ROTATE:
+            ok = self.executor.rotate(-float(fields["rotation_rad"][0]))
+        else:
+            args = self._regrasp_args(fields["regrasp"])
+            ok = args is not None and self.executor.regrasp(*args)
+            if args is None:
+                self.executor.failure = "no_handover"
+        unstable = self.diverged()
+        obs = self._get_obs()
+        o = obs["observation"]
+        held = o[13] > 0.0 and o[14] > 0.0
+        dropped = not held and not unstable
+        info = self._info(obs, ok, held, unstable)
+        expected = before["achieved_goal"][:3].copy()  # a turn or a refused step: no motion
+        if ok and kind == TRANSLATE:
+            seen = before["observation"]
+            r_to = rotation_from_columns(seen[3:6], seen[6:9])  # R_TCP_object
+            expected += r_to.T @ np.array([0.0, t[1], t[2]])
+        elif ok and kind == REGRASP:
+            expected = fields["regrasp"][6:9].copy()
+        info["contact_slip_m"] = float(np.linalg.norm(obs["achieved_goal"][:3] - expected))
+        if unstable or dropped or not ok:
+            info["failure"] = (
+                ("sim_unstable" if unstable else "drop" if dropped else "")
+                or self.executor.failure
+                or "execution"
+            )
+        return obs, float(info["reward_success"]), dropped, unstable, info

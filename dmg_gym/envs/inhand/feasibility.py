@@ -1,0 +1,363 @@
+"""Geometric feasibility of the in-hand pushes: pusher poses, reach, flip state, levers."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from dmg_gym.envs.common.object_cache import EnvObject
+from dmg_gym.envs.common.push_geometry import (
+    contact_stays_on_face,
+    flat_patch,
+    last_exit,
+    rear_clear_after,
+)
+from dmg_gym.envs.common.pusher_volumes import (
+    ARC_PUSHER_FINGER_POINTS,
+    PUSHER_FINGER_POINTS,
+    FloatArray,
+    Pose,
+    axis_rotation,
+    base_clear_over_turn,
+    pusher_hits_holder,
+)
+from dmg_gym.robot.kinematics import Side
+from dmg_gym.robot.motions import DualArmController
+from dmg_gym.robot.push_points import (
+    fingertip_push_pose,
+    rotation_push_point,
+    translation_push_point,
+)
+from planners.errors import InvalidParameterError
+
+#: Approach / retreat distance of grasps and releases, m.
+STANDOFF_M = 0.05
+#: Lever of arc pushes along the finger direction, m (shortened on short objects).
+ARC_LEVER_M = 0.015
+#: Levers tried when the default ones find no push point (the issue's 20, 12, 6 mm), m.
+FALLBACK_LEVERS_M = (0.02, 0.012, 0.006)
+#: Farthest translation push point from the grasp centre, m (longer levers tilt the object
+#: in the grasp while the pusher comes in).
+MAX_PUSH_LEVER_M = 0.04
+#: Change of the grasp opening a slide may cause (the gripper is force-controlled and follows
+#: a curved face; steps and edges change it by far more), m.
+SLIDE_WIDTH_TOL_M = 0.003
+#: Largest angle between a contact normal and the closing axis along a slide (the grasp
+#: stays nearly antipodal, well inside the friction cone of mu = 1), rad.
+SLIDE_MAX_NORMAL_ANGLE_RAD = float(np.radians(20.0))
+#: Deepest the object may reach behind the holding TCP after a slide, m (the env's
+#: candidates' own limit: 3 mm before the gripper's base face at 23.5 mm).
+REAR_CLEARANCE_M = 0.0205
+#: Largest angle between a translation push and the pushed face's outward normal, rad.
+MAX_PUSH_OBLIQUITY_RAD = float(np.radians(30.0))
+#: Largest obliquity of a push made as one (rad): an obliquer one is made as two pushes,
+#: along the face's normal and across it, where those are feasible. Friction carries the
+#: pusher's motion along the face only partly: a 30 deg oblique 20 mm push on the box ended
+#: 5.4 mm off its planned vector (4.8 mm short across the face), the pusher sliding 17 mm
+#: on the face.
+SPLIT_OBLIQUITY_RAD = float(np.radians(15.0))
+#: Half size of the flat patch a translation push point needs, m (the pusher's flat end
+#: faces on a 4 mm rim or an edge touch at one point and slip off it: the mug's rim).
+PUSH_PATCH_HALF_M = 0.003
+#: Clearance of the parked pusher's TCP beyond the object's swept sphere, m (its closed
+#: fingers and base box reach 30 mm around the TCP across the push direction).
+PARK_MARGIN_M = 0.05
+_DOWN = np.array([0.0, 0.0, -1.0])
+
+
+def slide_keeps_grasp(obj: EnvObject, pose: FloatArray, t: FloatArray, opening_m: float) -> bool:
+    """Whether a slide by ``t`` (G frame, m) from ``pose`` (``T_O_G``) keeps the grasp.
+
+    The grasp must close on the same faces after the slide
+    (:func:`~dmg_gym.envs.common.push_geometry.contact_stays_on_face` with the slide tolerances;
+    margin points the fingertips already overhang at ``pose`` may stay off, e.g. a mug held
+    1-2 mm inside its handle's outer edge) and the object must stay clear of the gripper
+    base (:data:`REAR_CLEARANCE_M`).
+    """
+    on_face = contact_stays_on_face(
+        obj,
+        pose,
+        t,
+        opening_m,
+        width_tol_m=SLIDE_WIDTH_TOL_M,
+        max_normal_angle_rad=SLIDE_MAX_NORMAL_ANGLE_RAD,
+        keep_overhang=True,
+    )
+    return on_face and rear_clear_after(obj, pose, t, 0.0, REAR_CLEARANCE_M)
+
+
+class PushFeasibility:
+    """Geometric queries of :class:`~dmg_gym.envs.inhand.primitives.PrimitiveExecutor` (mixin).
+
+    Where the pusher goes for a translation or an arc push, whether its IK reaches there
+    clear of the holding gripper, in which flip state of the holder's wrist, and where it
+    parks out of the object's swept sphere.
+    """
+
+    ctl: DualArmController
+    obj: EnvObject
+    holder: Side
+    pusher: Side
+    flipped: bool
+    home_qpos: FloatArray | None
+    _scratch: mujoco.MjData
+    hold_pose: Callable[..., Pose]
+    grasp_pose: Callable[[Side], FloatArray]
+
+    def object_pose_at(self, flipped: bool, grasp: FloatArray | None = None) -> Pose:
+        """World pose of the object with the holder at its layout pose of ``flipped``.
+
+        ``grasp``: the holder's ``T_O_G`` (4x4) to assume (default: the current one).
+        """
+        hold = self.hold_pose(flipped)
+        g = self.grasp_pose(self.holder) if grasp is None else grasp
+        r_wo = hold[1] @ g[:3, :3].T
+        return hold[0] - r_wo @ g[:3, 3], r_wo
+
+    def pusher_reachable(
+        self, poses: list[Pose], flipped: bool | None = None, opening_m: float | None = None
+    ) -> bool:
+        """Whether the pusher's IK reaches every TCP pose (world) within 1 mm / 0.02 rad.
+
+        With ``opening_m``, the pusher must also stay clear of the holding gripper (at its
+        layout pose of ``flipped``) at every pose but the stand-off (the first).
+        """
+        if opening_m is not None:
+            hold = self.hold_pose(flipped)
+            if any(pusher_hits_holder(p, hold, opening_m) for p in poses[1:]):
+                return False
+        ik = self.ctl.tracker.ik[self.pusher]
+        starts = [self.ctl.data]
+        if self.home_qpos is not None:
+            self._scratch.qpos[:] = self.home_qpos
+            starts.append(self._scratch)
+        for start in starts:
+            for pos, mat in poses:
+                res = ik.solve(start, pos, mat, pos_tol=1e-4, rot_tol=1e-3, max_iter=200)
+                if not (res.pos_error < 1e-3 and res.rot_error < 0.02):
+                    break
+            else:
+                return True
+        return False
+
+    def translation_poses(
+        self, t_in_tcp: FloatArray, flipped: bool, grasp: FloatArray | None = None
+    ) -> list[Pose]:
+        """Pusher TCP poses of a translation: stand-off, contact, mid and end of the push."""
+        g = self.grasp_pose(self.holder) if grasp is None else grasp
+        o_pos, o_mat = self.object_pose_at(flipped, g)
+        pp = translation_push_point(self.obj.mesh, g[:3, 3], g[:3, :3] @ t_in_tcp)
+        pos, mat = fingertip_push_pose(
+            o_pos + o_mat @ pp.point, -(o_mat @ pp.normal), o_mat @ g[:3, 0]
+        )
+        travel = -(o_mat @ g[:3, :3]) @ t_in_tcp
+        return [
+            (pos - STANDOFF_M * mat[:, 2], mat),
+            (pos, mat),
+            (pos + 0.5 * travel, mat),
+            (pos + travel, mat),
+        ]
+
+    def rotation_poses(
+        self, object_angle: float, lever: float, flipped: bool, grasp: FloatArray | None = None
+    ) -> list[Pose]:
+        """Pusher TCP poses of an arc push: stand-off, contact, end of the arc (world).
+
+        ``grasp``: the holder's ``T_O_G`` (4x4) to assume (default: the current one).
+        """
+        g = self.grasp_pose(self.holder) if grasp is None else grasp
+        o_pos, o_mat = self.object_pose_at(flipped, g)
+        r = g[:3, :3]
+        pp = rotation_push_point(self.obj.mesh, g[:3, 3], r[:, 0], r[:, 2], object_angle, lever)
+        if not flat_patch(self.obj, pp.point, pp.normal):
+            raise InvalidParameterError("the arc push point is not on a flat patch")
+        pos, mat = fingertip_push_pose(
+            o_pos + o_mat @ pp.point, -(o_mat @ pp.normal), o_mat @ r[:, 0]
+        )
+        axis = o_mat @ r[:, 0]
+        centre = o_pos + o_mat @ g[:3, 3]
+        arc = [axis_rotation(axis, f * object_angle) for f in (0.5, 1.0)]
+        ends = [(centre + turn @ (pos - centre), turn @ mat) for turn in arc]
+        return [(pos - STANDOFF_M * mat[:, 2], mat), (pos, mat), *ends]
+
+    def approach_clear(
+        self,
+        standoff: Pose,
+        contact: Pose,
+        object_pose: Pose,
+        finger_points: FloatArray = PUSHER_FINGER_POINTS,
+    ) -> bool:
+        """Whether the pusher's closed fingers stay out of the object on the way in.
+
+        From the stand-off to the contact pose (world TCP poses, same rotation) the finger
+        points (:data:`PUSHER_FINGER_POINTS`; arc pushes pass
+        :data:`ARC_PUSHER_FINGER_POINTS`) must lie outside the object at ``object_pose``
+        (world): a push point beside a higher step or wall passes the flat-patch test, but
+        the 20 mm wide fingers would land on the step and push the object out of the
+        grasp before touching the push point.
+        """
+        o_pos, o_mat = object_pose
+        pts = [
+            (1.0 - f) * standoff[0] + f * contact[0] + finger_points @ contact[1].T
+            for f in (0.0, 0.25, 0.5, 0.75, 1.0)
+        ]
+        local = (np.concatenate(pts) - o_pos) @ o_mat
+        return not bool(np.any(self.obj.mesh.contains(local)))
+
+    def _down_in_tcp(self, flipped: bool) -> FloatArray:
+        return self.hold_pose(flipped)[1].T @ _DOWN
+
+    # --- feasibility ---------------------------------------------------------------------
+    def translation_flip(self, t_in_tcp: FloatArray) -> bool | None:
+        """Flip state in which a contact translation is pushed from above, or ``None``.
+
+        The object moves by ``-t``: its world motion must not point up (no pusher below)
+        and ``t_z`` must be >= 0 (no pusher on the holder's side).
+        """
+        if t_in_tcp[2] < -1e-9:
+            return None
+        for f in (self.flipped, not self.flipped):
+            if float(-t_in_tcp @ self._down_in_tcp(f)) >= -1e-9:
+                return f
+        return None
+
+    def translation_feasible(self, t_in_tcp: npt.ArrayLike, opening_m: float) -> bool:
+        """Whether the translation is executable (:meth:`translation_legs` finds pushes)."""
+        return self.translation_legs(t_in_tcp, opening_m) is not None
+
+    def translation_legs(
+        self, t_in_tcp: npt.ArrayLike, opening_m: float, grasp: FloatArray | None = None
+    ) -> list[FloatArray] | None:
+        """Pushes (holder TCP frame, m) that make the translation, or ``None``.
+
+        One push along ``t`` if :meth:`push_feasible` and it meets the pushed face within
+        :data:`SPLIT_OBLIQUITY_RAD` of its normal; else two, along the grasp-plane part of
+        the pushed face's normal and across it, in either order (a box held across two faces
+        slides diagonally in two pushes); else the one oblique push if feasible.
+        ``grasp``: the holder's ``T_O_G`` (4x4) to assume (default: the current one).
+        """
+        t = np.array([0.0, *np.asarray(t_in_tcp, dtype=np.float64).reshape(-1)[1:3]])
+        if float(np.linalg.norm(t)) < 1e-4:
+            return None
+        pose = self.grasp_pose(self.holder) if grasp is None else grasp.copy()
+        one = [t] if self.push_feasible(t, opening_m, pose) else None
+        t_hat_o = pose[:3, :3] @ (t / np.linalg.norm(t))
+        hit = last_exit(self.obj, pose[:3, 3], t_hat_o)
+        if hit is None or (one and float(hit[1] @ t_hat_o) >= np.cos(SPLIT_OBLIQUITY_RAD)):
+            return one
+        n = pose[:3, :3].T @ hit[1]
+        n[0] = 0.0
+        if float(np.linalg.norm(n)) < 1e-6:
+            return one
+        n /= np.linalg.norm(n)
+        along = float(t @ n) * n
+        for legs in ([along, t - along], [t - along, along]):
+            if any(float(np.linalg.norm(leg)) < 1e-3 for leg in legs):
+                continue
+            moved = pose.copy()
+            for leg in legs:
+                if not self.push_feasible(leg, opening_m, moved):
+                    break
+                moved[:3, 3] = moved[:3, 3] + moved[:3, :3] @ leg
+            else:
+                return legs
+        return one
+
+    def push_feasible(self, t: FloatArray, opening_m: float, pose: FloatArray) -> bool:
+        """Whether one push slides the grasp at ``pose`` (``T_O_G``) by ``t`` (G frame, m).
+
+        The push point (Fig. 10a) must be at most :data:`MAX_PUSH_LEVER_M` from the grasp
+        centre on a face whose normal is within :data:`MAX_PUSH_OBLIQUITY_RAD` of ``t`` (a
+        flat pusher on an oblique face slips sideways), flat over
+        :data:`PUSH_PATCH_HALF_M` around it (:func:`~dmg_gym.envs.common.push_geometry.
+        flat_patch`: on the mug's 4 mm rim the pusher slipped off after 6 mm), the
+        pusher must come in clear of the object (:meth:`approach_clear`) and reach its
+        poses clear of the holding gripper, and the grasp must stay on its faces and clear
+        of the gripper base (:func:`slide_keeps_grasp`).
+        """
+        flip = self.translation_flip(t)
+        if flip is None:
+            return False
+        t_hat_o = pose[:3, :3] @ (t / np.linalg.norm(t))
+        hit = last_exit(self.obj, pose[:3, 3], t_hat_o)
+        if hit is None or float(np.linalg.norm(hit[0] - pose[:3, 3])) > MAX_PUSH_LEVER_M:
+            return False
+        if float(hit[1] @ t_hat_o) < np.cos(MAX_PUSH_OBLIQUITY_RAD):
+            return False
+        if not flat_patch(self.obj, hit[0], hit[1], half_size_m=PUSH_PATCH_HALF_M):
+            return False
+        if not slide_keeps_grasp(self.obj, pose, t, opening_m):
+            return False
+        poses = self.translation_poses(t, flip, pose)
+        if not self.approach_clear(poses[0], poses[1], self.object_pose_at(flip, pose)):
+            return False
+        return self.pusher_reachable(poses, flip, opening_m)
+
+    def rotation_flip(self, object_angle: float) -> bool:
+        """Flip state in which a top-face arc push turns the object by ``object_angle``."""
+        for f in (self.flipped, not self.flipped):
+            _, mat = self.hold_pose(f)
+            torque = float(np.cross(mat[:, 2], _DOWN) @ mat[:, 0])
+            if torque * object_angle > 0.0:
+                return f
+        return self.flipped
+
+    def rotation_lever(
+        self,
+        object_angle: float,
+        grasp: FloatArray | None = None,
+        opening_m: float | None = None,
+    ) -> float | None:
+        """Longest lever (<= :data:`ARC_LEVER_M`) with an arc push point, or ``None``.
+
+        The line of Fig. 10b, ``d_p`` along the finger, must meet the object on the side
+        that turns it by the sign of ``object_angle`` (shorter levers are tried on short or
+        stepped objects, then :data:`FALLBACK_LEVERS_M` up to 80 % of the object's length
+        beyond the grasp centre). ``grasp`` / ``opening_m``: the holder's ``T_O_G`` and
+        opening to assume (default: the current ones). ``None`` also when the turn would
+        bring the object into the holder's own base box (:func:`~dmg_gym.envs.
+        pusher_volumes.base_clear_over_turn`: it would be pushed out of the grasp).
+        """
+        pose = self.grasp_pose(self.holder) if grasp is None else grasp
+        if not base_clear_over_turn(self.obj.surface_points, pose, object_angle):
+            return None
+        ahead = float(((self.obj.hull_vertices - pose[:3, 3]) @ pose[:3, 2]).max())
+        first = [min(ARC_LEVER_M, 0.6 * ahead) * f for f in (1.0, 0.7, 0.45)]
+        flip = self.rotation_flip(object_angle)
+        opening = (
+            self.ctl.tracker.grippers[self.holder].width(self.ctl.data)
+            if opening_m is None
+            else opening_m
+        )
+        for d_p in first + [x for x in FALLBACK_LEVERS_M if x <= 0.8 * ahead]:
+            origin = pose[:3, 3] + d_p * pose[:3, 2]
+            if float(self.obj.ctx.rays.closest_surface_point(origin[None])[1][0]) < 1e-3:
+                continue  # the push line would start on the surface: no stable push point
+            try:
+                poses = self.rotation_poses(object_angle, d_p, flip, pose)
+            except InvalidParameterError:
+                continue
+            if self.approach_clear(
+                poses[0], poses[1], self.object_pose_at(flip), ARC_PUSHER_FINGER_POINTS
+            ) and self.pusher_reachable(poses, flip, opening):
+                return d_p
+        return None
+
+    def parked(self, pusher_pos: FloatArray) -> FloatArray | None:
+        """``pusher_pos`` moved out of the object's swept sphere, or ``None`` if outside.
+
+        The sphere is centred at the holder's TCP with the object's farthest hull vertex
+        as radius, plus :data:`PARK_MARGIN_M` for the pusher's own fingers and base.
+        """
+        c = self.ctl.tracker.tcp_pose(self.holder)[0]
+        o_pos, o_mat = self.ctl.object_pose()
+        reach = float(np.linalg.norm(o_pos + self.obj.hull_vertices @ o_mat.T - c, axis=1).max())
+        d = np.asarray(pusher_pos, dtype=np.float64) - c
+        dist = float(np.linalg.norm(d))
+        if dist >= reach + PARK_MARGIN_M:
+            return None
+        up = np.array([0.0, 0.0, 1.0])
+        return c + (d / dist if dist > 1e-9 else up) * (reach + PARK_MARGIN_M)

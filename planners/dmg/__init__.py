@@ -1,0 +1,1 @@
+"""DMG generation (paper section V-A): mesh sampling, contact areas, finger angles, the graph."""

@@ -1,0 +1,1 @@
+"""Compiled (numba) kernels of the DMG build: sampling, segmentation, finger test, graph."""

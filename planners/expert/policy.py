@@ -1,0 +1,315 @@
+"""DMG expert for YumiInHand-v0: plan from the observed grasp, one primitive per step, replan."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any, cast
+
+import numpy as np
+import numpy.typing as npt
+
+from planners.errors import PlanningError
+from planners.expert.alternatives import handover_now, step_allowed, step_alternatives
+from planners.expert.feasible import expert_cost, step_feasible
+from planners.expert.graph_cache import load_or_build_graph
+from planners.expert.lookahead import episode_copy, step_leads_to_goal
+from planners.expert.state import (
+    GAVE_UP,
+    INFEASIBLE,
+    REACHED,
+    RUNNING,
+    STATUS_NAMES,
+    EpisodeState,
+)
+from planners.expert.steps import REGRASP, Step, noop_action, plan_steps
+from planners.planning.context import PlannerContext
+from planners.planning.goal_grasp import map_vector, vector_errors
+from planners.planning.grasp_map import InfeasibleGrasp
+from planners.planning.plan import plan
+
+__all__ = [
+    "GAVE_UP",
+    "INFEASIBLE",
+    "REACHED",
+    "RUNNING",
+    "STATUS_NAMES",
+    "DmgExpertPolicy",
+    "EpisodeState",
+]
+
+#: Distance of the contact from a regrasp's planned one beyond which it counts as failed, m.
+FAILED_REGRASP_M = 0.005
+#: Primitives in a row that may leave the goal error (mm + deg) no better by 0.5 before
+#: the expert gives up (a regrasp and slides that undo each other).
+MAX_STALLED_STEPS = 4
+
+
+def _unmoved(before: Any, after: Any) -> bool:
+    """Whether a step left the grasp where it was (< 0.2 mm and < 0.2 deg)."""
+    pos, ang = vector_errors(before, after)
+    return pos < 2e-4 and ang < math.radians(0.2)
+
+
+class DmgExpertPolicy:
+    """The DMG planner as a stable-baselines3-style policy for ``dmg_gym/YumiInHand-v0``.
+
+    It plans from the observed grasp (``achieved_goal``) to ``desired_goal`` and issues the
+    plan's first primitive; after every executed primitive it replans from the newly
+    observed grasp (the final correction of the paper's Fig. 12f included), at most
+    ``max_plans`` plans per episode. The plan's primitives are the env's actions
+    (``rotation_rad`` = the plan's ``gamma``, ``translation_m`` = the plan's ``t`` in the
+    holding TCP frame). Pull translations cost :data:`~planners.expert.feasible.
+    PULL_PENALTY` times more (the env cannot execute them), and before a step is sent the
+    env's ``translation_feasible`` / ``rotation_feasible`` / ``regrasp_feasible`` are asked;
+    a refused step is replaced by an alternative (the other way round, a shorter slide, an
+    executable regrasp, the plan's next turns first) or, if none is accepted, the episode
+    stops (:attr:`EpisodeState.refused`).
+
+    Giving up: on an infeasible plan, a drop, a refused step, a primitive that did not move
+    the grasp, or no plan budget left, the episode's status (the returned ``state``) becomes
+    :data:`INFEASIBLE` or :data:`GAVE_UP` and every later action is the no-op
+    (:func:`planners.expert.steps.noop_action`, a zero translation that the env executes
+    without any motion). The rollout loop (:mod:`training.rollouts`) ends the episode when
+    the status is not :data:`RUNNING`; SB3's ``evaluate_policy`` runs the no-ops.
+
+    Args:
+        env: A YumiInHand-v0 env (``env.unwrapped.env_object`` gives mesh, graph, params;
+            its feasibility checks are used when present).
+        angles: Planner angle strategy.
+        contact_tol_m: Goal tolerance on the principal contact, m.
+        angle_tol_rad: Goal tolerance on the finger angle, rad.
+        max_plans: Plans allowed per episode (the first included).
+        lookahead: Judge each step by a dry run of the expert's next decisions from where
+            it leads (:func:`~planners.expert.lookahead.step_leads_to_goal`): a step that
+            ends in a refused one is passed over for the next alternative, and an episode
+            none of whose first steps leads to the goal is declared infeasible before any
+            motion.
+    """
+
+    def __init__(
+        self,
+        env: Any,
+        angles: str = "fewest-rotations",
+        contact_tol_m: float = 0.003,
+        angle_tol_rad: float = math.radians(5.0),
+        max_plans: int = 20,
+        lookahead: bool = True,
+    ) -> None:
+        obj = env.unwrapped.env_object
+        self.env = env.unwrapped if hasattr(env.unwrapped, "rotation_feasible") else None
+        self.cost = expert_cost()
+        graph, self.graph_path = load_or_build_graph(
+            obj.mesh, obj.graph.params, obj.name, prebuilt=obj.graph
+        )
+        self.ctx = obj.ctx if graph is obj.graph else PlannerContext(graph, obj.mesh)
+        self.angles = angles
+        self.contact_tol_m = contact_tol_m
+        self.angle_tol_rad = angle_tol_rad
+        self.max_plans = max_plans
+        self.lookahead = lookahead
+        self.episodes: list[EpisodeState] = []
+
+    @property
+    def cache_path(self) -> Path:
+        """The DMG cache file used."""
+        return self.graph_path
+
+    def reset(self, n_envs: int = 1) -> None:
+        """Forget every episode (call at the start of new episodes)."""
+        self.episodes = [EpisodeState() for _ in range(n_envs)]
+
+    def predict(
+        self,
+        observation: dict[str, Any],
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[Any, npt.NDArray[np.int64]]:
+        """SB3 ``predict``: the next action(s) and the per-env status codes.
+
+        Args:
+            observation: An env observation dict, or a VecEnv batch (leading axis B).
+            state: Ignored (the expert keeps its own per-env state).
+            episode_start: (B,) bools marking new episodes; a change of ``desired_goal``
+                also starts a new episode.
+            deterministic: Ignored (the expert is deterministic).
+
+        Returns:
+            ``(action, status)``: an action dict (a list of B dicts for a batch) and the
+            (B,) int64 status codes (:data:`RUNNING`, :data:`REACHED`, ...).
+        """
+        ach = np.asarray(observation["achieved_goal"], dtype=np.float64)
+        batched = ach.ndim == 2
+        obs = {
+            k: np.asarray(v, dtype=np.float64).reshape(-1, v.shape[-1])
+            for k, v in (
+                (k, np.asarray(observation[k]))
+                for k in ("observation", "achieved_goal", "desired_goal")
+            )
+        }
+        n = obs["achieved_goal"].shape[0]
+        if len(self.episodes) != n:
+            self.reset(n)
+        starts = np.zeros(n, bool) if episode_start is None else np.asarray(episode_start)
+        actions = []
+        for i in range(n):
+            if bool(np.reshape(starts, -1)[i]) or not np.array_equal(
+                self.episodes[i].desired, obs["desired_goal"][i]
+            ):
+                self.episodes[i] = EpisodeState(desired=obs["desired_goal"][i].copy())
+            actions.append(
+                self._act(self.episodes[i], obs["observation"][i], obs["achieved_goal"][i])
+            )
+        status = np.array([e.status for e in self.episodes], dtype=np.int64)
+        return (actions if batched else actions[0]), status
+
+    def _act(
+        self, ep: EpisodeState, o: Any, achieved: Any, lookahead: bool = True
+    ) -> dict[str, Any]:
+        if ep.status != RUNNING:
+            return noop_action()
+        if ep.plans and (o[13] <= 0.0 or o[14] <= 0.0):
+            return self._stop(ep, GAVE_UP, "the object is not held")
+        if ep.before is not None and _unmoved(ep.before, achieved):
+            return self._stop(ep, GAVE_UP, "a primitive failed without moving the grasp")
+        if ep.last is not None and ep.last.kind == REGRASP:
+            missed = float(np.linalg.norm(np.asarray(achieved)[:3] - ep.last.expected_contact))
+            if missed > FAILED_REGRASP_M:  # do not send this second grasp again
+                ep.failed_regrasps.append(ep.last.regrasp[:6].copy())
+            else:  # an alternative regrasp does not lead back here
+                ep.visited.append(ep.last.regrasp[6:12].copy())
+        pos, ang = vector_errors(achieved, ep.desired)
+        if ep.plans and pos <= self.contact_tol_m and ang <= self.angle_tol_rad:
+            return self._stop(ep, REACHED, "goal reached")
+        # progress: 1 mm of contact error weighs as much as 1 degree
+        score = 1e3 * float(pos) + math.degrees(float(ang))
+        ep.stalled = 0 if score < ep.best - 0.5 else ep.stalled + 1
+        ep.best = min(ep.best, score)
+        if ep.stalled > MAX_STALLED_STEPS:
+            return self._stop(ep, GAVE_UP, f"no progress in {MAX_STALLED_STEPS} primitives")
+        self._replan(ep, achieved)
+        if ep.status != RUNNING:
+            return noop_action()
+        if not ep.steps:
+            return self._stop(ep, GAVE_UP, "the new plan has no step that reduces the error")
+        if ep.handover_next:  # the last step was a turn for a handover: hand over now
+            ep.handover_next = False
+            ep.steps = handover_now(self.env, self.ctx, ep) + ep.steps
+        step = ep.steps.pop(0)
+        chosen = self._choose(ep, step, o, achieved, lookahead)
+        if chosen is None:
+            ep.refused = ["translation", "rotation", "regrasp"][step.kind]
+            return self._stop(
+                ep, GAVE_UP, f"the env refuses the plan's next {ep.refused} (no alternative)"
+            )
+        if isinstance(chosen, str):
+            return self._stop(ep, INFEASIBLE, chosen)
+        step, rest, ep.handover_next = chosen
+        ep.steps = rest + ep.steps
+        action = step.action(o)
+        ep.last = step
+        ep.executed += 1
+        ep.before = np.array(achieved, dtype=np.float64)
+        return action
+
+    def _choose(
+        self, ep: EpisodeState, step: Step, o: Any, achieved: Any, lookahead: bool
+    ) -> tuple[Step, list[Step], bool] | str | None:
+        """The step to send as (or instead of) ``step``, or why there is none.
+
+        Returns ``(step, steps after it, handover next)``; ``None`` if the env refuses it
+        and every alternative; a reason (str) if the episode is infeasible: nothing was
+        executed yet, and every executable choice leads, by the lookahead, to a refused
+        step.
+
+        The plan's step comes first, then :func:`step_alternatives`, each sent only if
+        :func:`step_allowed` and :func:`step_feasible`; with ``lookahead`` (and
+        :attr:`lookahead`) only if the expert's own next decisions from where it leads
+        reach the goal (:func:`~planners.expert.lookahead.step_leads_to_goal`). If none
+        does after the first step, the first executable one is sent (the prediction may
+        be wrong, and the object has moved already).
+        """
+        judge = lookahead and self.lookahead and hasattr(self.env, "grasp_assumed")
+        first: tuple[Step, list[Step], bool] | None = None
+
+        def options() -> Iterator[tuple[Step, list[Step], bool]]:
+            yield step, [], False
+            for alt in step_alternatives(self.env, self.ctx, ep, step, o, self.angles, self.cost):
+                yield alt[0], alt[1:], alt is ep.turn_for_handover
+
+        for cand in options():
+            ok = step_allowed(ep, cand[0]) and step_feasible(self.env, cand[0], cand[0].action(o))
+            if not ok:
+                continue
+            if not judge:
+                return cand
+            first = first or cand
+            trial = episode_copy(ep)
+            trial.steps, trial.handover_next = cand[1] + ep.steps, cand[2]
+            if step_leads_to_goal(self.env, self._decide, trial, cand[0], achieved, o):
+                return cand
+        if first is None or ep.executed > 0:
+            return first
+        return (
+            "no executable plan: every step the env accepts from the start leads to a "
+            "refused one (lookahead)"
+        )
+
+    def _decide(self, ep: EpisodeState, o: Any, achieved: Any) -> dict[str, Any]:
+        """The expert's decision without lookahead (the lookahead's dry runs)."""
+        return self._act(ep, o, achieved, lookahead=False)
+
+    def _stop(self, ep: EpisodeState, status: int, reason: str) -> dict[str, Any]:
+        ep.status, ep.reason, ep.steps = status, reason, []
+        return noop_action()
+
+    def _replan(self, ep: EpisodeState, achieved: Any) -> None:
+        if ep.plans >= self.max_plans:
+            self._stop(ep, GAVE_UP, f"no plan budget left after {ep.plans} plans")
+            return
+        first = ep.plans == 0
+        ep.plans += 1
+        try:
+            goal = map_vector(self.ctx, ep.desired, spread_bins=0)
+        except (InfeasibleGrasp, PlanningError) as exc:
+            self._stop(ep, INFEASIBLE, f"goal grasp: {exc}")
+            return
+        try:
+            start = map_vector(self.ctx, achieved)
+        except (InfeasibleGrasp, PlanningError) as exc:
+            self._stop(ep, INFEASIBLE if first else GAVE_UP, f"observed grasp: {exc}")
+            return
+        # plan() resolves a MappedGrasp as it is (exact grasp and state)
+        result = plan(
+            self.ctx.graph,
+            None,
+            cast(Any, start),
+            cast(Any, goal),
+            self.angles,
+            cost=self.cost,
+            context=self.ctx,
+        )
+        if first:
+            ep.first_kind, ep.first_plan = result.kind, result
+        if result.kind == "infeasible":
+            self._stop(ep, INFEASIBLE if first else GAVE_UP, result.reason)
+            return
+        ep.start, ep.goal = start, goal
+        ep.steps = plan_steps(
+            self.ctx, result, start.grasp.contact_in_object, start.state.node, start.angle_rad
+        )
+        ep.last = None
+
+    def episode_summary(self, i: int = 0) -> dict[str, Any]:
+        """JSON-able summary of episode ``i``: status, first plan kind, plans, reason."""
+        ep = self.episodes[i]
+        return {
+            "status": STATUS_NAMES[ep.status],
+            "first_plan": ep.first_kind,
+            "plans": ep.plans,
+            "reason": ep.reason,
+            "executed": ep.executed,
+            "refused": ep.refused,
+        }

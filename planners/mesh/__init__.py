@@ -1,0 +1,1 @@
+"""Object meshes: loading and cleaning mesh files, simplification, the built-in objects."""

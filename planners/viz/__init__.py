@@ -1,0 +1,1 @@
+"""Pictures of DMGs and plans (matplotlib, written atomically)."""
