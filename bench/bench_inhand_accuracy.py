@@ -27,7 +27,16 @@ import dmg_gym  # noqa: F401  (registers the ids)
 from planners.expert.feasible import candidate_grasp6
 
 OBJECTS = ("box", "stairs", "two-posts", "cylinder", "mug")
-PRIMITIVES = ("translation", "rotation+", "rotation-", "regrasp", "regrasp_s2")
+PRIMITIVES = (
+    "translation",
+    "rotation+",
+    "rotation-",
+    "regrasp",
+    "regrasp_s2",
+    "drag_translation",
+    "drag_rotation+",
+    "drag_rotation-",
+)
 DIRECTIONS = [np.array([0.0, np.sin(a), np.cos(a)]) for a in np.radians(np.arange(-90, 91, 30))]
 
 
@@ -55,6 +64,30 @@ def _rotation(sign: float) -> Callable[[Any], dict[str, Any] | None]:
     def make(u: Any) -> dict[str, Any] | None:
         g = sign * np.radians(30.0)
         return _action(1, gamma=g) if u.rotation_feasible(g) else None
+
+    return make
+
+
+#: Directions of the drags' translations: the whole grasp plane, pulls (``t_z < 0``) too.
+DRAG_DIRECTIONS = [np.array([0.0, np.sin(a), np.cos(a)]) for a in np.radians(np.arange(0, 360, 45))]
+
+
+def _drag_translation(u: Any) -> dict[str, Any] | None:
+    """A 20 mm translation that no push makes but a drag does."""
+    opening = float(u.observation_vector()[11 if u.first == "left" else 12])
+    for d in DRAG_DIRECTIONS:
+        t = 0.02 * d
+        if u.executor.translation_legs(t, opening) is None and u.translation_feasible(t):
+            return _action(0, t)
+    return None
+
+
+def _drag_rotation(sign: float) -> Callable[[Any], dict[str, Any] | None]:
+    def make(u: Any) -> dict[str, Any] | None:
+        g = sign * np.radians(30.0)
+        if u.executor.rotation_lever(g) is None and u.rotation_feasible(g):
+            return _action(1, gamma=g)
+        return None
 
     return make
 
@@ -89,10 +122,10 @@ def _regrasp_s2(u: Any) -> dict[str, Any] | None:
 
 
 def _measure(kind: str, before: dict, after: dict, info: dict) -> tuple[float, bool]:
-    if kind == "translation":
+    if kind.endswith("translation"):
         moved = float(np.linalg.norm(after["achieved_goal"][:3] - before["achieved_goal"][:3]))
         return 1e3 * moved, abs(moved - 0.02) <= 0.002
-    if kind.startswith("rotation"):
+    if "rotation" in kind:
         d = _angle(after["achieved_goal"]) - _angle(before["achieved_goal"])
         turned = float(np.degrees(np.angle(np.exp(1j * d))))
         target = 30.0 if kind.endswith("+") else -30.0
@@ -106,7 +139,7 @@ def _measure(kind: str, before: dict, after: dict, info: dict) -> tuple[float, b
 def run(obj: str, kind: str, make: Callable, trials: int, seed: int, max_seeds: int) -> dict:
     env = gym.make("dmg_gym/YumiInHand-v0", object=obj)
     u = env.unwrapped
-    values, ok, drops, seeds, off = [], 0, 0, [], []
+    values, ok, drops, seeds, off, methods = [], 0, 0, [], [], []
     t0 = time.perf_counter()
     for s in range(seed, seed + max_seeds):
         if len(values) >= trials:
@@ -117,12 +150,13 @@ def run(obj: str, kind: str, make: Callable, trials: int, seed: int, max_seeds: 
             continue
         planned = u.executor.grasp_pose(u.first)[:3, :3] @ action["translation_m"]
         after, _, term, _, info = env.step(action)
-        if kind == "translation":  # distance of the achieved from the planned vector
+        if kind.endswith("translation"):  # distance of the achieved from the planned vector
             moved = after["achieved_goal"][:3] - before["achieved_goal"][:3]
             off.append(round(1e3 * float(np.linalg.norm(moved - planned)), 2))
         value, good = _measure(kind, before, after, info)
         good = good and bool(info["held"]) and not term
         values.append(round(value, 2))
+        methods.append(str(info.get("primitive_method", "")))
         seeds.append(s)
         ok += int(good)
         drops += int(not info["held"])
@@ -133,6 +167,7 @@ def run(obj: str, kind: str, make: Callable, trials: int, seed: int, max_seeds: 
         "drops": drops,
         "values": values,
         "seeds": seeds,
+        "methods": methods,
         **({"off_planned_vector_mm": off} if off else {}),
         "seconds": round(time.perf_counter() - t0, 1),
     }
@@ -158,6 +193,9 @@ def main() -> None:
         "rotation-": _rotation(-1.0),
         "regrasp": _regrasp,
         "regrasp_s2": _regrasp_s2,
+        "drag_translation": _drag_translation,
+        "drag_rotation+": _drag_rotation(1.0),
+        "drag_rotation-": _drag_rotation(-1.0),
     }
     kinds = {k: kinds[k] for k in args.primitives}
     out: dict[str, Any] = {"trials": args.trials, "seed": args.seed, "results": {}}

@@ -69,6 +69,16 @@ def _reset_info(obs: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def _moved(action: dict[str, Any]) -> bool:
+    """Whether an action asks for a motion (the expert's no-op is a zero translation)."""
+    kind = int(np.asarray(action["type"]).flat[0])
+    if kind == 0:
+        return float(np.linalg.norm(np.asarray(action["translation_m"], dtype=np.float64))) >= 1e-4
+    if kind == 1:
+        return abs(float(np.asarray(action["rotation_rad"]).flat[0])) >= 1e-3
+    return True
+
+
 def classify(
     status: str,
     success: bool,
@@ -111,6 +121,8 @@ def run_episode(env: Any, expert: DmgExpertPolicy, index: int, seed: int) -> Epi
     infos = [{**_reset_info(obs), "expert_status": RUNNING}]
     status = RUNNING
     env_failures: list[str] = []
+    executed = {"translation": 0, "rotation": 0, "regrasp": 0}
+    methods: dict[str, int] = {}
 
     def record(action: dict[str, Any]) -> tuple[Any, bool, bool, dict[str, Any]]:
         """Step the env and append the transition (with the expert's current status)."""
@@ -130,6 +142,11 @@ def run_episode(env: Any, expert: DmgExpertPolicy, index: int, seed: int) -> Epi
             break
         obs, term, trunc, info = record(action)
         env_failures.append(str(info.get("failure", "")))
+        if info.get("primitive_ok") and _moved(action):
+            kind = ("translation", "rotation", "regrasp")[int(np.asarray(action["type"]).flat[0])]
+            executed[kind] += 1
+            method = str(info.get("primitive_method", "")) or kind
+            methods[method] = methods.get(method, 0) + 1
         if term or trunc:
             break
     if status != RUNNING:
@@ -159,6 +176,9 @@ def run_episode(env: Any, expert: DmgExpertPolicy, index: int, seed: int) -> Epi
         "final_contact_error_mm": float(last["contact_error_m"]) * 1e3,
         "final_angle_error_deg": math.degrees(float(last["angle_error_rad"])),
         "steps": len(actions),
+        "executed_primitives": executed,
+        "primitive_methods": dict(sorted(methods.items())),
+        "pushes_only": success and executed["regrasp"] == 0,
         "seconds": time.perf_counter() - t0,
         **{f"expert_{k}": v for k, v in summ.items()},
     }

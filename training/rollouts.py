@@ -224,6 +224,20 @@ def summarize(records: list[EpisodeRecord], seconds: float) -> dict[str, Any]:
         "mean_final_contact_error_mm": _mean([x["final_contact_error_mm"] for x in measured]),
         "mean_final_angle_error_deg": _mean([x["final_angle_error_deg"] for x in measured]),
         "mean_steps": _mean([float(x["steps"]) for x in s]),
+        "solved_pushes_only": sum(bool(x.get("pushes_only")) for x in s),
+        "solved_with_regrasp": sum(bool(x["success"]) and not x.get("pushes_only") for x in s),
+        "executed_primitives": {
+            k: sum(int(x.get("executed_primitives", {}).get(k, 0)) for x in s)
+            for k in ("translation", "rotation", "regrasp")
+        },
+        "primitive_methods": dict(
+            sorted(
+                sum(
+                    (collections.Counter(x.get("primitive_methods", {})) for x in s),
+                    collections.Counter(),
+                ).items()
+            )
+        ),
         "first_plans": {
             k: sum(x["expert_first_plan"] == k for x in s) for k in ("in-hand", "regrasp", "")
         },

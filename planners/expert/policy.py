@@ -206,7 +206,16 @@ class DmgExpertPolicy:
             )
         if isinstance(chosen, str):
             return self._stop(ep, INFEASIBLE, chosen)
-        step, rest, ep.handover_next = chosen
+        sent, rest, ep.handover_next = chosen
+        if sent.kind == REGRASP:
+            ep.regrasp_reasons.append(
+                f"the plan's regrasp ({ep.first_kind} plan)"
+                if step.kind == REGRASP
+                else "no executable in-hand step: the env refuses the plan's "
+                f"{['translation', 'rotation', 'regrasp'][step.kind]} and its in-hand "
+                "alternatives"
+            )
+        step = sent
         ep.steps = rest + ep.steps
         action = step.action(o)
         ep.last = step
@@ -312,4 +321,5 @@ class DmgExpertPolicy:
             "reason": ep.reason,
             "executed": ep.executed,
             "refused": ep.refused,
+            "regrasp_reasons": list(ep.regrasp_reasons),
         }

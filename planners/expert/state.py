@@ -47,3 +47,5 @@ class EpisodeState:
     turn_for_handover: list[Step] | None = None
     #: The step sent was that turn: the next action is the regrasp it made possible.
     handover_next: bool = False
+    #: Why each regrasp sent was chosen (the plan's regrasp, or no in-hand step accepted).
+    regrasp_reasons: list[str] = field(default_factory=list)

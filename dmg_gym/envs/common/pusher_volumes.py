@@ -156,6 +156,21 @@ def gripper_bases_meet(a: Pose, b: Pose) -> bool:
     )
 
 
+def gripper_volumes_meet(a: Pose, opening_a_m: float, b: Pose, opening_b_m: float) -> bool:
+    """Whether two grippers' finger and base boxes come within :data:`GRIPPER_MARGIN_M`.
+
+    ``a``, ``b``: TCP poses (world), each gripper's fingers at its opening (m). Used for a
+    drag, where both grippers hold the object side by side and must not touch.
+    """
+    ca, ha = _holder_boxes(opening_a_m)
+    cb, hb = _holder_boxes(opening_b_m)
+    return bool(
+        sat_overlap(
+            a[1], a[0] + ca @ a[1].T, ha, b[1], b[0] + cb @ b[1].T, hb, GRIPPER_MARGIN_M
+        ).any()
+    )
+
+
 def fingers_meet_base(fingers: Pose, opening_m: float, base: Pose, retreat_m: float = 0.0) -> bool:
     """Whether closed fingers come within :data:`GRIPPER_MARGIN_M` of another gripper's base.
 

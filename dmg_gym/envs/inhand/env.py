@@ -80,7 +80,12 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
     plane vertical, base behind the contacts); the primitives run the measured robot-side
     procedures (:func:`~dmg_gym.robot.primitive_execution.execute_translation` /
     ``execute_rotation`` with the other gripper pushing tip first from above or from its
-    own side, :mod:`dmg_gym.robot.handover` for regrasps). Restrictions: a translation needs
+    own side, :mod:`dmg_gym.robot.handover` for regrasps). A translation or rotation that no
+    push makes (a pull toward the palm, ``t_z < 0``, an oblique or curved face, no arc push
+    point) is made as a drag (:mod:`dmg_gym.envs.inhand.drag`: the other gripper holds
+    the object beside the holder's fingers and moves it through the loosened grip; the
+    holder never opens; ``drags=False`` turns drags off); ``info["primitive_method"]`` says
+    which (``push``, ``arc``, ``drag``, ``regrasp``). Restrictions of a push: it needs
     ``t_z >= 0`` (no push from the holder's side) and a push point at most 40 mm from the
     grasp centre on a face within 30 deg of the push (else it is made as two pushes, along
     the pushed face's normal and across it), reachable by the pusher's IK clear of the
@@ -121,6 +126,10 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
     lets go of the handle and comes in again: the 70 mm handle alone rarely leaves room
     for two grippers 30 mm apart. Nothing changes on objects without walls.
 
+    ``drags`` (on by default): translations and rotations no push can make are made as
+    drags (:mod:`dmg_gym.envs.inhand.drag`) by the other gripper, at the task grasps it
+    can take beside the holder's fingers; ``False`` keeps to pushes.
+
     ``info``: ``is_success``, ``contact_error_m``, ``angle_error_rad``, ``primitive_ok``,
     ``held``, ``sim_unstable``, ``sim_time_s``, ``failure`` (``""`` when the primitive ran
     and the object is held, else one of :data:`FAILURES`), ``reward_success`` (the reward),
@@ -154,6 +163,7 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
         push_policy: str | None = None,
         wall_grasps: bool = False,
         handover_wall_grasps: bool = True,
+        drags: bool = True,
     ) -> None:
         if task not in FAMILIES:
             raise InvalidParameterError(f"task must be one of {FAMILIES}, got {task!r}")
@@ -223,6 +233,13 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
 
             push = LearnedPushPrimitive(push_policy)
         self.executor = PrimitiveExecutor(self.ctl, obj, holding_side, push, self)
+        if drags:
+            tips = self.candidates.fingertips_only
+            self.executor.pinch_candidates = (
+                self.candidates.poses_in_object[tips],
+                self.candidates.openings_m[tips],
+            )
+            self.executor.obj_geoms = np.asarray(self.object_geoms, dtype=np.int64)
         self._desired = np.zeros(GRASP_GOAL_DIM)
         self.homes: dict[Side, tuple[FloatArray, FloatArray]] = {}
 
@@ -315,6 +332,7 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
         t *= min(1.0, 0.05 / max(float(np.linalg.norm(t)), 1e-12))
         ok = True
         self.executor.failure = ""
+        self.executor.method = "regrasp" if kind == REGRASP else ""
         self.executor.s2_measured = (0.0, 0.0)
         before = self._get_obs()
         if kind == TRANSLATE:
@@ -339,6 +357,7 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
             expected += r_to.T @ np.array([0.0, t[1], t[2]])
         elif ok and kind == REGRASP:
             expected = fields["regrasp"][6:9].copy()
+        info["primitive_method"] = self.executor.method if ok else ""
         info["contact_slip_m"] = float(np.linalg.norm(obs["achieved_goal"][:3] - expected))
         if unstable or dropped or not ok:
             info["failure"] = (

@@ -278,23 +278,33 @@ class PushFeasibility:
         poses clear of the holding gripper, and the grasp must stay on its faces and clear
         of the gripper base (:func:`slide_keeps_grasp`).
         """
+        return self.push_refusal(t, opening_m, pose) == ""
+
+    def push_refusal(self, t: FloatArray, opening_m: float, pose: FloatArray) -> str:
+        """Why one push cannot slide the grasp at ``pose`` by ``t``, or ``""`` if it can.
+
+        The checks of :meth:`push_feasible` in order; the reasons: ``"pull"`` (the pusher
+        would come from the holder's side or from below), ``"lever"``, ``"oblique"``,
+        ``"patch"``, ``"grasp"`` (the slide leaves the faces or reaches the base),
+        ``"approach"``, ``"reach"``.
+        """
         flip = self.translation_flip(t)
         if flip is None:
-            return False
+            return "pull"
         t_hat_o = pose[:3, :3] @ (t / np.linalg.norm(t))
         hit = last_exit(self.obj, pose[:3, 3], t_hat_o)
         if hit is None or float(np.linalg.norm(hit[0] - pose[:3, 3])) > MAX_PUSH_LEVER_M:
-            return False
+            return "lever"
         if float(hit[1] @ t_hat_o) < np.cos(MAX_PUSH_OBLIQUITY_RAD):
-            return False
+            return "oblique"
         if not flat_patch(self.obj, hit[0], hit[1], half_size_m=PUSH_PATCH_HALF_M):
-            return False
+            return "patch"
         if not slide_keeps_grasp(self.obj, pose, t, opening_m):
-            return False
+            return "grasp"
         poses = self.translation_poses(t, flip, pose)
         if not self.approach_clear(poses[0], poses[1], self.object_pose_at(flip, pose)):
-            return False
-        return self.pusher_reachable(poses, flip, opening_m)
+            return "approach"
+        return "" if self.pusher_reachable(poses, flip, opening_m) else "reach"
 
     def rotation_flip(self, object_angle: float) -> bool:
         """Flip state in which a top-face arc push turns the object by ``object_angle``."""

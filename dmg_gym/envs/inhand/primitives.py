@@ -16,6 +16,7 @@ from dmg_gym.envs.common.pusher_volumes import (
     Pose,
     pusher_hits_holder,
 )
+from dmg_gym.envs.inhand.drag import DragPlan, arm_geoms, plan_drag, run_drag
 from dmg_gym.envs.inhand.feasibility import (
     ARC_LEVER_M,
     FALLBACK_LEVERS_M,
@@ -121,6 +122,21 @@ class PrimitiveExecutor(PushFeasibility, RegraspMixin):
         #: Why the last primitive was refused or failed ("" if it ran): see
         #: :data:`dmg_gym.envs.inhand.env.FAILURES`.
         self.failure = ""
+        #: How the last translation or rotation was made: ``"push"`` (one or two pushes),
+        #: ``"arc"`` (an arc push), ``"drag"`` (:mod:`dmg_gym.envs.inhand.drag`) or ``""``.
+        self.method = ""
+        #: ``(T_O_G (C, 4, 4), openings (C,) m)`` of the grasps the second gripper may
+        #: take for a drag (set by the env; ``None``: no drags).
+        self.pinch_candidates: tuple[FloatArray, FloatArray] | None = None
+        #: Geom ids of the object (set by the env; drags ignore the arm's contacts with it).
+        self.obj_geoms: npt.NDArray[np.int64] = np.zeros(0, dtype=np.int64)
+        self._arm_geoms: dict[Side, npt.NDArray[np.int64]] = {}
+
+    def arm_geoms(self, side: Side) -> npt.NDArray[np.int64]:
+        """Geom ids of one arm (:func:`dmg_gym.envs.inhand.drag.arm_geoms`, cached)."""
+        if side not in self._arm_geoms:
+            self._arm_geoms[side] = arm_geoms(self.ctl.model, side)
+        return self._arm_geoms[side]
 
     # --- frames --------------------------------------------------------------------------
     def hold_pose(self, flipped: bool | None = None) -> Pose:
@@ -169,6 +185,8 @@ class PrimitiveExecutor(PushFeasibility, RegraspMixin):
         """
         v = np.asarray(value, dtype=np.float64).reshape(-1)
         if kind == 1 and v.size == 1 and abs(float(v[0])) >= 1e-3:
+            if self.rotation_lever(float(v[0])) is None:  # a drag, or refused: no flip
+                return self.flipped
             return self.rotation_flip(float(v[0]))
         if kind != 0 or v.size != 3:
             return self.flipped
@@ -235,9 +253,40 @@ class PrimitiveExecutor(PushFeasibility, RegraspMixin):
         opening = self.ctl.tracker.grippers[self.holder].width(self.ctl.data)
         legs = self.translation_legs(t, opening)
         if legs is None:
+            plan = plan_drag(self, t, 0.0, opening)
+            if plan is not None:
+                self.method = "drag"
+                return self._drag(plan, t, 0.0)
             self.failure = "unreachable" if self.translation_flip(t) is None else "no_push_point"
             return False
+        self.method = "push"
         return all(self._push(leg) for leg in legs)
+
+    def translation_executable(self, t_in_tcp: npt.ArrayLike, opening_m: float) -> bool:
+        """Whether a push (:meth:`translation_legs`) or a drag makes the translation."""
+        t = np.array([0.0, *np.asarray(t_in_tcp, dtype=np.float64).reshape(-1)[1:3]])
+        if float(np.linalg.norm(t)) < 1e-4:
+            return False
+        if self.translation_legs(t, opening_m) is not None:
+            return True
+        return plan_drag(self, t, 0.0, opening_m) is not None
+
+    def rotation_executable(self, object_angle: float) -> bool:
+        """Whether an arc push (:meth:`rotation_lever`) or a drag turns the object so."""
+        if abs(object_angle) < 1e-3:
+            return False
+        if self.rotation_lever(object_angle) is not None:
+            return True
+        opening = self.ctl.tracker.grippers[self.holder].width(self.ctl.data)
+        return plan_drag(self, None, object_angle, opening) is not None
+
+    def _drag(self, plan: DragPlan, t: FloatArray | None, object_angle: float) -> bool:
+        """Run a drag; a miss of the take or a lost grasp is an execution failure."""
+        self.set_flip(self.flipped)
+        ok = run_drag(self, plan, t, object_angle)
+        if not ok:
+            self.failure = "execution"
+        return ok
 
     def _learned(self, outcome: Any) -> bool:
         """Success of a :class:`PushPrimitive` push; no policy step means no push point."""
@@ -271,8 +320,14 @@ class PrimitiveExecutor(PushFeasibility, RegraspMixin):
             return True
         lever = self.rotation_lever(-gamma)
         if lever is None:
+            opening = self.ctl.tracker.grippers[self.holder].width(self.ctl.data)
+            plan = plan_drag(self, None, -gamma, opening)
+            if plan is not None:
+                self.method = "drag"
+                return self._drag(plan, None, -gamma)
             self.failure = "no_push_point"
             return False
+        self.method = "arc"
         flip = self.rotation_flip(-gamma)
         if flip != self.flipped:
             self.set_flip(flip)

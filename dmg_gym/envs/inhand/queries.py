@@ -176,7 +176,7 @@ class FeasibilityQueries:
         if not np.isfinite(np.asarray(t_in_tcp, dtype=np.float64)).all():
             return False
         o = self._get_obs()["observation"]
-        return self.executor.translation_feasible(
+        return self.executor.translation_executable(
             t_in_tcp, float(o[11 if self.first == "left" else 12])
         )
 
@@ -188,7 +188,7 @@ class FeasibilityQueries:
         """
         if not np.isfinite(rotation_rad):
             return False
-        return abs(rotation_rad) >= 1e-3 and self.executor.rotation_lever(rotation_rad) is not None
+        return self.executor.rotation_executable(float(rotation_rad))
 
     def regrasp_feasible(self, regrasp: npt.ArrayLike) -> bool:
         """Whether a regrasp action (16 values, or 12 without ``S2``) is executable from here.

@@ -139,13 +139,16 @@ def test_a_slide_that_tilts_the_object_moves_the_principal_contact_20mm() -> Non
     e.close()
 
 
-def test_infeasible_translation_is_refused_without_moving(env: gym.Env) -> None:
+def test_infeasible_translation_is_refused_without_moving() -> None:
+    env = gym.make(ENV_ID, drags=False)
     env.reset(seed=0)
     u = env.unwrapped
     assert not u.translation_feasible([0.0, 0.0, -0.02])  # would need a push from the base
     t0 = u.data.time
     _, _, _, _, info = env.step(_action(0, (0.0, 0.0, -0.02)))
     assert not info["primitive_ok"] and u.data.time == t0
+    assert info["primitive_method"] == ""
+    env.close()
 
 
 @pytest.mark.parametrize(

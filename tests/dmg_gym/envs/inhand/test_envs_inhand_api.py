@@ -61,7 +61,7 @@ def _rotation_in_tcp(observation: np.ndarray) -> np.ndarray:
 
 
 def test_info_has_reward_terms_slip_and_the_true_grasp() -> None:
-    env = gym.make(ENV_ID, object="box")
+    env = gym.make(ENV_ID, object="box", drags=False)  # pushes only: a pull is refused
     u = env.unwrapped
     dirs = [np.array([0.0, np.sin(a), np.cos(a)]) for a in np.radians(np.arange(-90, 91, 30))]
     for seed in range(40):
@@ -89,7 +89,7 @@ def test_info_has_reward_terms_slip_and_the_true_grasp() -> None:
     slip = np.linalg.norm(after["achieved_goal"][:3] - planned)
     assert info["contact_slip_m"] == pytest.approx(slip, abs=1e-6)
     # a refused push leaves the grasp: no slip
-    assert not u.translation_feasible([0.0, 0.0, -0.02])  # a pull
+    assert not u.translation_feasible([0.0, 0.0, -0.02])  # a pull, no drags
     _, _, _, _, info = env.step({**action, "translation_m": np.array([0.0, 0.0, -0.02])})
     assert not info["primitive_ok"] and info["contact_slip_m"] < 1e-4
     env.close()

@@ -1,0 +1,299 @@
+"""Drags: the second gripper holds the object and moves it through the holder's loosened grip.
+
+A push moves the object only away from the pusher, so it cannot make a slide whose push
+point faces the holder's palm (a pull, ``t_z < 0``), a slide along a face too oblique or
+too curved for the flat pusher, or a turn without an arc push point. A drag makes any of
+them as the same relative motion of the two arms (paper VII-A, ECTS with ``alpha = 1``):
+the second gripper closes on the object beside the holder's fingers, the holder lowers its
+grip to :data:`DRAG_HOLD_FORCE_N` (the paper's "the first gripper enlarges the grasp to
+ease the motion"), the second gripper carries the object along the primitive's motion
+relative to the holder's TCP (the contacts slide by ``t`` on the object, or the object
+turns about the grasp axis), the holder grips again and the second gripper lets go. The
+holder never opens: its contacts slide along the DMG path, as in a push.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from dmg_gym.envs.common.pusher_volumes import (
+    FloatArray,
+    Pose,
+    axis_rotation,
+    base_clear_over_turn,
+    gripper_volumes_meet,
+)
+from dmg_gym.robot.handover import approach_and_grasp, grasp_state, release_and_retreat
+from dmg_gym.robot.kinematics import MAX_GRIP_FORCE, Side
+
+if TYPE_CHECKING:
+    from dmg_gym.envs.inhand.primitives import PrimitiveExecutor
+
+#: Holder's grip force while the object slides through it, N: the fingers keep pressing
+#: and follow the faces; the second gripper's 20 N grip carries the object.
+DRAG_HOLD_FORCE_N = 2.0
+#: Second gripper's grip force of a drag, N (the Smart gripper's maximum).
+DRAG_PINCH_FORCE_N = MAX_GRIP_FORCE
+#: Closest the two TCPs come during a drag, m (the two finger pairs side by side).
+MIN_DRAG_GAP_M = 0.035
+#: Largest step between the poses of a drag's turn, rad.
+DRAG_TURN_STEP_RAD = float(np.radians(10.0))
+#: Candidate grasps of the second gripper tried per drag (nearest to
+#: :data:`PREFERRED_GAP_M` from the holder first).
+MAX_PINCH_TRIES = 16
+#: Preferred distance of the second gripper's TCP from the holder's, m: close enough for a
+#: short arc in a turn, far enough for the two finger pairs.
+PREFERRED_GAP_M = 0.05
+#: Closed-loop corrections of a drag's end pose.
+DRAG_CORRECTIONS = 2
+#: Largest approach-axis cosine of the second gripper with the vertical (from above or
+#: beside, not from below) and with the holder's approach axis (not from its palm side).
+PINCH_MAX_COS = 0.3
+#: Least distance of the second gripper's IK solutions from the joint limits, rad.
+PINCH_JOINT_MARGIN_RAD = 0.05
+
+
+@dataclass(frozen=True)
+class DragPlan:
+    """A drag the second gripper can make.
+
+    Attributes:
+        pinch_in_object: (4, 4) ``T_O_G`` of the second gripper's grasp.
+        opening_m: Distance between its two contacts, m.
+        approach_width_m: Its opening as it comes in, m.
+    """
+
+    pinch_in_object: FloatArray
+    opening_m: float
+    approach_width_m: float
+
+
+def moved_grasp(
+    pose_in_object: FloatArray, t_in_tcp: FloatArray | None, object_angle: float
+) -> FloatArray:
+    """The holder's ``T_O_G`` (4, 4) after a slide by ``t`` (G frame, m) or a turn.
+
+    The turn: the object by ``object_angle`` rad about the holder's TCP ``x`` axis (the
+    grasp axis through the contacts' midpoint), which keeps the TCP's position on the object.
+    """
+    out = pose_in_object.copy()
+    if t_in_tcp is not None:
+        out[:3, 3] = out[:3, 3] + out[:3, :3] @ np.asarray(t_in_tcp, dtype=np.float64)
+    if object_angle != 0.0:
+        # T_W_O' = Rx(a) T_W_O about the TCP, so T_O'_G = T_O_G Rx(-a) in the G frame
+        out[:3, :3] = out[:3, :3] @ axis_rotation(np.array([1.0, 0.0, 0.0]), -object_angle)
+    return out
+
+
+def object_pose_for(holder_tcp: Pose, grasp_in_object: FloatArray) -> Pose:
+    """World pose of the object that puts the holder's TCP at ``grasp_in_object``."""
+    r_wo = holder_tcp[1] @ grasp_in_object[:3, :3].T
+    return holder_tcp[0] - r_wo @ grasp_in_object[:3, 3], r_wo
+
+
+def _world(object_pose: Pose, pose_in_object: FloatArray) -> Pose:
+    o_pos, o_mat = object_pose
+    return o_pos + o_mat @ pose_in_object[:3, 3], o_mat @ pose_in_object[:3, :3]
+
+
+def drag_grasps_in_object(
+    start_in_object: FloatArray, t_in_tcp: FloatArray | None, object_angle: float
+) -> list[FloatArray]:
+    """The holder's ``T_O_G`` along a drag: every :data:`DRAG_TURN_STEP_RAD` of a turn."""
+    n = max(1, int(np.ceil(abs(object_angle) / DRAG_TURN_STEP_RAD)))
+    if t_in_tcp is not None:
+        return [moved_grasp(start_in_object, f * t_in_tcp, 0.0) for f in (0.5, 1.0)]
+    return [moved_grasp(start_in_object, None, object_angle * (k / n)) for k in range(1, n + 1)]
+
+
+def plan_drag(
+    ex: PrimitiveExecutor,
+    t_in_tcp: FloatArray | None,
+    object_angle: float,
+    opening_m: float,
+    grasp: FloatArray | None = None,
+) -> DragPlan | None:
+    """A drag that slides the holder's grasp by ``t`` or turns the object, or ``None``.
+
+    No simulation. The slide must keep the grasp on its faces
+    (:func:`~dmg_gym.envs.inhand.feasibility.slide_keeps_grasp`), a turn keep the object out
+    of the holder's base (:func:`~dmg_gym.envs.common.pusher_volumes.base_clear_over_turn`).
+    A grasp of the second gripper among the env's candidates (``ex.pinch_candidates``)
+    must come in from above or beside, its open fingers clear of the object
+    (:func:`~dmg_gym.envs.inhand.regrasp.approach_width`), its volume clear of the
+    holder's at every pose of the motion (:data:`MIN_DRAG_GAP_M`), and its arm's IK must
+    reach the stand-off, the grasp and every pose of the motion in one chain, clear of the
+    joint limits.
+
+    Args:
+        ex: The executor (its holder holds the object).
+        t_in_tcp: (3,) slide (holder TCP frame, m), or ``None`` for a turn.
+        object_angle: The turn of the object about the holder's TCP ``x`` axis, rad.
+        opening_m: The holder's grasp opening, m.
+        grasp: The holder's ``T_O_G`` to assume (default: the current one).
+    """
+    from dmg_gym.envs.inhand.feasibility import STANDOFF_M, slide_keeps_grasp
+    from dmg_gym.envs.inhand.regrasp import approach_width
+
+    cands = ex.pinch_candidates
+    if cands is None:
+        return None
+    pose = ex.grasp_pose(ex.holder) if grasp is None else grasp
+    if t_in_tcp is not None:
+        if not slide_keeps_grasp(ex.obj, pose, t_in_tcp, opening_m):
+            return None
+    elif abs(object_angle) < 1e-3 or not base_clear_over_turn(
+        ex.obj.surface_points, pose, object_angle
+    ):
+        return None
+    hold = ex.hold_pose()
+    o_start = object_pose_for(hold, pose)
+    steps = [object_pose_for(hold, g) for g in drag_grasps_in_object(pose, t_in_tcp, object_angle)]
+    poses, openings = cands
+    # vectorised first tests: approach axis and TCP gap at the start and the end
+    z = poses[:, :3, 2] @ o_start[1].T
+    gaps = [
+        np.linalg.norm(o[0] + poses[:, :3, 3] @ o[1].T - hold[0], axis=1)
+        for o in (o_start, steps[-1])
+    ]
+    ok = (z[:, 2] <= PINCH_MAX_COS) & (z @ hold[1][:, 2] <= PINCH_MAX_COS)
+    ok &= (gaps[0] >= MIN_DRAG_GAP_M) & (gaps[1] >= MIN_DRAG_GAP_M)
+    order = np.flatnonzero(ok)
+    order = order[np.argsort(np.abs(gaps[0][order] - PREFERRED_GAP_M), kind="stable")]
+    for c in order[:MAX_PINCH_TRIES]:
+        cand = poses[c]
+        width = approach_width(ex.obj, cand, float(openings[c]))
+        if width is None:
+            continue
+        take = _world(o_start, cand)
+        moving = [take, *(_world(o, cand) for o in steps)]
+        standoff = (take[0] - STANDOFF_M * take[1][:, 2], take[1])
+        if any(
+            gripper_volumes_meet(p, float(openings[c]), hold, opening_m) for p in moving
+        ) or gripper_volumes_meet(standoff, width, hold, opening_m):
+            continue
+        start = ex._scratch
+        start.qpos[:] = ex.ctl.data.qpos
+        if _ik_chain(ex, start, [standoff, *moving]):
+            return DragPlan(cand.copy(), float(openings[c]), float(width))
+    return None
+
+
+def arm_geoms(model: mujoco.MjModel, side: Side) -> npt.NDArray[np.int64]:
+    """Geom ids of the bodies of one arm (names ``{side}/...``), its gripper included."""
+    prefix = f"{side}/"
+    ids = [
+        g
+        for g in range(model.ngeom)
+        if (
+            mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, model.geom_bodyid[g]) or ""
+        ).startswith(prefix)
+    ]
+    return np.asarray(ids, dtype=np.int64)
+
+
+def arm_collides(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    geoms: npt.NDArray[np.int64],
+    ignore: npt.NDArray[np.int64],
+) -> bool:
+    """Whether an arm's geoms penetrate anything but ``ignore`` (e.g. the object) at ``qpos``.
+
+    Runs MuJoCo's position stage (kinematics and collision) on ``data``.
+    """
+    mujoco.mj_fwdPosition(model, data)
+    n = data.ncon
+    if n == 0:
+        return False
+    g1 = data.contact.geom1[:n]
+    g2 = data.contact.geom2[:n]
+    hit = (np.isin(g1, geoms) & ~np.isin(g2, ignore)) | (np.isin(g2, geoms) & ~np.isin(g1, ignore))
+    return bool((hit & (data.contact.dist[:n] < 0.0)).any())
+
+
+def _ik_chain(ex: PrimitiveExecutor, start: mujoco.MjData, poses: list[Pose]) -> bool:
+    """Whether the pusher's IK reaches every pose in turn from ``start``, collision-free.
+
+    Each solution must keep :data:`PINCH_JOINT_MARGIN_RAD` from the joint limits and its
+    arm must not touch the world or the other arm (:func:`arm_collides`): a reachable pose
+    whose wrist meets the table leaves the tracker short of it and pulls the object out of
+    the holder's grip.
+    """
+    ik = ex.ctl.tracker.ik[ex.pusher]
+    geoms, ignore = ex.arm_geoms(ex.pusher), ex.obj_geoms
+    for pos, mat in poses:
+        res = ik.solve(start, pos, mat, pos_tol=1e-4, rot_tol=1e-3, max_iter=200)
+        if not (res.pos_error < 1e-3 and res.rot_error < 0.02):
+            return False
+        margin = float(np.minimum(res.q - ik.lower, ik.upper - res.q).min())
+        if margin < PINCH_JOINT_MARGIN_RAD:
+            return False
+        start.qpos[ik.qpos_adr] = res.q
+        if arm_collides(ex.ctl.model, start, geoms, ignore):
+            return False
+    return True
+
+
+def run_drag(
+    ex: PrimitiveExecutor,
+    plan: DragPlan,
+    t_in_tcp: FloatArray | None,
+    object_angle: float,
+) -> bool:
+    """Carry out a drag planned by :func:`plan_drag` (simulates).
+
+    The targets of the second gripper follow from the holder's measured TCP pose and the
+    second gripper's measured grasp on the object, so the end pose is corrected
+    :data:`DRAG_CORRECTIONS` times for the slip of either grip.
+
+    Returns:
+        Whether the holder holds the object at the end (the env measures the motion).
+    """
+    from dmg_gym.envs.inhand.feasibility import STANDOFF_M
+
+    ctl, h, p = ex.ctl, ex.holder, ex.pusher
+    start_grasp = ex.grasp_pose(h)
+    ex._approach_clear(p, ex._taken_at(plan.pinch_in_object))
+    take = ex._taken_at(plan.pinch_in_object)
+    ctl.move_to(p, take[0] - 0.5 * STANDOFF_M * take[1][:, 2], take[1])
+    take = ex._taken_at(plan.pinch_in_object)
+    got = (
+        approach_and_grasp(
+            ctl,
+            p,
+            *take,
+            approach_distance=0.5 * STANDOFF_M,
+            width=plan.approach_width_m,
+            force=DRAG_PINCH_FORCE_N,
+            gentle=True,
+        ).success
+        and min(grasp_state(ctl, p).tip_forces) > 0.5
+    )
+    if not got:
+        release_and_retreat(ctl, p, STANDOFF_M, plan.approach_width_m)
+        ex._pusher_home()
+        return False
+    gripper = ctl.tracker.grippers[h]
+    hold_force = gripper.force_limit()
+    gripper.set_force(DRAG_HOLD_FORCE_N)
+    try:
+        targets = drag_grasps_in_object(start_grasp, t_in_tcp, object_angle)
+        for k in range(len(targets) + DRAG_CORRECTIONS):
+            goal = targets[min(k, len(targets) - 1)]
+            pinch = ex.grasp_pose(p)  # as it holds now (its grip may have slipped)
+            o_pos, o_mat = object_pose_for(ctl.tracker.tcp_pose(h), goal)
+            ctl.move_to(p, o_pos + o_mat @ pinch[:3, 3], o_mat @ pinch[:3, :3])
+        ctl.wait(0.1)
+    finally:
+        gripper.set_force(hold_force)
+    ctl.grasp(h, hold_force)
+    release_and_retreat(ctl, p, STANDOFF_M, plan.approach_width_m)
+    ex._pusher_home()
+    ctl.wait(0.1)
+    return grasp_state(ctl, h).held
