@@ -25,6 +25,7 @@ from training.rollouts import RolloutConfig, collect, summarize
 
 COLUMNS = (
     "| object | task | episodes | solved | infeasible | solved/feasible | solved/all | "
+    "pushes only | with regrasp | translations / rotations / regrasps (drags) | "
     "mean final contact err (mm) | mean final angle err (deg) | slip | drop | timeout | "
     "wall s |"
 )
@@ -53,11 +54,18 @@ def markdown(cells: list[dict[str, Any]]) -> str:
     rows = [COLUMNS, "|" + "---|" * COLUMNS.count(" | ") + "---|"]
     for c in cells:
         f = c["failures"]
+        ep = c["executed_primitives"]
+        n = max(int(c["episodes"]), 1)
         rows.append(
             f"| {c['object']} | {c['task']} | {c['episodes']} | {c['solved']} | "
             f"{c['infeasible']} | {_pct(c['feasible_success_rate'])} "
             f"({c['solved_feasible']}/{c['episodes'] - c['infeasible']}) | "
-            f"{_pct(c['success_rate'])} | {_num(c['mean_final_contact_error_mm'])} | "
+            f"{_pct(c['success_rate'])} | "
+            f"{c['solved_pushes_only']} ({_pct(c['solved_pushes_only'] / n)}) | "
+            f"{c['solved_with_regrasp']} | "
+            f"{ep['translation']} / {ep['rotation']} / {ep['regrasp']} "
+            f"({c['primitive_methods'].get('drag', 0)}) | "
+            f"{_num(c['mean_final_contact_error_mm'])} | "
             f"{_num(c['mean_final_angle_error_deg'])} | {f['execution_slip']} | {f['drop']} | "
             f"{f['timeout']} | {c['seconds']:.0f} |"
         )
@@ -66,7 +74,11 @@ def markdown(cells: list[dict[str, Any]]) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--objects", default="stairs,two-posts,mug")
+    ap.add_argument(
+        "--objects",
+        default="stairs,two-posts,mug",
+        help="comma-separated objects; 'own' expands to the project's procedural set",
+    )
     ap.add_argument("--tasks", default="in-hand,regrasp")
     ap.add_argument("--episodes", type=int, default=50)
     ap.add_argument("--seed", type=int, default=0)
