@@ -52,6 +52,7 @@ def translation_model(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 # ---------------------------------------------------------------- YumiPush side layout
+@pytest.mark.sim
 def test_side_layout_holds_the_object_as_yumi_inhand() -> None:
     env = gym.make(ENV_ID, layout="side", task="mixed")
     u = env.unwrapped
@@ -77,6 +78,7 @@ def test_side_layout_holds_the_object_as_yumi_inhand() -> None:
     env.close()
 
 
+@pytest.mark.sim
 def test_flat_layout_is_the_default_and_unknown_layouts_are_refused() -> None:
     a, b = gym.make(ENV_ID), gym.make(ENV_ID, layout="flat")
     oa, _ = a.reset(seed=2)
@@ -97,6 +99,7 @@ def test_combine_adds_the_scaled_clipped_residual_and_clips() -> None:
     assert np.allclose(out, [1.0, -0.25, -0.25, 0, 0, 0, -0.75])
 
 
+@pytest.mark.sim
 def test_zero_residual_is_exactly_the_scripted_push() -> None:
     wrapped = ResidualPush(gym.make(ENV_ID, layout="side", task="mixed"), 0.25)
     plain = gym.make(ENV_ID, layout="side", task="mixed")
@@ -135,6 +138,7 @@ def test_residual_run_config_validation() -> None:
 
 
 # ---------------------------------------------------------------- dmg-gym train / evaluate-push
+@pytest.mark.sim
 def test_untrained_residual_evaluates_as_the_scripted_push(
     untrained_residual: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -143,6 +147,7 @@ def test_untrained_residual_evaluates_as_the_scripted_push(
     assert rep["learned"] == rep["scripted"]
 
 
+@pytest.mark.sim
 def test_residual_smoke_train_burn_in_and_evaluate(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -169,6 +174,7 @@ def _translation_step(t: np.ndarray) -> dict[str, np.ndarray | int]:
     return {"type": 0, "translation_m": t, "rotation_rad": np.zeros(1), "regrasp": np.zeros(12)}
 
 
+@pytest.mark.sim
 def test_inhand_push_policy_runs_a_translation_end_to_end(untrained_residual: Path) -> None:
     env = gym.make(INHAND, object="box", push_policy=str(untrained_residual))
     u = env.unwrapped
@@ -192,6 +198,7 @@ def test_inhand_push_policy_runs_a_translation_end_to_end(untrained_residual: Pa
     env.close()
 
 
+@pytest.mark.sim
 def test_without_push_policy_the_scripted_push_runs(translation_model: Path) -> None:
     env = gym.make(INHAND, object="box")
     assert env.unwrapped.executor.push is None
@@ -207,6 +214,7 @@ def test_without_push_policy_the_scripted_push_runs(translation_model: Path) -> 
     env.close()
 
 
+@pytest.mark.sim
 def test_bad_push_policy_paths_are_clear_domain_errors(tmp_path: Path) -> None:
     with pytest.raises(InvalidParameterError, match="does not exist"):
         gym.make(INHAND, object="box", push_policy=str(tmp_path / "nope.zip"))
@@ -216,6 +224,7 @@ def test_bad_push_policy_paths_are_clear_domain_errors(tmp_path: Path) -> None:
         gym.make(INHAND, object="box", push_policy=str(junk))
 
 
+@pytest.mark.sim
 def test_rollouts_push_policy_option(
     untrained_residual: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -34,6 +34,7 @@ def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 
 
 @pytest.mark.parametrize("algo", ["sac", "ppo"])
+@pytest.mark.sim
 def test_train_writes_the_run_folder(runs: dict[str, Path], algo: str) -> None:
     d = runs[algo]
     assert (d / "model.zip").is_file() and (d / "learning_curve.png").stat().st_size > 1000
@@ -54,6 +55,7 @@ def test_train_writes_the_run_folder(runs: dict[str, Path], algo: str) -> None:
         assert cfg["hyperparams"]["learning_starts"] == 220  # the --config file was used
 
 
+@pytest.mark.sim
 def test_evaluate_json_fields_and_same_goals(
     runs: dict[str, Path], capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -75,6 +77,7 @@ def test_evaluate_json_fields_and_same_goals(
     assert reports["sac"]["scripted"] == pytest.approx(expected)
 
 
+@pytest.mark.sim
 def test_evaluate_is_reproducible_and_randomize_changes_physics(
     runs: dict[str, Path], capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -88,6 +91,7 @@ def test_evaluate_is_reproducible_and_randomize_changes_physics(
     assert nominal["scripted"] != a["scripted"]
 
 
+@pytest.mark.sim
 def test_evaluate_text_table(runs: dict[str, Path], capsys: pytest.CaptureFixture[str]) -> None:
     model = str(runs["ppo"] / "model.zip")
     code, out, _ = cli(
@@ -107,6 +111,7 @@ def test_evaluate_text_table(runs: dict[str, Path], capsys: pytest.CaptureFixtur
         (["evaluate-push", "--model", "MODEL", "--episodes", "0"], "--episodes"),
     ],
 )
+@pytest.mark.sim
 def test_cli_errors_exit_2_with_one_error_line(
     argv: list[str],
     needle: str,

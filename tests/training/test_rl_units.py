@@ -85,6 +85,7 @@ def tiny_model(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return train(cfg, base / "run", progress_bar=False)
 
 
+@pytest.mark.sim
 def test_adapter_reproduces_the_push_env_rollout(tiny_model: Path) -> None:
     """The adapter's observation and action mapping are exactly YumiPushEnv's."""
     prim = LearnedPushPrimitive(tiny_model, max_steps=15, stop_on_success=False)
@@ -119,6 +120,7 @@ def test_push_settings_keep_the_training_step_duration_in_other_scenes() -> None
     assert fine.frame_skip == 40 and fine.physics_steps(0.002) == 20
 
 
+@pytest.mark.sim
 def test_adapter_runs_a_translation_primitive_in_the_inhand_env(tiny_model: Path) -> None:
     prim = LearnedPushPrimitive(tiny_model, max_steps=5)
     env = gym.make("dmg_gym/YumiInHand-v0")
@@ -139,6 +141,7 @@ def test_adapter_runs_a_translation_primitive_in_the_inhand_env(tiny_model: Path
     env.close()
 
 
+@pytest.mark.sim
 def test_adapter_refuses_models_of_other_envs(tiny_model: Path, tmp_path: Path) -> None:
     from training.evaluate import load_run
 

@@ -72,6 +72,7 @@ def _same(a: list, b: list) -> bool:
     return True
 
 
+@pytest.mark.sim
 def test_report_and_dataset_contents(one_worker) -> None:
     rep = one_worker
     for key in (
@@ -103,6 +104,7 @@ def test_report_and_dataset_contents(one_worker) -> None:
         assert set(ep.infos) >= {"is_success", "contact_error_m", "expert_status"}
 
 
+@pytest.mark.sim
 def test_recorded_actions_replay_to_the_recorded_observations(one_worker) -> None:
     env = gym.make(ENV_ID, object="stairs", task="in-hand")
     for i, ep in enumerate(_episodes("rt/one-v0")):
@@ -118,12 +120,14 @@ def test_recorded_actions_replay_to_the_recorded_observations(one_worker) -> Non
     env.close()
 
 
+@pytest.mark.sim
 def test_two_workers_give_the_same_dataset(one_worker, capsys_module) -> None:
     rep = capsys_module("--dataset-id", "rt/two-v0", "--workers", "2")
     assert rep["solved"] == one_worker["solved"]
     assert _same(_episodes("rt/one-v0"), _episodes("rt/two-v0"))
 
 
+@pytest.mark.sim
 def test_rerun_with_the_same_id_refuses(one_worker, capsys) -> None:
     before = sorted(p.name for p in dataset_dir("rt/one-v0").rglob("*"))
     code = main([*ARGS, "--episodes", "1", "--dataset-id", "rt/one-v0"])
@@ -132,6 +136,7 @@ def test_rerun_with_the_same_id_refuses(one_worker, capsys) -> None:
     assert sorted(p.name for p in dataset_dir("rt/one-v0").rglob("*")) == before
 
 
+@pytest.mark.sim
 def test_interrupted_run_leaves_no_dataset_and_resumes(one_worker, datasets) -> None:
     cfg = RolloutConfig(ENV_ID, "stairs", "in-hand", N, 0)
     open_scratch("rt/resume-v0", cfg.to_dict(), resume=False)
@@ -143,6 +148,7 @@ def test_interrupted_run_leaves_no_dataset_and_resumes(one_worker, datasets) -> 
     assert _same(_episodes("rt/one-v0"), _episodes("rt/resume-v0"))
 
 
+@pytest.mark.sim
 def test_ray_local_instance_gives_the_same_episodes(one_worker) -> None:
     import ray
 
@@ -189,6 +195,7 @@ def test_an_episode_declared_infeasible_is_not_solved_among_the_feasible() -> No
     assert rep["mean_final_angle_error_deg"] == pytest.approx(2.0)
 
 
+@pytest.mark.sim
 def test_no_lookahead_runs_the_expert_without_its_dry_runs(datasets, capsys) -> None:
     # mug in-hand seed 23: every first step the env accepts ends in a refused one. With
     # the lookahead the expert declares it infeasible before any motion; without it, it

@@ -23,6 +23,7 @@ def test_shipped_model_is_small_and_records_its_env() -> None:
     assert "dmg-gym train" in cfg.command
 
 
+@pytest.mark.sim
 def test_shipped_model_solves_seeded_nominal_goals() -> None:
     model, _ = load_run(MODEL)
     env = gym.make("dmg_gym/YumiPush-v0", task="translation", reward_type="sparse")
@@ -39,6 +40,7 @@ RESIDUAL = MODEL.parent / "yumipush_side_residual_sac.zip"
 
 
 @pytest.mark.skipif(not RESIDUAL.is_file(), reason="no shipped residual model")
+@pytest.mark.sim
 def test_shipped_residual_model_runs_as_the_in_hand_push() -> None:
     """The round-2 model (docs/rl_push.md) drives a YumiInHand-v0 slide, object kept."""
     assert RESIDUAL.stat().st_size < 5 * 1024 * 1024

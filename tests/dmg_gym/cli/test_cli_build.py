@@ -176,6 +176,7 @@ def test_show_object_and_mesh_file(tmp_path: Path, capsys: pytest.CaptureFixture
     assert report["object"] == "mug_mm" and report["nodes"] > 50
 
 
+@pytest.mark.sim
 def test_demo(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out_dir = tmp_path / "demo"
     code, out, err = _run(["demo", "--out-dir", str(out_dir)], capsys)

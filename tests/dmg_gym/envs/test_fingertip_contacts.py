@@ -6,6 +6,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+import pytest
 
 import dmg_gym  # noqa: F401
 from dmg_gym.robot.gripper import fingertip_contacts_in_object
@@ -23,6 +24,7 @@ def test_contacts_of_tips_either_side_of_a_turned_object() -> None:
     np.testing.assert_allclose(secondary, [0.010, 0.0, 0.0], atol=1e-12)
 
 
+@pytest.mark.sim
 def test_inhand_env_grasp_is_the_contact_the_slide_controls() -> None:
     """achieved_goal's contacts are the controller's principal contact and the same rule."""
     env = gym.make("dmg_gym/YumiInHand-v0", object="box", task="in-hand")
@@ -44,6 +46,7 @@ def test_inhand_env_grasp_is_the_contact_the_slide_controls() -> None:
     env.close()
 
 
+@pytest.mark.sim
 def test_push_env_fast_tip_rows_follow_the_same_rule() -> None:
     """YumiPush-v0's per-step float arithmetic gives the contacts of the shared rule."""
     env = gym.make("dmg_gym/YumiPush-v0")

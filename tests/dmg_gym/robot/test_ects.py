@@ -53,6 +53,7 @@ def yumi() -> tuple[mujoco.MjModel, int]:
 
 
 @pytest.mark.parametrize("alpha", [1.0, 0.0, 0.5])
+@pytest.mark.sim
 def test_relative_motion_shared_by_alpha(yumi: tuple[mujoco.MjModel, int], alpha: float) -> None:
     model, key = yumi
     data = mujoco.MjData(model)

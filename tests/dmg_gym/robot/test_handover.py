@@ -23,6 +23,7 @@ TAKE_MAT = np.column_stack([(1.0, 0, 0), (0, -1.0, 0), (0, 0, -1.0)])  # world
 
 
 @pytest.mark.parametrize("name", list(TAKE_IN_OBJECT))
+@pytest.mark.sim
 def test_handover_leaves_the_object_in_the_second_gripper(name: str) -> None:
     ctl = held_object(name)
     pos0, mat0 = ctl.object_pose()
@@ -51,6 +52,7 @@ def _rot_z(angle_rad: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+@pytest.mark.sim
 def test_place_object_brings_the_held_object_to_the_target_pose() -> None:
     ctl = held_object("box")
     pos0, mat0 = ctl.object_pose()
@@ -65,6 +67,7 @@ def test_place_object_brings_the_held_object_to_the_target_pose() -> None:
     assert grasp_state(ctl, "right").held  # carried, not pushed out of the grip
 
 
+@pytest.mark.sim
 def test_place_object_at_the_current_pose_does_not_move() -> None:
     ctl = held_object("box")
     pos0, mat0 = ctl.object_pose()
@@ -75,6 +78,7 @@ def test_place_object_at_the_current_pose_does_not_move() -> None:
 @pytest.mark.parametrize(
     "kwargs", [{"moves": 0}, {"tol_m": 0.0}, {"tol_rad": -1.0}, {"tol_m": float("nan")}]
 )
+@pytest.mark.sim
 def test_place_object_refuses_bad_parameters(kwargs: dict[str, float]) -> None:
     ctl = held_object("box")
     pos0, mat0 = ctl.object_pose()
@@ -103,6 +107,7 @@ def _peak_tip_force_while_closing(gentle: bool) -> tuple[float, bool]:
     return peak[0], res.success and min(grasp_state(ctl, "left").tip_forces) > 10.0
 
 
+@pytest.mark.sim
 def test_gentle_close_meets_the_object_without_an_impact() -> None:
     force = MotionParams().hold_force
     peak, held = _peak_tip_force_while_closing(gentle=True)
@@ -129,6 +134,7 @@ def test_close_speed_out_of_range_is_refused(speed: float) -> None:
         ([], np.eye(3)),  # empty
     ],
 )
+@pytest.mark.sim
 def test_place_object_refuses_a_bad_target_before_moving(pos: list[float], mat: np.ndarray) -> None:
     ctl = held_object("box")
     before = ctl.data.time
@@ -138,6 +144,7 @@ def test_place_object_refuses_a_bad_target_before_moving(pos: list[float], mat: 
 
 
 @pytest.mark.parametrize("force", [25.0, -1.0])
+@pytest.mark.sim
 def test_gentle_close_refuses_a_grip_force_out_of_range(force: float) -> None:
     ctl = held_object("box")
     with pytest.raises(InvalidParameterError, match="grip force"):

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
+import pytest
 
 import dmg_gym  # noqa: F401
 from planners.expert.policy import DmgExpertPolicy
 from planners.expert.steps import REGRASP
 
 
+@pytest.mark.sim
 def test_mug_rim_handover_gives_back_at_the_planned_grasp() -> None:
     # mug regrasp seed 28: a take by the rim, the give straight to the goal on the handle.
     # The cup sags in the rim grip while the first gripper comes round; a give aimed at the
@@ -40,6 +42,7 @@ def test_a_take_grips_a_thin_wall_firmer_than_a_thick_one() -> None:
     assert take_force(0.010) is None and take_force(0.05) is None  # the hold force
 
 
+@pytest.mark.sim
 def test_a_thick_take_does_not_knock_the_slab_out_of_the_holders_grasp(monkeypatch) -> None:
     # stairs in-hand seed 22: the regrasp to the goal, offered for a refused turn, takes
     # the slab; closing at once with 20 N knocked it out of the holder's grasp (bf7b4d0:

@@ -12,6 +12,8 @@ import dmg_gym  # noqa: F401
 import dmg_gym.envs.inhand.feasibility as feasibility
 from dmg_gym.envs.common.push_geometry import last_exit
 
+pytestmark = pytest.mark.sim
+
 
 def test_a_push_20_deg_oblique_to_its_face_is_split_into_normal_and_across() -> None:
     """Stairs seed 110: the 20 mm slide at 30 deg in the grasp plane meets its face 20 deg

@@ -9,6 +9,8 @@ import pytest
 
 from dmg_gym.robot.twist_control import ArmTwistController
 
+pytestmark = pytest.mark.sim
+
 DT = 0.04
 
 

@@ -195,6 +195,7 @@ def _warnings(data: mujoco.MjData) -> dict[str, int]:
 
 
 @pytest.mark.parametrize("seed", [1, 2])
+@pytest.mark.sim
 def test_random_targets_simulate_without_warnings(model: mujoco.MjModel, seed: int) -> None:
     """2 s of random targets (new ones every 0.1 s), with arm-arm and arm-table contacts."""
     data = mujoco.MjData(model)
@@ -219,6 +220,7 @@ def _settle(model: mujoco.MjModel, data: mujoco.MjData, seconds: float) -> None:
         mujoco.mj_step(model, data)
 
 
+@pytest.mark.sim
 def test_gripper_opening_range(model: mujoco.MjModel) -> None:
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key(HOME_KEYFRAME).id)
@@ -252,6 +254,7 @@ def _fingertip_normal_forces(
     return out
 
 
+@pytest.mark.sim
 def test_grip_force_is_the_actuator_force_limit() -> None:
     """Squeezing a fixed 40 mm block presses each fingertip with the force limit."""
     spec = mujoco.MjSpec.from_file(str(yumi_scene_path()))
@@ -283,6 +286,7 @@ def test_grip_force_is_the_actuator_force_limit() -> None:
         np.testing.assert_allclose(forces, [limit, limit], rtol=0.02)
 
 
+@pytest.mark.sim
 def test_gravity_hold_at_home(model: mujoco.MjModel) -> None:
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key(HOME_KEYFRAME).id)

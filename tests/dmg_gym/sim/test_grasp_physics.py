@@ -51,6 +51,7 @@ def _held(
 
 
 @pytest.mark.parametrize("name", list(GRASPS))
+@pytest.mark.sim
 def test_held_object_keeps_its_pose_while_the_arm_moves(name: str) -> None:
     ctl = _held(name, 0.15, DOWN)
     com0 = ctl.object_in_gripper("right")
@@ -83,6 +84,7 @@ TRANSLATIONS: list[tuple[str, Grasp | None, tuple[float, float, float]]] = [
 
 
 @pytest.mark.parametrize(("name", "grasp", "t_in_tcp"), TRANSLATIONS)
+@pytest.mark.sim
 def test_fingertip_push_slides_the_contact_by_the_commanded_translation(
     name: str, grasp: Grasp | None, t_in_tcp: tuple[float, float, float]
 ) -> None:
@@ -97,6 +99,7 @@ def test_fingertip_push_slides_the_contact_by_the_commanded_translation(
     assert state.held and min(state.tip_forces) > 10.0
 
 
+@pytest.mark.sim
 def test_fingertip_push_touches_with_the_finger_ends_only() -> None:
     ctl = held_object("box")
     mesh = load_builtin("box")
@@ -121,6 +124,7 @@ def test_fingertip_push_touches_with_the_finger_ends_only() -> None:
             assert g in left
 
 
+@pytest.mark.sim
 def test_slide_ends_soon_after_the_pusher_leaves_the_object() -> None:
     """A slide whose pusher is off the object stops (unfinished) instead of pushing air.
 
@@ -143,6 +147,7 @@ def test_slide_ends_soon_after_the_pusher_leaves_the_object() -> None:
     assert min(ctl.tracker.grippers["right"].contact_forces(ctl.data, ctl.object_id)) > 10.0
 
 
+@pytest.mark.sim
 def test_slide_ends_once_its_contact_stalls() -> None:
     """A slide into the holder's palm stops when the contact no longer moves.
 
@@ -164,6 +169,7 @@ def test_slide_ends_once_its_contact_stalls() -> None:
     assert np.linalg.norm(shift) < 1e-3
 
 
+@pytest.mark.sim
 def test_arc_push_turns_the_object_about_a_fixed_contact() -> None:
     ctl = held_object("box")
     r0 = ctl.object_in_gripper("right")[1]
@@ -178,6 +184,7 @@ def test_arc_push_turns_the_object_about_a_fixed_contact() -> None:
     assert min(ctl.tracker.grippers["right"].contact_forces(ctl.data, ctl.object_id)) > 10.0
 
 
+@pytest.mark.sim
 def test_arc_push_ends_soon_after_it_stops_turning_the_object() -> None:
     """An arc push that turns nothing stops after ``stall_time``, unfinished, not at timeout.
 
@@ -208,6 +215,7 @@ def _weight_twist_force(ctl: DualArmController, mass: float) -> float:
     return 1.5 * torque / (2.0 * mu)
 
 
+@pytest.mark.sim
 def test_slide_grip_force_carries_the_weight_twist_only_when_needed() -> None:
     # the mug held by its handle, the cup 55 mm beyond the fingertips, grasp axis horizontal
     heavy = held_object("mug", GRASPS["mug"], mass=0.1)

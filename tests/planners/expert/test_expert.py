@@ -55,6 +55,7 @@ def test_graph_cache_written_once_and_read_back(tmp_path, monkeypatch) -> None:
     assert other != path  # the parameters are part of the key
 
 
+@pytest.mark.sim
 def test_goal_vectors_of_candidates_map_back_to_their_states(env: gym.Env, expert) -> None:
     u = env.unwrapped
     cands = u.candidates
@@ -85,6 +86,7 @@ def test_step_actions_in_the_holding_frame() -> None:
     assert n["type"] == TRANSLATE and not np.any(n["translation_m"])
 
 
+@pytest.mark.sim
 def test_blocked_goal_angle_gives_up_with_noop(env: gym.Env, expert) -> None:
     obs, _ = env.reset(seed=3)
     g = expert.ctx.graph
@@ -100,6 +102,7 @@ def test_blocked_goal_angle_gives_up_with_noop(env: gym.Env, expert) -> None:
     assert expert.episode_summary()["status"] == "infeasible"
 
 
+@pytest.mark.sim
 def test_predict_accepts_a_vecenv_batch_of_one(env: gym.Env, expert) -> None:
     obs, _ = env.reset(seed=0)
     batch = {k: v[None] for k, v in obs.items()}
@@ -132,6 +135,7 @@ SOLVED_SEEDS = {"in-hand": (0, 8), "regrasp": (2, 3)}
 
 
 @pytest.mark.parametrize("task", ["in-hand", "regrasp"])
+@pytest.mark.sim
 def test_expert_solves_seeded_tasks_within_tolerance(task: str) -> None:
     e = gym.make(ENV_ID, object="stairs", task=task)
     ex = DmgExpertPolicy(e)
@@ -163,6 +167,7 @@ class _RefusingEnv:
         return False
 
 
+@pytest.mark.sim
 def test_refused_first_step_gives_up_before_any_motion(env: gym.Env) -> None:
     from training.rollout_episode import classify
 
@@ -195,6 +200,7 @@ def test_refused_rotation_alternative_goes_the_other_way_round_if_not_longer() -
     assert halves[0][0].expected_contact[0] == pytest.approx(-0.01)
 
 
+@pytest.mark.sim
 def test_evaluate_policy_runs_the_expert(env: gym.Env, expert) -> None:
     from stable_baselines3.common import evaluation
 
@@ -230,6 +236,7 @@ def test_refused_slide_alternatives_split_it_along_the_tcp_axes() -> None:
     assert r_to @ legs[1][0].translation_in_object == pytest.approx([0, 0, 0.009])
 
 
+@pytest.mark.sim
 def test_near_goal_grasps_stay_on_the_goal_component_nearest_first(env: gym.Env) -> None:
     """Nearest by mm + deg, on the goal's component, never the goal's own grasp."""
     from planners.expert.feasible import candidate_grasp6
@@ -261,6 +268,7 @@ def test_near_goal_grasps_stay_on_the_goal_component_nearest_first(env: gym.Env)
     assert near_goal_grasps(u, goal6, lambda g: False) == []
 
 
+@pytest.mark.sim
 def test_a_regrasp_that_missed_is_not_sent_again(env: gym.Env, expert) -> None:
     """After a regrasp that left the contact > 5 mm from its plan, its second grasp is out."""
     from planners.expert.policy import EpisodeState
@@ -281,6 +289,7 @@ def test_a_regrasp_that_missed_is_not_sent_again(env: gym.Env, expert) -> None:
     assert step_allowed(ep, other)
 
 
+@pytest.mark.sim
 def test_turns_before_slide_only_through_free_bins(env: gym.Env, expert) -> None:
     """A refused slide's next turns are made first only where the DMG has them free."""
     from planners.expert.feasible import turns_before_slide
@@ -306,6 +315,7 @@ def test_turns_before_slide_only_through_free_bins(env: gym.Env, expert) -> None
     assert turns_before_slide(expert.ctx, start, [regrasp, half]) == []
 
 
+@pytest.mark.sim
 def test_alternative_regrasps_avoid_grasps_already_reached(env: gym.Env, monkeypatch) -> None:
     """Besides the goal, first grasps the episode reached (or holds now) are not offered."""
     import planners.expert.feasible as feasible
@@ -337,6 +347,7 @@ def test_alternative_regrasps_avoid_grasps_already_reached(env: gym.Env, monkeyp
     assert feasible.regrasp_firsts(u, firsts[0], None, [firsts[0]])[0] is firsts[0]
 
 
+@pytest.mark.sim
 def test_regrasp_alternative_falls_back_to_the_nearest_grasp_of_each_node(
     env: gym.Env, monkeypatch
 ) -> None:
@@ -392,6 +403,7 @@ def test_executable_regrasps_try_all_candidates_after_the_spread() -> None:
     assert np.allclose(found[0][6:], first)
 
 
+@pytest.mark.sim
 def test_regrasp_refused_when_the_taker_base_meets_the_holder(
     env: gym.Env, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -430,6 +442,7 @@ def test_regrasp_refused_when_the_taker_base_meets_the_holder(
     assert u.regrasp_feasible(a)
 
 
+@pytest.mark.sim
 def test_expert_does_not_turn_the_slab_corner_into_the_base() -> None:
     """Two-posts in-hand seed 10 (dropped before the env checked the holder's base on a turn).
 
@@ -444,6 +457,7 @@ def test_expert_does_not_turn_the_slab_corner_into_the_base() -> None:
     e.close()
 
 
+@pytest.mark.sim
 def test_goal_no_gripper_can_come_in_to_is_met_by_a_stand_in() -> None:
     """Stairs regrasp seed 33 as drawn before starts and goals were fingertips-only: the
     goal's finger box sits in the wall (1.8 mm), so every regrasp straight to it was
@@ -487,6 +501,7 @@ def test_goal_no_gripper_can_come_in_to_is_met_by_a_stand_in() -> None:
     e.close()
 
 
+@pytest.mark.sim
 def test_handover_taker_not_dragged_off_by_the_holder_backing_off() -> None:
     """Stairs in-hand seed 2: the taker's finger touched the holder's base, which dragged
     the object out of the taker's grasp as the holder backed off (a drop); such handovers
@@ -500,6 +515,7 @@ def test_handover_taker_not_dragged_off_by_the_holder_backing_off() -> None:
     e.close()
 
 
+@pytest.mark.sim
 def test_handover_whose_take_turns_off_its_line_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
     """Two-posts regrasp seed 31: a take predicted 13.6 mm / 0.055 rad off its line dropped
     the slab (accepted while the bound was 0.08 rad); the 0.05 rad bound refuses it."""

@@ -16,6 +16,8 @@ from planners.expert.policy import DmgExpertPolicy
 from planners.expert.steps import REGRASP
 from planners.planning.goal_grasp import map_vector
 
+pytestmark = pytest.mark.sim
+
 
 @pytest.fixture(scope="module")
 def env() -> gym.Env:

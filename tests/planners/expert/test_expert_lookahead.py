@@ -168,6 +168,7 @@ def _episode(env: gym.Env, expert: DmgExpertPolicy, seed: int) -> tuple[dict[str
     return info, obs
 
 
+@pytest.mark.sim
 def test_a_turn_into_a_dead_end_is_passed_over_for_one_that_reaches_the_goal(mug: gym.Env) -> None:
     # mug in-hand seed 25: the first executable step, a turn, flips the holder's wrist;
     # from there no further turn and no handover is accepted (the expert without its
@@ -183,6 +184,7 @@ def test_a_turn_into_a_dead_end_is_passed_over_for_one_that_reaches_the_goal(mug
     assert info["contact_error_m"] <= 0.003 and info["angle_error_rad"] <= math.radians(5.0)
 
 
+@pytest.mark.sim
 def test_an_episode_of_dead_ends_only_is_infeasible_before_any_motion(mug: gym.Env) -> None:
     # mug in-hand seed 23: every step the env accepts from the start (a turn) ends in a
     # refused one; without the lookahead the expert turns the cup and gives up there

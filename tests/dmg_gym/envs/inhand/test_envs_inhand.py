@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 from envs_helpers import checked, flat
 
+pytestmark = pytest.mark.sim
+
 ENV_ID = "dmg_gym/YumiInHand-v0"
 
 

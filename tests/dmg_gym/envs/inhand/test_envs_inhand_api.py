@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 from envs_helpers import digest, flat, rollout, rollout_digest_in_subprocess
 
+pytestmark = pytest.mark.sim
+
 ENV_ID = "dmg_gym/YumiInHand-v0"
 ROOT = Path(__file__).resolve().parents[4]
 #: Random actions run fastest on the stairs (most are refused without simulating).

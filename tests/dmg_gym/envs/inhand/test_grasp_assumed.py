@@ -12,6 +12,8 @@ import pytest
 import dmg_gym  # noqa: F401
 from planners.planning.goal_grasp import vector_errors, vector_grasp
 
+pytestmark = pytest.mark.sim
+
 ENV_ID = "dmg_gym/YumiInHand-v0"
 
 

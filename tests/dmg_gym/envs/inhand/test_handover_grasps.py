@@ -91,6 +91,7 @@ def test_a_rim_grasp_maps_to_the_wall_within_the_gripper_opening(
     np.testing.assert_array_equal(a.secondary_contact_in_object, b.secondary_contact_in_object)
 
 
+@pytest.mark.sim
 def test_handover_grasps_change_no_task_and_are_never_drawn() -> None:
     on = gym.make("dmg_gym/YumiInHand-v0", object="mug", task="regrasp")
     off = gym.make(
@@ -111,6 +112,7 @@ def test_handover_grasps_change_no_task_and_are_never_drawn() -> None:
     off.close()
 
 
+@pytest.mark.sim
 def test_the_rim_is_takeable_only_with_the_cup_mouth_up_and_the_filter_keeps_all_takes() -> None:
     """The taker comes in from above or its own side, never from below.
 
@@ -159,6 +161,7 @@ def test_rim_grasps_hold_the_wall_at_least_10mm_below_the_rim(
     np.testing.assert_allclose(depths_mm, depth_to_rim_mm[::7], atol=0.5)
 
 
+@pytest.mark.sim
 def test_a_handover_by_the_rim_lands_the_handle_at_its_goal() -> None:
     """Mug seed 3: the second gripper takes the rim, the first comes back at its goal.
 

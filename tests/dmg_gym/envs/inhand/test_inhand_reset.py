@@ -22,6 +22,7 @@ def mug_env():
     env.close()
 
 
+@pytest.mark.sim
 def test_every_reset_starts_with_the_object_held(mug_env: gym.Env) -> None:
     # the mug's handle grasps: seeds 3, 5, 7 used to start with the mug on the table
     for seed in range(12):
@@ -55,6 +56,7 @@ def test_wall_pairs_add_rim_grasps_the_open_gripper_can_reach() -> None:
     assert len(walls.openings_m) == len(default.openings_m) + rim.size
 
 
+@pytest.mark.sim
 def test_wall_grasps_env_offers_the_mug_rim_next_to_its_handle() -> None:
     # the 14 mm handle alone passes the default 10 mm minimum; the 4 mm rim needs 3 mm
     plain = gym.make("dmg_gym/YumiInHand-v0", object="mug")

@@ -55,6 +55,7 @@ def _first_with_s2(env, motions) -> tuple[np.ndarray, tuple[np.ndarray, float]]:
     ],
     ids=["slide-10mm", "turn-20deg"],
 )
+@pytest.mark.sim
 def test_regrasp_with_s2_moves_the_second_grasp_and_ends_at_the_first(
     motions, slide_m, turn_deg
 ) -> None:
@@ -70,6 +71,7 @@ def test_regrasp_with_s2_moves_the_second_grasp_and_ends_at_the_first(
     env.close()
 
 
+@pytest.mark.sim
 def test_regrasp_action_lengths() -> None:
     env = gym.make(ENV_ID, object="box")
     env.reset(seed=0)
@@ -95,6 +97,7 @@ def test_moved_grasp_slides_in_the_tcp_frame_and_turns_about_the_closing_axis() 
     assert abs(out[:3, 2] @ g[:3, 2]) < 1e-12  # approach turned by 90 deg
 
 
+@pytest.mark.sim
 def test_expert_sends_a_plans_s2_in_the_second_tcp_frame() -> None:
     env = gym.make(ENV_ID, object="box", task="regrasp")
     obs, _ = env.reset(seed=2)
@@ -122,6 +125,7 @@ def test_expert_sends_a_plans_s2_in_the_second_tcp_frame() -> None:
     env.close()
 
 
+@pytest.mark.sim
 def test_non_finite_s2_is_refused_before_touching_the_simulation() -> None:
     env = gym.make(ENV_ID, object="box")
     env.reset(seed=0)

@@ -201,6 +201,7 @@ def test_push_approach_refused_where_the_fingers_land_on_a_higher_step() -> None
     assert clear(0.0425, ARC_PUSHER_FINGER_POINTS)
 
 
+@pytest.mark.sim
 def test_the_turn_whose_pusher_fingers_sit_in_a_notch_is_refused(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:

@@ -34,12 +34,14 @@ def test_registered_with_time_limit_and_lazy_mujoco() -> None:
 
 
 @pytest.mark.parametrize("task", ["translation", "rotation"])
+@pytest.mark.sim
 def test_check_env_passes_without_other_warnings(task: str) -> None:
     e = gym.make(ENV_ID, task=task)
     assert checked(e.unwrapped) == []
     e.close()
 
 
+@pytest.mark.sim
 def test_spaces_and_metadata(env: gym.Env) -> None:
     u = env.unwrapped
     assert env.action_space == gym.spaces.Box(-1.0, 1.0, (7,), np.float32)
@@ -53,6 +55,7 @@ def test_spaces_and_metadata(env: gym.Env) -> None:
     assert u.model.opt.timestep == pytest.approx(0.004) and u.dt == pytest.approx(0.04)
 
 
+@pytest.mark.sim
 def test_side_layout_keeps_the_inhand_physics_and_timestep_kwarg_overrides() -> None:
     side = gym.make(ENV_ID, layout="side").unwrapped
     assert (side.model.opt.timestep, side.frame_skip) == (pytest.approx(0.002), 20)
@@ -68,6 +71,7 @@ def test_side_layout_keeps_the_inhand_physics_and_timestep_kwarg_overrides() -> 
 
 
 @pytest.mark.parametrize("mode", ["rgb_array", "depth_array"])
+@pytest.mark.sim
 def test_offscreen_render_from_grasp_camera(mode: str) -> None:
     os.environ.setdefault("MUJOCO_GL", "egl")
     e = gym.make(ENV_ID, render_mode=mode, width=96, height=64)
@@ -101,6 +105,7 @@ def test_human_render() -> None:
     e.close()
 
 
+@pytest.mark.sim
 def test_same_seed_same_rollout_in_process() -> None:
     a = rollout(ENV_ID, seed=3, steps=50)
     b = rollout(ENV_ID, seed=3, steps=50)
@@ -108,12 +113,14 @@ def test_same_seed_same_rollout_in_process() -> None:
     assert not np.array_equal(a, rollout(ENV_ID, seed=4, steps=50))
 
 
+@pytest.mark.sim
 def test_same_seed_same_rollout_across_processes() -> None:
     other = rollout_digest_in_subprocess(ENV_ID, seed=5, steps=50)
     assert other == digest(rollout(ENV_ID, seed=5, steps=50))
 
 
 @pytest.mark.parametrize("mode", ["sync", "async"])
+@pytest.mark.sim
 def test_make_vec(mode: str) -> None:
     venv = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode=mode)
     obs, _ = venv.reset(seed=1)
@@ -127,6 +134,7 @@ def test_make_vec(mode: str) -> None:
 
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+@pytest.mark.sim
 def test_non_finite_action_raises_before_touching_sim(env: gym.Env, bad: float) -> None:
     env.reset(seed=0)
     data = env.unwrapped.data
@@ -138,6 +146,7 @@ def test_non_finite_action_raises_before_touching_sim(env: gym.Env, bad: float) 
     assert data.time == t0 and np.array_equal(data.qpos, q0)
 
 
+@pytest.mark.sim
 def test_out_of_range_action_is_clipped() -> None:
     steps = []
     for scale in (1.0, 7.5):
@@ -153,6 +162,7 @@ def test_out_of_range_action_is_clipped() -> None:
     assert np.array_equal(steps[0], steps[1])
 
 
+@pytest.mark.sim
 def test_forced_divergence_truncates_with_finite_obs(env: gym.Env) -> None:
     env.reset(seed=0)
     env.unwrapped.data.qvel[:] = 1e9
@@ -164,6 +174,7 @@ def test_forced_divergence_truncates_with_finite_obs(env: gym.Env) -> None:
     assert not trunc and not info["sim_unstable"]
 
 
+@pytest.mark.sim
 def test_returned_observations_are_the_callers_own(env: gym.Env) -> None:
     """Writing into a returned observation changes neither the env nor what it returns later.
 
@@ -185,6 +196,7 @@ def test_returned_observations_are_the_callers_own(env: gym.Env) -> None:
     assert np.array_equal(again["observation"], kept["observation"])
 
 
+@pytest.mark.sim
 def test_compute_reward_vectorized_matches_per_sample(env: gym.Env) -> None:
     rng = np.random.default_rng(0)
     ach = rng.normal(0, 0.01, (64, 4))
@@ -205,6 +217,7 @@ def test_compute_reward_vectorized_matches_per_sample(env: gym.Env) -> None:
             assert np.allclose(batch, expected)
 
 
+@pytest.mark.sim
 def test_reward_and_success_match_info(env: gym.Env) -> None:
     obs, _ = env.reset(seed=6)
     obs, reward, _, _, info = env.step(env.action_space.sample())
@@ -216,6 +229,7 @@ def test_reward_and_success_match_info(env: gym.Env) -> None:
         assert key in info
 
 
+@pytest.mark.sim
 def test_domain_randomization_is_seeded_and_off_by_default() -> None:
     plain = gym.make(ENV_ID).unwrapped
     plain.reset(seed=0)
@@ -234,6 +248,7 @@ def test_domain_randomization_is_seeded_and_off_by_default() -> None:
     assert float(plain.model.body_mass[plain.object_body]) == pytest.approx(0.1)
 
 
+@pytest.mark.sim
 def test_sampled_mass_updates_the_derived_constants() -> None:
     """A sampled mass reaches mj_setConst's constants (stale ones made 11 of 30 randomized
     scripted pushes diverge: dof_invweight0 scales the contacts' impedance)."""
@@ -254,6 +269,7 @@ def test_sampled_mass_updates_the_derived_constants() -> None:
     assert float(m.dof_invweight0[dof]) * 0.1 == pytest.approx(nominal, rel=1e-6)
 
 
+@pytest.mark.sim
 def test_scripted_push_policy_solves_most_nominal_goals() -> None:
     for task in ("translation", "rotation"):
         e = gym.make(ENV_ID, task=task)
@@ -271,6 +287,7 @@ def test_scripted_push_policy_solves_most_nominal_goals() -> None:
         e.close()
 
 
+@pytest.mark.sim
 def test_random_actions_many_steps_no_nan() -> None:
     e = gym.make(ENV_ID)
     e.action_space.seed(0)
@@ -284,6 +301,7 @@ def test_random_actions_many_steps_no_nan() -> None:
     assert np.isfinite(flat(obs)).all()
 
 
+@pytest.mark.sim
 def test_reset_without_a_feasible_task_is_a_clear_error(monkeypatch) -> None:
     from dmg_gym.envs.push import env as push_env
     from planners.errors import TaskSamplingError
