@@ -6,7 +6,7 @@ success on the same seeded goals at each, in both layouts, so the speed of the c
 is set against what it does to the pushes. YumiPush-v0 and HandManipulateBlock-v1 are
 stepped in alternating blocks of 250 steps (their ratio is then immune to the host's speed
 drifting during the run). Prints one JSON object. Run:
-``MUJOCO_GL=egl /work/venv/bin/python bench/bench_envs.py [--steps N] [--primitives K]
+``MUJOCO_GL=egl python bench/bench_envs.py [--steps N] [--primitives K]
 [--push-episodes E]``.
 """
 
@@ -185,7 +185,8 @@ def side_by_side(steps: int, block: int = 250) -> tuple[dict[str, float], dict[s
     """YumiPush-v0 (default physics) and HandManipulateBlock-v1, in alternating blocks.
 
     Interleaving ``block`` steps of each keeps a drift of the host's speed during the run
-    out of their ratio (measured one after the other, two runs gave 3.0x and 1.9x).
+    out of their ratio: measured one after the other, the ratio varies by tens of per cent
+    from run to run (docs/results/simulation.md).
     """
     push, hand = _PushRun(steps, PHYSICS[DEFAULT_PHYSICS]), _HandRun()
     while push.done < steps:

@@ -6,7 +6,7 @@ Runs :func:`training.rollouts.collect` (what ``dmg-gym rollouts`` runs; no datas
 for every (object, task family) cell with reset seeds ``seed .. seed + episodes - 1`` and
 prints one JSON report: per cell the rollout summary (solved, infeasible, solved/feasible,
 mean final errors over the feasible episodes that ended held, failures by class with their
-episode indices) and totals. ``--markdown`` also writes the table of ``docs/expert.md``.
+episode indices) and totals. ``--markdown`` also writes the table of ``docs/results/expert.md``.
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ def cell(
 
 
 def markdown(cells: list[dict[str, Any]]) -> str:
-    """The table rows of ``docs/expert.md``."""
+    """The table rows of ``docs/results/expert.md``."""
     rows = [COLUMNS, "|" + "---|" * COLUMNS.count(" | ") + "---|"]
     for c in cells:
         f = c["failures"]
@@ -72,9 +72,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--markdown", type=Path, default=None)
-    ap.add_argument(
-        "--no-lookahead", action="store_true", help="the expert without its dry runs (as before)"
-    )
+    ap.add_argument("--no-lookahead", action="store_true", help="the expert without its dry runs")
     a = ap.parse_args()
     cells = [
         cell(o, t, a.episodes, a.seed, a.workers, not a.no_lookahead)

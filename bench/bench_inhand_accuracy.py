@@ -5,7 +5,7 @@ reports the primitive feasible, runs one of: a 20 mm translation (first feasible
 of seven in the grasp plane), a +-30 deg rotation, a regrasp (far second grasp first, the
 episode's goal as the first gripper's new grasp), that regrasp with a 10 mm slide of the
 object in the second gripper (S2). It reports per object and primitive the number of
-trials, how many met the issue's tolerance (20 +- 2 mm, 30 +- 3 deg, held at the planned
+trials, how many met the accuracy target (20 +- 2 mm, 30 +- 3 deg, held at the planned
 grasp within 5 mm; S2: also its slide 10 +- 2 mm), drops, and the measured values.
 
     MUJOCO_GL=egl python bench/bench_inhand_accuracy.py --trials 10 --max-seeds 200

@@ -1,7 +1,7 @@
 """Raw mj_step rate of the YuMi scene with a free 60 x 40 x 30 mm, 100 g box on the table.
 
 Prints one JSON object: steps, seconds, steps_per_s, real_time_factor, contacts, model sizes.
-Run: ``MUJOCO_GL=egl /work/venv/bin/python bench/bench_mujoco_step.py [--steps N]``.
+Run: ``MUJOCO_GL=egl python bench/bench_mujoco_step.py [--steps N]``.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ Translation 20 mm (box, pushed down from above; box toward the palm; cylinder), 
 -30 deg (box, arc push about the fixed contact), handover (box, cylinder). Each run builds
 its scene (``dmg_gym.sim.held_scene.held_object``) and executes the whole procedure
 (approach, push or grasp, leave). Prints one JSON object with a list ``runs``.
-Run: ``/work/venv/bin/python bench/bench_primitives.py``.
+Run: ``python bench/bench_primitives.py``.
 """
 
 from __future__ import annotations

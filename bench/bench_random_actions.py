@@ -2,9 +2,8 @@
 
 Runs ``--steps`` steps of seeded ``action_space.sample()`` actions with resets on each env
 (YumiPush-v0 and YumiInHand-v0 side by side) and counts exceptions and non-finite
-observations or rewards; the slow test
-``tests/dmg_gym/test_envs_inhand_api.py::test_random_actions_10000_steps_no_exception_no_nan``
-is this loop for YumiInHand-v0.
+observations or rewards; the slow test ``test_random_actions_10000_steps_no_exception_no_nan``
+of ``tests/dmg_gym/envs/inhand/test_envs_inhand_api.py`` is this loop for YumiInHand-v0.
 
     MUJOCO_GL=egl python bench/bench_random_actions.py --steps 10000
 """

@@ -1,7 +1,7 @@
 """Run Gymnasium-Robotics 1.4 on MuJoCo 4: its joint helpers compare numpy ints to enums.
 
 ``gymnasium_robotics.utils.mujoco_utils`` reads ``model.jnt_type[id]`` (a ``numpy.int32``)
-and compares it with ``mujoco.mjtJoint`` members, which MuJoCo 4's enums no longer equal,
+and compares it with ``mujoco.mjtJoint`` members, which MuJoCo 4's enums do not equal,
 so every joint falls to ``assert joint_type in (HINGE, SLIDE)`` (HandManipulateBlock-v1
 fails at reset). :func:`patch` replaces the four joint helpers with ones that compare
 Python ints; nothing else of the library changes. Benchmark use only.

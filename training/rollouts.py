@@ -31,7 +31,8 @@ class RolloutConfig:
         push_policy: ``model.zip`` of a learned push run instead of the scripted push
             (the env's ``push_policy`` kwarg), or ``None``.
         lookahead: The expert judges its steps by dry runs of its next decisions
-            (``DmgExpertPolicy(lookahead=...)``; ``False``: the expert before it).
+            (``DmgExpertPolicy(lookahead=...)``; ``False``: it sends its first executable
+            choice without dry runs).
     """
 
     env_id: str = "dmg_gym/YumiInHand-v0"
@@ -201,8 +202,8 @@ def summarize(records: list[EpisodeRecord], seconds: float) -> dict[str, Any]:
     ``success_rate`` is solved / episodes (the env's ``is_success`` at the end) and
     ``feasible_success_rate`` is ``solved_feasible`` / the episodes the planner did not
     declare infeasible: an episode declared infeasible is not counted as solved there,
-    even if its start already lies within the env's success tolerance (mug in-hand seed
-    2 starts 4.3 mm / 9.6 deg from its goal). Final errors are means over the feasible
+    even if its start already lies within the env's success tolerance (5 mm / 10 deg,
+    looser than the expert's 3 mm / 5 deg). Final errors are means over the feasible
     episodes that ended with the object held (a dropped object has no grasp to measure).
     """
     s = [r.summary for r in records]

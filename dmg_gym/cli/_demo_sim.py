@@ -16,7 +16,7 @@ FRAME_EVERY = 40
 #: Frames per second of the video.
 FPS = 20
 #: Regrasp-task seed per object that the expert solves (``dmg-gym rollouts --object NAME
-#: --task regrasp --episodes 20 --seed 0 --json``, see docs/expert.md); other objects: 0.
+#: --task regrasp --episodes 20 --seed 0 --json``, see docs/results/expert.md); other objects: 0.
 DEMO_SEEDS = {"two-posts": 1, "stairs": 2, "box": 1}
 
 

@@ -40,7 +40,7 @@ def register(subparsers: Any) -> None:
         type=int,
         default=None,
         help="seed of the simulated regrasp task (default: a seed the expert solves for "
-        "the object, see docs/expert.md)",
+        "the object, see docs/results/expert.md)",
     )
     parser.add_argument(
         "--no-sim",

@@ -50,7 +50,7 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--no-lookahead",
         action="store_true",
-        help="the expert sends steps without dry runs of its next decisions (as before)",
+        help="the expert sends steps without dry runs of its next decisions",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print the report as JSON")

@@ -27,9 +27,10 @@ def angle_node(
     agrees with the grasp's outward normal at the principal contact (from the secondary
     contact to it; without a secondary, the normal of the surface point nearest to the
     contact), else the nearest node. The env writes goal vectors with the same rule
-    (``dmg_gym.envs.inhand.goals.grasp_vector``). A contact at an edge of its face (mug
-    handle: 0.4 mm past the bar's inner edge) lies as near to the neighbouring face, whose
-    component frame differs; read there, a grasp 6 deg off its goal measured 101 deg.
+    (``dmg_gym.envs.inhand.goals.grasp_vector``). A contact at an edge of its face (just
+    past the inner edge of the mug handle's bar) lies as near to the neighbouring face,
+    whose component frame differs: read there, the angle would be off by the angle between
+    the two frames, so the face the grasp presses decides.
     """
     g = ctx.graph
     c = np.asarray(contact_in_object, dtype=np.float64).reshape(1, 3)
