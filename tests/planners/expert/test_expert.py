@@ -128,7 +128,7 @@ def _solve(env: gym.Env, expert: DmgExpertPolicy, seed: int) -> tuple[dict, int]
 
 
 #: Seeded stairs tasks the expert solves (from ``dmg-gym rollouts --object stairs --task
-#: in-hand|regrasp --episodes 20 --seed 0 --json``, see docs/expert.md): in-hand seeds
+#: in-hand|regrasp --episodes 20 --seed 0 --json``, see docs/results/expert.md): in-hand seeds
 #: 0 (a handover straight to the goal) and 8 (two slides, then a handover whose grippers
 #: come in narrowed next to the step), regrasp seeds 2 and 3 (one handover to the goal).
 SOLVED_SEEDS = {"in-hand": (0, 8), "regrasp": (2, 3)}
