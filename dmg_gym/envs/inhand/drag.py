@@ -30,32 +30,69 @@ from dmg_gym.envs.common.pusher_volumes import (
 )
 from dmg_gym.robot.handover import approach_and_grasp, grasp_state, release_and_retreat
 from dmg_gym.robot.kinematics import MAX_GRIP_FORCE, Side
+from dmg_gym.robot.primitive_execution import bounding_sphere
+from dmg_gym.robot.push_approach import detour
 
 if TYPE_CHECKING:
     from dmg_gym.envs.inhand.primitives import PrimitiveExecutor
 
-#: Holder's grip force while the object slides through it, N: the fingers keep pressing
-#: and follow the faces; the second gripper's 20 N grip carries the object.
-DRAG_HOLD_FORCE_N = 2.0
+#: Holder's grip force while the object slides through it, N: the fingers keep touching
+#: and follow the faces, and their friction (the load the second gripper's grip must
+#: carry without turning in it) stays small.
+DRAG_HOLD_FORCE_N = 0.5
 #: Second gripper's grip force of a drag, N (the Smart gripper's maximum).
 DRAG_PINCH_FORCE_N = MAX_GRIP_FORCE
 #: Closest the two TCPs come during a drag, m (the two finger pairs side by side).
 MIN_DRAG_GAP_M = 0.035
 #: Largest step between the poses of a drag's turn, rad.
 DRAG_TURN_STEP_RAD = float(np.radians(10.0))
-#: Candidate grasps of the second gripper tried per drag (nearest to
-#: :data:`PREFERRED_GAP_M` from the holder first).
+#: Candidate grasps of the second gripper tried per drag: closing axes across the
+#: holder's first (a two-finger grip turns easily about its own closing axis, and the
+#: holder's friction and a turn load it about the holder's), then nearest to
+#: :data:`PREFERRED_GAP_M` from the holder.
 MAX_PINCH_TRIES = 16
 #: Preferred distance of the second gripper's TCP from the holder's, m: close enough for a
 #: short arc in a turn, far enough for the two finger pairs.
 PREFERRED_GAP_M = 0.05
-#: Closed-loop corrections of a drag's end pose.
-DRAG_CORRECTIONS = 2
+#: Closed-loop corrections of a drag's end pose at most, and the error that ends them (m,
+#: rad): each re-aims the second gripper from the two grips as they are.
+DRAG_CORRECTIONS = 4
+DRAG_TOL_M = 0.0005
+DRAG_TOL_RAD = float(np.radians(0.5))
 #: Largest approach-axis cosine of the second gripper with the vertical (from above or
 #: beside, not from below) and with the holder's approach axis (not from its palm side).
 PINCH_MAX_COS = 0.3
 #: Least distance of the second gripper's IK solutions from the joint limits, rad.
 PINCH_JOINT_MARGIN_RAD = 0.05
+
+
+#: Margin of the holder's grip over the weight's twist at a drag's end (torsional friction
+#: ``2 mu F`` against the weight's moment about the grasp axis).
+GRIP_SAFETY = 1.5
+
+
+def hold_force_after(ex: PrimitiveExecutor, object_pose: Pose) -> float | None:
+    """The holder's grip force that keeps the object still at ``object_pose``, or ``None``.
+
+    At least the controller's hold force; more (up to the Smart gripper's maximum) where
+    the weight's moment about the grasp axis needs it with :data:`GRIP_SAFETY`; ``None``
+    where even the maximum would let the object swing about the grasp axis once the
+    second gripper lets go (a mug turned until its cup hangs beside the handle).
+    """
+    ctl = ex.ctl
+    m, d = ctl.model, ctl.data
+    body = ctl.object_id
+    com_in_object = d.xmat[body].reshape(3, 3).T @ (d.xipos[body] - d.xpos[body])
+    centre, mat = ex.hold_pose()
+    lever = object_pose[0] + object_pose[1] @ com_in_object - centre
+    weight = float(m.body_mass[body]) * m.opt.gravity
+    torque = abs(float(np.cross(lever, weight) @ mat[:, 0]))
+    tips = ctl.tracker.grippers[ex.holder].tip_geom_ids
+    mu = float(min(m.geom_friction[g, 1] for g in tips))
+    force = GRIP_SAFETY * torque / max(2.0 * mu, 1e-9)
+    if force > MAX_GRIP_FORCE:
+        return None
+    return max(force, float(ctl.params.hold_force))
 
 
 @dataclass(frozen=True)
@@ -66,11 +103,13 @@ class DragPlan:
         pinch_in_object: (4, 4) ``T_O_G`` of the second gripper's grasp.
         opening_m: Distance between its two contacts, m.
         approach_width_m: Its opening as it comes in, m.
+        hold_force_n: The holder's grip force after the drag, N (:func:`hold_force_after`).
     """
 
     pinch_in_object: FloatArray
     opening_m: float
     approach_width_m: float
+    hold_force_n: float
 
 
 def moved_grasp(
@@ -128,7 +167,8 @@ def plan_drag(
     (:func:`~dmg_gym.envs.inhand.regrasp.approach_width`), its volume clear of the
     holder's at every pose of the motion (:data:`MIN_DRAG_GAP_M`), and its arm's IK must
     reach the stand-off, the grasp and every pose of the motion in one chain, clear of the
-    joint limits.
+    joint limits. The holder must be able to keep the object still at the end
+    (:func:`hold_force_after`).
 
     Args:
         ex: The executor (its holder holds the object).
@@ -154,6 +194,9 @@ def plan_drag(
     hold = ex.hold_pose()
     o_start = object_pose_for(hold, pose)
     steps = [object_pose_for(hold, g) for g in drag_grasps_in_object(pose, t_in_tcp, object_angle)]
+    end_force = hold_force_after(ex, steps[-1])
+    if end_force is None:
+        return None
     poses, openings = cands
     # vectorised first tests: approach axis and TCP gap at the start and the end
     z = poses[:, :3, 2] @ o_start[1].T
@@ -164,7 +207,8 @@ def plan_drag(
     ok = (z[:, 2] <= PINCH_MAX_COS) & (z @ hold[1][:, 2] <= PINCH_MAX_COS)
     ok &= (gaps[0] >= MIN_DRAG_GAP_M) & (gaps[1] >= MIN_DRAG_GAP_M)
     order = np.flatnonzero(ok)
-    order = order[np.argsort(np.abs(gaps[0][order] - PREFERRED_GAP_M), kind="stable")]
+    across = np.round(np.abs(poses[order, :3, 0] @ pose[:3, 0]), 1)  # |cos| of the axes
+    order = order[np.lexsort((np.abs(gaps[0][order] - PREFERRED_GAP_M), across))]
     for c in order[:MAX_PINCH_TRIES]:
         cand = poses[c]
         width = approach_width(ex.obj, cand, float(openings[c]))
@@ -180,7 +224,7 @@ def plan_drag(
         start = ex._scratch
         start.qpos[:] = ex.ctl.data.qpos
         if _ik_chain(ex, start, [standoff, *moving]):
-            return DragPlan(cand.copy(), float(openings[c]), float(width))
+            return DragPlan(cand.copy(), float(openings[c]), float(width), end_force)
     return None
 
 
@@ -240,6 +284,38 @@ def _ik_chain(ex: PrimitiveExecutor, start: mujoco.MjData, poses: list[Pose]) ->
     return True
 
 
+def _grasp_error(a: FloatArray, b: FloatArray) -> tuple[float, float]:
+    """Distance (m) and angle (rad) between two ``T_O_G`` (4, 4)."""
+    cos = 0.5 * (float(np.trace(a[:3, :3].T @ b[:3, :3])) - 1.0)
+    return float(np.linalg.norm(a[:3, 3] - b[:3, 3])), float(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+def _leave(ex: PrimitiveExecutor) -> None:
+    """The second gripper home round the object's sphere (it may be beside or below it).
+
+    Straight out of the sphere from its centre, then :func:`~dmg_gym.robot.push_approach.
+    detour` legs round it, then home: the pusher's way home (up, then across) would
+    sweep through an object held beside or above the place a drag let go of it.
+    """
+    ctl, p = ex.ctl, ex.pusher
+    if p not in ex.homes:
+        return
+    centre, radius = bounding_sphere(ctl, ex.obj.mesh)
+    radius += ctl.params.clearance
+    here = ctl.tracker.pos_des[p].copy()
+    d = here - centre
+    dist = float(np.linalg.norm(d))
+    if dist < radius:
+        here = centre + (d / dist if dist > 1e-9 else np.array([0.0, 0.0, 1.0])) * radius
+        ctl.move_to(p, here)
+    home_pos, home_mat = ex.homes[p]
+    parked = ex.parked(home_pos)  # a large object may reach the home pose
+    goal = home_pos if parked is None else parked
+    for via in detour(here, goal, centre, radius)[:-1]:
+        ctl.move_to(p, via)
+    ctl.move_to(p, goal, home_mat)
+
+
 def run_drag(
     ex: PrimitiveExecutor,
     plan: DragPlan,
@@ -286,14 +362,18 @@ def run_drag(
         targets = drag_grasps_in_object(start_grasp, t_in_tcp, object_angle)
         for k in range(len(targets) + DRAG_CORRECTIONS):
             goal = targets[min(k, len(targets) - 1)]
+            if k >= len(targets):
+                dist, ang = _grasp_error(ex.grasp_pose(h), goal)
+                if dist < DRAG_TOL_M and ang < DRAG_TOL_RAD:
+                    break
             pinch = ex.grasp_pose(p)  # as it holds now (its grip may have slipped)
             o_pos, o_mat = object_pose_for(ctl.tracker.tcp_pose(h), goal)
             ctl.move_to(p, o_pos + o_mat @ pinch[:3, 3], o_mat @ pinch[:3, :3])
         ctl.wait(0.1)
     finally:
         gripper.set_force(hold_force)
-    ctl.grasp(h, hold_force)
+    ctl.grasp(h, max(hold_force, plan.hold_force_n))
     release_and_retreat(ctl, p, STANDOFF_M, plan.approach_width_m)
-    ex._pusher_home()
+    _leave(ex)
     ctl.wait(0.1)
     return grasp_state(ctl, h).held
