@@ -72,6 +72,26 @@ def markdown(cells: list[dict[str, Any]]) -> str:
     return "\n".join(rows) + "\n"
 
 
+def own_totals(cells: list[dict[str, Any]], task: str) -> dict[str, Any] | None:
+    """Totals of one task family over the own set's cells (objects ``own:...``)."""
+    own = [c for c in cells if c["object"].startswith("own:") and c["task"] == task]
+    if not own:
+        return None
+    keys = ("episodes", "solved", "infeasible", "solved_feasible", "solved_pushes_only")
+    out: dict[str, Any] = {"objects": len(own), **{k: sum(int(c[k]) for c in own) for k in keys}}
+    feasible = out["episodes"] - out["infeasible"]
+    out["solved_of_feasible"] = out["solved_feasible"] / feasible if feasible else None
+    out["feasible_of_all"] = feasible / out["episodes"] if out["episodes"] else None
+    out["pushes_only_of_all"] = (
+        out["solved_pushes_only"] / out["episodes"] if out["episodes"] else None
+    )
+    out["executed_primitives"] = {
+        k: sum(int(c["executed_primitives"][k]) for c in own)
+        for k in ("translation", "rotation", "regrasp")
+    }
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument(
@@ -85,10 +105,24 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--markdown", type=Path, default=None)
     ap.add_argument("--no-lookahead", action="store_true", help="the expert without its dry runs")
+    ap.add_argument(
+        "--own-episodes",
+        type=int,
+        default=2,
+        help="episodes per object of the own set ('own' in --objects)",
+    )
     a = ap.parse_args()
+    runs: list[tuple[str, int]] = []
+    for o in a.objects.split(","):
+        if o == "own":
+            from planners.mesh.procedural import OWN_PREFIX, own_objects
+
+            runs += [(OWN_PREFIX + n, a.own_episodes) for n in own_objects()]
+        elif o:
+            runs.append((o, a.episodes))
     cells = [
-        cell(o, t, a.episodes, a.seed, a.workers, not a.no_lookahead)
-        for o in a.objects.split(",")
+        cell(o, t, n, a.seed, a.workers, not a.no_lookahead)
+        for o, n in runs
         for t in a.tasks.split(",")
     ]
     solved = sum(int(c["solved"]) for c in cells)
@@ -109,6 +143,7 @@ def main() -> None:
         "solved_feasible": solved_feasible,
         "solved_of_feasible": solved_feasible / feasible if feasible else None,
         "cells": cells,
+        "own_set": {t: own_totals(cells, t) for t in a.tasks.split(",")},
     }
     if a.markdown is not None:
         a.markdown.write_text(markdown(cells))
