@@ -41,3 +41,7 @@ class DatasetExistsError(DmgError, FileExistsError):
 
 class MissingDependencyError(DmgError, ImportError):
     """An optional dependency is needed for this feature; the message says what to install."""
+
+
+class UnholdableObjectError(DmgError, ValueError):
+    """The gripper cannot hold an object (too big, too thin, no pair of faces to close on)."""

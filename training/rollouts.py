@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from planners.errors import InvalidParameterError, MissingDependencyError
+from planners.mesh.io import UNITS_M
 from training.rollout_episode import FAILURE_CLASSES, EpisodeRecord, run_episode
 
 TASKS = ("in-hand", "regrasp", "any")
@@ -24,7 +25,7 @@ class RolloutConfig:
 
     Attributes:
         env_id: Gymnasium id (``dmg_gym/YumiInHand-v0``).
-        object: Built-in object name or mesh path.
+        object: Built-in object name or mesh path (in ``units``).
         task: Task family, one of :data:`TASKS`.
         episodes: Number of episodes.
         seed: Seed of episode 0.
@@ -32,6 +33,8 @@ class RolloutConfig:
             (the env's ``push_policy`` kwarg), or ``None``.
         lookahead: The expert judges its steps by dry runs of its next decisions
             (``DmgExpertPolicy(lookahead=...)``; ``False``: the expert before it).
+        units: Length unit of a mesh file's coordinates (m, cm, mm; the env's
+            ``object_units``); built-in objects ignore it.
     """
 
     env_id: str = "dmg_gym/YumiInHand-v0"
@@ -41,8 +44,13 @@ class RolloutConfig:
     seed: int = 0
     push_policy: str | None = None
     lookahead: bool = True
+    units: str = "m"
 
     def __post_init__(self) -> None:
+        if self.units not in UNITS_M:
+            raise InvalidParameterError(
+                f"--units must be one of {', '.join(UNITS_M)}, got {self.units!r}"
+            )
         if self.task not in TASKS:
             raise InvalidParameterError(f"--task must be one of {TASKS}, got {self.task!r}")
         if self.episodes < 1:
@@ -58,19 +66,23 @@ class RolloutConfig:
     def to_dict(self) -> dict[str, Any]:
         """JSON form.
 
-        ``push_policy`` only when set and ``lookahead`` only when off, so that older
-        scratch folders still match.
+        ``push_policy`` only when set, ``lookahead`` only when off and ``units`` only when
+        not metres, so that older scratch folders still match.
         """
         out = asdict(self)
         if out["push_policy"] is None:
             del out["push_policy"]
         if out["lookahead"]:
             del out["lookahead"]
+        if out["units"] == "m":
+            del out["units"]
         return out
 
     def env_kwargs(self) -> dict[str, Any]:
         """``gym.make`` kwargs besides the id."""
         out: dict[str, Any] = {"object": self.object, "task": self.task}
+        if self.units != "m":
+            out["object_units"] = self.units
         if self.push_policy is not None:
             out["push_policy"] = self.push_policy
         return out
@@ -78,7 +90,12 @@ class RolloutConfig:
 
 @functools.lru_cache(maxsize=2)
 def _env_and_expert(
-    env_id: str, obj: str, task: str, push_policy: str | None = None, lookahead: bool = True
+    env_id: str,
+    obj: str,
+    task: str,
+    push_policy: str | None = None,
+    lookahead: bool = True,
+    units: str = "m",
 ) -> tuple[Any, Any]:
     """One env and expert per (process, config), reused across that process's episodes."""
     import gymnasium as gym
@@ -87,6 +104,8 @@ def _env_and_expert(
     from planners.expert.policy import DmgExpertPolicy
 
     extra: dict[str, Any] = {} if push_policy is None else {"push_policy": push_policy}
+    if units != "m":
+        extra["object_units"] = units
     env = gym.make(env_id, object=obj, task=task, **extra)
     return env, DmgExpertPolicy(env, lookahead=lookahead)
 
@@ -94,7 +113,12 @@ def _env_and_expert(
 def run_one(config: RolloutConfig, index: int) -> EpisodeRecord:
     """Run episode ``index`` of ``config`` in this process."""
     env, expert = _env_and_expert(
-        config.env_id, config.object, config.task, config.push_policy, config.lookahead
+        config.env_id,
+        config.object,
+        config.task,
+        config.push_policy,
+        config.lookahead,
+        config.units,
     )
     try:
         return run_episode(env, expert, index, config.seed + index)

@@ -6,7 +6,11 @@ import argparse
 import json
 import shutil
 import sys
+import warnings
 from typing import Any
+
+from dmg_gym.cli._dmg_options import add_object_options, load_object_reporting
+from planners.mesh.io import MeshRepairWarning
 
 
 def register(subparsers: Any) -> None:
@@ -20,6 +24,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--env", default="dmg_gym/YumiInHand-v0", help="env id (default %(default)s)")
     p.add_argument("--object", default="stairs", help="built-in object or mesh file")
+    add_object_options(p)
     p.add_argument("--task", default="any", choices=("in-hand", "regrasp", "any"))
     p.add_argument("--episodes", type=int, default=10, help="episodes (default %(default)s)")
     p.add_argument("--seed", type=int, default=0, help="seed of episode 0 (default %(default)s)")
@@ -67,6 +72,7 @@ def default_dataset_id(obj: str, task: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``dmg-gym rollouts``; returns the exit code."""
+    from planners.planning.holdable import require_holdable
     from training.rollout_store import check_free, open_scratch, save_episode, write_dataset
     from training.rollouts import RolloutConfig, summarize, timed_collect
 
@@ -78,21 +84,28 @@ def run(args: argparse.Namespace) -> int:
         args.seed,
         args.push_policy,
         lookahead=not args.no_lookahead,
+        units=args.units,
     )
     dataset_id = args.dataset_id or default_dataset_id(args.object, args.task)
     check_free(dataset_id, args.overwrite)
+    # Refuse an object the gripper cannot hold before any folder is made; its repair
+    # warnings are printed here once as ``warning:`` lines (the envs repeat them, silenced).
+    mesh, name, _ = load_object_reporting(args.object, args.units)
+    require_holdable(mesh, name)
     done = open_scratch(dataset_id, config.to_dict(), args.resume)
     from training.rollout_store import scratch_dir
 
     scratch = scratch_dir(dataset_id)
-    recs, seconds = timed_collect(
-        config,
-        workers=args.workers,
-        ray_address=args.ray_address,
-        done=done,
-        on_episode=lambda r: save_episode(scratch, r),
-        progress=not args.no_progress,
-    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MeshRepairWarning)
+        recs, seconds = timed_collect(
+            config,
+            workers=args.workers,
+            ray_address=args.ray_address,
+            done=done,
+            on_episode=lambda r: save_episode(scratch, r),
+            progress=not args.no_progress,
+        )
     path = write_dataset(
         dataset_id,
         args.env,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import os
 import re
 import warnings
@@ -9,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 import trimesh
 
 from planners.dmg.params import MAX_OBJECT_SIZE_M
@@ -33,37 +35,56 @@ MESH_SUFFIXES = (".stl", ".obj", ".ply", ".off", ".glb", ".gltf", ".dae", ".3mf"
 
 
 class MeshRepairWarning(UserWarning):
-    """A mesh was changed while loading (simplified, debris dropped, several bodies...)."""
+    """A mesh was changed while loading (simplified, debris dropped, holes closed...)."""
 
 
-def load_object(spec: str, units: str = "m") -> tuple[trimesh.Trimesh, str]:
-    """Resolve a built-in object name or a mesh file path to a clean mesh in metres.
+#: What :func:`load_object` accepts as an object.
+ObjectSpec = str | os.PathLike[str] | trimesh.Trimesh
+
+
+def load_object(spec: ObjectSpec, units: str = "m") -> tuple[trimesh.Trimesh, str]:
+    """Resolve a built-in object name, a mesh file path or a mesh to a clean mesh in metres.
 
     Cleaning merges duplicate vertices, removes zero-area and duplicate faces and unused
     vertices, drops small separate fragments (under 1% of the surface area, with a
     :class:`MeshRepairWarning`), keeps every larger body (a warning says how many; they
     are treated as one rigid object), makes the winding consistent and turns each body's
-    normals outward (exact for closed bodies, by the sign of the enclosed volume about the
-    body's centroid for open scans). Meshes over :data:`MAX_FACES` faces are simplified by
-    vertex clustering (with a warning). Open (non-watertight) meshes are accepted.
+    normals outward. Meshes over :data:`MAX_FACES` faces are simplified by vertex
+    clustering (with a warning). An open (non-watertight) mesh, a scan, is closed: each
+    hole is filled by a fan of triangles from the centre of its boundary, with a warning
+    that says how many holes and faces (:func:`close_holes`); a mesh whose holes cannot be
+    closed that way is refused. Every mesh returned is watertight.
 
     Args:
-        spec: A name in :data:`~planners.mesh.objects.BUILTIN_OBJECTS` or the path of a mesh
-            file that trimesh reads (STL, OBJ, PLY, OFF, GLB, ...).
-        units: Length unit of the file's coordinates: ``"m"``, ``"cm"`` or ``"mm"``.
-            Built-in objects are defined in metres and ignore it.
+        spec: A name in :data:`~planners.mesh.objects.BUILTIN_OBJECTS`, the path of a mesh
+            file that trimesh reads (STL, OBJ, PLY, OFF, GLB, ...) or a
+            :class:`trimesh.Trimesh` (not modified; cleaned like a file's mesh).
+        units: Length unit of the file's or mesh's coordinates: ``"m"``, ``"cm"`` or
+            ``"mm"``. Built-in objects are defined in metres and ignore it.
 
     Returns:
-        ``(mesh, name)``: the mesh in metres and the object name (built-in name or the
-        file stem).
+        ``(mesh, name)``: the mesh in metres and the object name (built-in name, the file
+        stem, or for a mesh its ``metadata["name"]``, its file's stem or
+        ``mesh-<first 8 hex digits of its content hash>``).
 
     Raises:
         InvalidParameterError: ``units`` is not one of m, cm, mm.
         UnknownObjectError: ``spec`` is neither a built-in name nor an existing file.
-        MeshError: the file is not a usable mesh (the message says why and what to do).
+        MeshError: the file or mesh is not a usable mesh (the message says why and what to
+            do).
     """
     if units not in UNITS_M:
         raise InvalidParameterError(f"unknown units {units!r}; use one of m, cm, mm")
+    if isinstance(spec, trimesh.Trimesh):
+        name = mesh_name(spec)
+        vertices = np.asarray(spec.vertices, dtype=np.float64) * UNITS_M[units]
+        return clean_mesh(vertices, spec.faces, source=name, units=units), name
+    if not isinstance(spec, str | os.PathLike):
+        raise UnknownObjectError(
+            f"an object is a built-in name, a mesh file path or a trimesh.Trimesh, not a "
+            f"{type(spec).__name__}; pass one of those"
+        )
+    spec = os.fspath(spec)
     if is_builtin(spec):
         return load_builtin(spec), spec
     path = Path(spec)
@@ -75,6 +96,31 @@ def load_object(spec: str, units: str = "m") -> tuple[trimesh.Trimesh, str]:
             "nor an existing mesh file; check the name or path"
         )
     return load_mesh_file(path, units), path.stem
+
+
+def mesh_content_digest(mesh: trimesh.Trimesh) -> str:
+    """SHA-256 (hex) of a mesh's vertices (float64) and faces (int64), as given.
+
+    Unlike :func:`planners.dmg.build.mesh_digest` it accepts any mesh (empty, NaN...): it
+    keys caches of meshes not cleaned yet.
+    """
+    h = hashlib.sha256()
+    h.update(np.ascontiguousarray(mesh.vertices, dtype="<f8").tobytes())
+    h.update(b"|")
+    h.update(np.ascontiguousarray(mesh.faces, dtype="<i8").tobytes())
+    return h.hexdigest()
+
+
+def mesh_name(mesh: trimesh.Trimesh) -> str:
+    """Name of a mesh passed as an object: ``metadata["name"]``, the file stem, or a hash."""
+    meta = mesh.metadata if isinstance(mesh.metadata, dict) else {}
+    name = meta.get("name")
+    if isinstance(name, str) and name.strip():
+        return name.strip()
+    file_name = meta.get("file_name")
+    if isinstance(file_name, str) and Path(file_name).stem:
+        return Path(file_name).stem
+    return f"mesh-{mesh_content_digest(mesh)[:8]}"
 
 
 def load_mesh_file(path: str | os.PathLike[str], units: str = "m") -> trimesh.Trimesh:
@@ -187,24 +233,138 @@ def clean_mesh(
     mesh = _drop_debris(mesh, source)
     trimesh.repair.fix_winding(mesh)
     _orient_outward(mesh)
+    if not mesh.is_watertight:
+        mesh = close_holes(mesh, source)
+        _orient_outward(mesh)  # exact now that every body is closed
     return mesh
+
+
+def close_holes(mesh: trimesh.Trimesh, source: str = "mesh") -> trimesh.Trimesh:
+    """Close every hole of an open mesh, with a :class:`MeshRepairWarning` that says how.
+
+    The boundary (edges of one face) is split into closed loops; a loop of three vertices
+    becomes one triangle, a longer one a fan of triangles from a new vertex at the mean of
+    its vertices. The new faces run against the boundary's edges, so the winding stays
+    consistent. A planar convex hole (a missing box face, an open bottom cut flat) is
+    closed exactly; a curved or ragged one by a surface spanning it, which the warning
+    asks to check.
+
+    Args:
+        mesh: A mesh with consistent winding (see :func:`clean_mesh`), metres.
+        source: Name of the mesh for messages.
+
+    Returns:
+        A new watertight mesh (the input is returned unchanged if it is watertight).
+
+    Raises:
+        MeshError: edges shared by more than two faces, or holes this cannot close.
+    """
+    if mesh.is_watertight:
+        return mesh
+    faces = np.asarray(mesh.faces, dtype=np.int64)
+    directed = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    _, inverse, counts = np.unique(
+        np.sort(directed, axis=1), axis=0, return_inverse=True, return_counts=True
+    )
+    if (counts > 2).any():
+        raise MeshError(
+            f"{source} is open and has {int((counts > 2).sum())} edges shared by more than "
+            "two faces (non-manifold), so its holes cannot be closed; repair it in a mesh "
+            "editor (e.g. MeshLab: Cleaning and Repairing > Repair non Manifold Edges, then "
+            "Remeshing > Close Holes)"
+        )
+    boundary = directed[counts[inverse.reshape(-1)] == 1]
+    loops = _boundary_loops(boundary)
+    vertices = np.asarray(mesh.vertices, dtype=np.float64)
+    new_vertices: list[npt.NDArray[np.float64]] = []
+    new_faces: list[list[int]] = []
+    widest = 0.0
+    for loop in loops:
+        pts = vertices[loop]
+        widest = max(widest, float(np.ptp(pts, axis=0).max()))
+        if len(loop) == 3:  # the edges a->b run b->a in the new face
+            new_faces.append([loop[2], loop[1], loop[0]])
+            continue
+        centre = len(vertices) + len(new_vertices)
+        new_vertices.append(pts.mean(axis=0))
+        nxt = np.roll(loop, -1)
+        new_faces.extend([int(b), int(a), centre] for a, b in zip(loop, nxt, strict=True))
+    closed = trimesh.Trimesh(
+        vertices=np.vstack([vertices, *new_vertices]) if new_vertices else vertices,
+        faces=np.vstack([faces, np.asarray(new_faces, dtype=np.int64)]),
+        process=False,
+    )
+    if not (closed.is_watertight and closed.is_winding_consistent):
+        raise MeshError(
+            f"{source} is open and {len(loops)} hole(s) in it cannot be closed by filling "
+            "each from its centre; close it in a mesh editor (e.g. MeshLab: Remeshing > "
+            "Close Holes) and load it again"
+        )
+    warnings.warn(
+        f"{source} is open (not watertight): closed {len(loops)} hole(s) "
+        f"({len(boundary)} boundary edges, the widest {widest * 1e3:.3g} mm across) with "
+        f"{len(new_faces)} new faces fanned from each hole's centre; check the result or "
+        "close the scan in a mesh editor",
+        MeshRepairWarning,
+        stacklevel=3,
+    )
+    return closed
+
+
+def _boundary_loops(edges: npt.NDArray[np.int64]) -> list[npt.NDArray[np.int64]]:
+    """Split directed boundary edges into closed vertex loops (each edge used once).
+
+    A vertex where two holes touch has two outgoing edges; either continues a loop, and
+    every loop still closes (each boundary vertex has as many edges in as out).
+
+    Raises:
+        MeshError: an edge has no continuation (the winding is not consistent there).
+    """
+    outgoing: dict[int, list[int]] = {}
+    for i, a in enumerate(edges[:, 0].tolist()):
+        outgoing.setdefault(a, []).append(i)
+    used = np.zeros(len(edges), dtype=bool)
+    loops: list[npt.NDArray[np.int64]] = []
+    for first in range(len(edges)):
+        if used[first]:
+            continue
+        start = int(edges[first, 0])
+        loop = [start]
+        edge = first
+        while True:
+            used[edge] = True
+            head = int(edges[edge, 1])
+            if head == start:
+                break
+            loop.append(head)
+            free = [e for e in outgoing.get(head, []) if not used[e]]
+            if not free:
+                raise MeshError(
+                    "a hole's boundary does not close (inconsistent winding); repair the "
+                    "mesh in a mesh editor (e.g. MeshLab: Remeshing > Close Holes)"
+                )
+            edge = free[0]
+        loops.append(np.asarray(loop, dtype=np.int64))
+    return loops
 
 
 def _check_size(mesh: trimesh.Trimesh, source: str, units: str) -> None:
     extents = mesh.extents
     diagonal = float(np.linalg.norm(extents))
     if diagonal > MAX_OBJECT_SIZE_M:
-        hint = {"m": "did you mean --units mm?", "cm": "did you mean --units mm?"}.get(
-            units, "scale the mesh down"
-        )
+        hint = {
+            "m": "did you mean --units mm? (object_units='mm' in gym.make)",
+            "cm": "did you mean --units mm? (object_units='mm' in gym.make)",
+        }.get(units, "scale the mesh down")
         raise MeshError(
             f"{source} is {diagonal:.3g} m across in units {units!r}, over the "
             f"{MAX_OBJECT_SIZE_M:g} m limit of a graspable object; {hint}"
         )
     if float(extents.max()) < MIN_OBJECT_SIZE_M:
-        hint = {"mm": "did you mean --units m?", "cm": "did you mean --units m?"}.get(
-            units, "check the units (--units cm or mm make it smaller, not larger)"
-        )
+        hint = {
+            "mm": "did you mean --units m? (object_units='m' in gym.make)",
+            "cm": "did you mean --units m? (object_units='m' in gym.make)",
+        }.get(units, "check the units (--units cm or mm make it smaller, not larger)")
         raise MeshError(
             f"{source} is only {float(extents.max()) * 1e3:.3g} mm long in units {units!r}, "
             f"under the {MIN_OBJECT_SIZE_M * 1e3:g} mm minimum; {hint}"

@@ -6,7 +6,8 @@ import contextlib
 import functools
 import hashlib
 import json
-from dataclasses import dataclass
+import os
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -18,11 +19,12 @@ from planners.dmg.build import build_dmg, mesh_digest
 from planners.dmg.graph import DexterousManipulationGraph
 from planners.dmg.graph_io import load_graph, save_graph
 from planners.dmg.params import DmgParams
-from planners.errors import GraphFileError
-from planners.mesh.io import load_object
+from planners.errors import GraphFileError, UnknownObjectError
+from planners.mesh.io import ObjectSpec, load_object, mesh_content_digest
 from planners.mesh.objects import is_builtin
 from planners.planning.antipodal import RegraspParams, antipodal_pairs
 from planners.planning.context import PlannerContext
+from planners.planning.holdable import require_holdable
 
 #: Spacing of :attr:`EnvObject.surface_points`, m.
 SURFACE_SPACING_M = 0.002
@@ -36,7 +38,8 @@ class EnvObject:
         name: Built-in name or mesh file stem.
         sim_source: What the scene builder gets: the built-in name (exact box geoms) or the
             mesh (convex decomposition).
-        mesh: Watertight mesh in metres, object frame.
+        mesh: Watertight mesh in metres, object frame (an open scan closed by
+            :func:`planners.mesh.io.load_object`).
         graph: Its DMG.
         ctx: Planner context (ray caster, secondary-finger table).
         hull_vertices: (V, 3) vertices of the convex hull, object frame, metres.
@@ -89,24 +92,57 @@ def cached_graph(
     return graph
 
 
-@functools.lru_cache(maxsize=8)
-def env_object(obj: str, params: DmgParams | None = None) -> EnvObject:
-    """Load an object for an env (cached per process by ``(obj, params)``).
+@dataclass(frozen=True)
+class _MeshKey:
+    """A mesh passed as an object, keyed by its content (``trimesh.Trimesh`` is unhashable)."""
+
+    digest: str
+    mesh: trimesh.Trimesh = field(compare=False, repr=False)
+
+
+def env_object(obj: ObjectSpec, params: DmgParams | None = None, units: str = "m") -> EnvObject:
+    """Load an object for an env (cached per process by ``(obj, params, units)``).
+
+    The mesh comes from :func:`planners.mesh.io.load_object` (an open scan is closed there,
+    with a warning), then :func:`planners.planning.holdable.require_holdable` refuses an
+    object the gripper cannot hold before its DMG is built.
 
     Args:
-        obj: Built-in object name or path of a mesh file (metres).
+        obj: Built-in object name, path of a mesh file, or a :class:`trimesh.Trimesh`
+            (cached by a hash of its vertices and faces, so an equal mesh is loaded once).
         params: DMG parameters.
+        units: Length unit of a mesh file's or mesh's coordinates: m, cm or mm.
 
     Returns:
         The :class:`EnvObject`; treat it as read-only (it is shared).
+
+    Raises:
+        UnholdableObjectError: the YuMi gripper cannot hold the object (one line: why and
+            what size or shape would work).
+        MeshError, UnknownObjectError, InvalidParameterError: from ``load_object``.
     """
+    key: str | _MeshKey
+    if isinstance(obj, trimesh.Trimesh):
+        key = _MeshKey(mesh_content_digest(obj), obj)
+    elif isinstance(obj, str | os.PathLike):
+        key = os.fspath(obj)
+    else:
+        raise UnknownObjectError(
+            f"object must be a built-in name, a mesh file path or a trimesh.Trimesh, not a "
+            f"{type(obj).__name__}; pass one of those"
+        )
+    return _env_object(key, params, units)
+
+
+@functools.lru_cache(maxsize=8)
+def _env_object(key: str | _MeshKey, params: DmgParams | None, units: str) -> EnvObject:
     params = DmgParams() if params is None else params
-    mesh, name = load_object(obj)
-    if not mesh.is_watertight:
-        mesh = mesh.convex_hull  # inertia and ray casts need a closed surface
+    spec = key.mesh if isinstance(key, _MeshKey) else key
+    mesh, name = load_object(spec, units)
+    require_holdable(mesh, name)
     graph = cached_graph(mesh, params, name)
     ctx = PlannerContext(graph, mesh)
     anti = antipodal_pairs(ctx, RegraspParams())
     hull = np.asarray(mesh.convex_hull.vertices, dtype=np.float64)
-    source: str | trimesh.Trimesh = obj if is_builtin(obj) else mesh
+    source: str | trimesh.Trimesh = spec if isinstance(spec, str) and is_builtin(spec) else mesh
     return EnvObject(name, source, mesh, graph, ctx, hull, anti)

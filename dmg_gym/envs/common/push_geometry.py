@@ -13,12 +13,12 @@ import numpy.typing as npt
 
 from dmg_gym.envs.common.object_cache import EnvObject
 
-FloatArray = npt.NDArray[np.float64]
+# The gripper's limits live with its model, where the mesh-level holdability test of
+# planners.planning.holdable reads them too.
+from planners.planning.gripper_model import BASE_FACE_BEHIND_TCP_M as BASE_FACE_BEHIND_TCP_M
+from planners.planning.gripper_model import MAX_GRASP_OPENING_M as MAX_GRASP_OPENING_M
 
-#: Distance from the TCP back to the gripper base face (the object must stay in front), m.
-BASE_FACE_BEHIND_TCP_M = 0.0235
-#: Widest grasp opening of the candidates (the gripper opens 0.05 m), m.
-MAX_GRASP_OPENING_M = 0.045
+FloatArray = npt.NDArray[np.float64]
 
 
 def last_exit(

@@ -29,8 +29,10 @@ from dmg_gym.robot.motions import DualArmController
 from dmg_gym.sim.held_scene import hold_tcp_pose
 from dmg_gym.sim.object_body import ObjectPhysics
 from planners.dmg.params import DmgParams
-from planners.errors import InvalidParameterError
+from planners.errors import InvalidParameterError, UnholdableObjectError
+from planners.mesh.io import ObjectSpec
 from planners.planning.grasp import rotation_from_columns
+from planners.planning.gripper_model import MIN_GRASP_OPENING_M
 
 FloatArray = npt.NDArray[np.float64]
 TRANSLATE, ROTATE, REGRASP = 0, 1, 2
@@ -40,7 +42,7 @@ TRANSLATE, ROTATE, REGRASP = 0, 1, 2
 FAILURES = ("unreachable", "no_push_point", "no_handover", "execution", "drop", "sim_unstable")
 #: Narrowest grasp opening of objects without a candidate of 10 mm or more (e.g. a cup
 #: held only across its 4 mm wall), m.
-MIN_THIN_OPENING_M = 0.003
+MIN_THIN_OPENING_M = MIN_GRASP_OPENING_M
 #: Narrowest grasp opening of the candidates otherwise, m.
 DEFAULT_MIN_OPENING_M = 0.01
 #: Start grasps sampled at most per reset until the gripper keeps the object.
@@ -133,6 +135,13 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
     ``S2``, measured; 0 without), ``goal_node`` (the desired grasp's principal DMG node)
     and ``goal_component`` (its DMG component).
 
+    ``object``: a built-in name (:data:`~planners.mesh.objects.BUILTIN_OBJECTS`), a mesh
+    file path or a :class:`trimesh.Trimesh`, in ``object_units`` (m, cm or mm; built-ins
+    ignore it); loaded by :func:`~dmg_gym.envs.common.object_cache.env_object`: an open scan
+    is closed with a warning, several bodies are one rigid object, and an object the gripper
+    cannot hold raises :class:`~planners.errors.UnholdableObjectError` (why, and what size
+    or shape would work).
+
     ``push_policy``: path of a ``model.zip`` trained on ``YumiPush-v0`` by ``dmg-gym train``;
     its policy then executes the translation and rotation pushes instead of the scripted
     push (:class:`training.learned_push.LearnedPushPrimitive`; needs the ``rl`` extra).
@@ -141,7 +150,7 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
 
     def __init__(
         self,
-        object: str = "box",
+        object: ObjectSpec = "box",
         task: str = "any",
         holding_side: Side = "right",
         frame_skip: int = 10,
@@ -154,13 +163,14 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
         push_policy: str | None = None,
         wall_grasps: bool = False,
         handover_wall_grasps: bool = True,
+        object_units: str = "m",
     ) -> None:
         if task not in FAMILIES:
             raise InvalidParameterError(f"task must be one of {FAMILIES}, got {task!r}")
         self.task = task
         self.first: Side = holding_side
         self.settle_steps = settle_steps
-        obj = env_object(object, dmg_params)
+        obj = env_object(object, dmg_params, object_units)
         self.candidates = grasp_candidates(
             obj,
             # walls are thin (a cup's rim is 4 mm): wall grasps go down to the thin opening
@@ -176,10 +186,11 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
                 wall_pairs=wall_grasps,
             )
         if int(self.candidates.fingertips_only.sum()) < 2:
-            raise InvalidParameterError(
-                f"object {object!r} has fewer than two DMG grasps the gripper holds with its "
-                "fingertips only (its finger sides would touch the object); use a larger or "
-                "less cluttered object, or a finer DMG (dmg_params)"
+            raise UnholdableObjectError(
+                f"the YuMi gripper cannot hold {obj.name!r} for in-hand tasks: it has fewer "
+                "than two DMG grasps the gripper holds with its fingertips only (its finger "
+                "sides would touch the object); use a larger or less cluttered object, or a "
+                "finer DMG (dmg_params)"
             )
         if handover_wall_grasps and not wall_grasps:
             walls = wall_grasp_candidates(

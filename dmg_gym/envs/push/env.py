@@ -31,7 +31,8 @@ from dmg_gym.robot.twist_control import ArmTwistController
 from dmg_gym.sim.held_scene import hold_tcp_pose
 from dmg_gym.sim.object_body import ObjectPhysics
 from planners.dmg.params import DmgParams
-from planners.errors import InvalidParameterError, TaskSamplingError
+from planners.errors import InvalidParameterError, TaskSamplingError, UnholdableObjectError
+from planners.mesh.io import ObjectSpec
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -98,11 +99,15 @@ class YumiPushEnv(PushObservation):
     force limit / 20 N (19), normal forces on the object of the principal and secondary
     holding fingertips and of the pusher (20:23, N), previous action (23:30).
     ``achieved_goal`` / ``desired_goal`` (4,) float64, see :mod:`dmg_gym.envs.push.rewards`.
+
+    ``object``: a built-in name, a mesh file path or a :class:`trimesh.Trimesh`, in
+    ``object_units`` (m, cm or mm), loaded as in YumiInHand-v0
+    (:func:`~dmg_gym.envs.common.object_cache.env_object`).
     """
 
     def __init__(
         self,
-        object: str = "box",
+        object: ObjectSpec = "box",
         task: str = "translation",
         holding_side: Side = "right",
         alpha: float = 1.0,
@@ -128,6 +133,7 @@ class YumiPushEnv(PushObservation):
         camera_name: str = "grasp",
         layout: str = "flat",
         timestep_s: float | None = None,
+        object_units: str = "m",
     ) -> None:
         if layout not in LAYOUTS:
             raise InvalidParameterError(f"layout must be one of {LAYOUTS}, got {layout!r}")
@@ -169,12 +175,13 @@ class YumiPushEnv(PushObservation):
         self.settle_steps = (
             round(SETTLE_S / timestep_s) if settle_steps is None else int(settle_steps)
         )
-        obj = env_object(object, dmg_params)
+        obj = env_object(object, dmg_params, object_units)
         self.candidates = grasp_candidates(obj, rear_clearance_m=self.task_params.rear_clearance_m)
         if len(self.candidates.openings_m) == 0:
-            raise InvalidParameterError(
-                f"object {object!r} has no grasp the YuMi gripper can hold for pushing (antipodal, "
-                "opening 10-45 mm, clear of the gripper base); use a smaller object"
+            raise UnholdableObjectError(
+                f"the YuMi gripper cannot hold {obj.name!r} for pushing: it has no DMG grasp "
+                "that is antipodal, 10-45 mm wide and clear of the gripper base; use a "
+                "smaller object"
             )
         self.action_space = spaces.Box(-1.0, 1.0, (7,), dtype=np.float32)
         box = spaces.Box(-np.inf, np.inf, (OBS_DIM,), dtype=np.float64)

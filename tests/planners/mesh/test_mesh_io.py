@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -69,22 +68,89 @@ def test_formats_roundtrip(tmp_path: Path, ext: str) -> None:
 
 
 @pytest.mark.parametrize("ext", ["stl", "ply", "obj"])
-def test_messy_scan_in_mm_is_cleaned(tmp_path: Path, ext: str) -> None:
+def test_messy_scan_in_mm_is_cleaned_and_closed(tmp_path: Path, ext: str) -> None:
     path, mug = _messy_mug(tmp_path, ext)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", MeshRepairWarning)  # one body, no debris: no warning
+    with pytest.warns(MeshRepairWarning) as record:
         mesh, name = load_object(str(path), units="mm")
+    messages = [str(r.message) for r in record]
+    assert len(messages) == 1 and "is open (not watertight): closed" in messages[0]
     assert name == "scan"
     np.testing.assert_allclose(mesh.bounds, mug.bounds, atol=1e-6)
-    assert not mesh.is_watertight  # holes stay holes
-    assert mesh.is_winding_consistent
-    assert len(mesh.vertices) == len(mug.vertices)  # the soup's duplicates were merged
-    assert len(mesh.faces) == int(0.95 * len(mug.faces))
-    # every face points the way the original (outward) face at the same place points
+    assert mesh.is_watertight and mesh.is_winding_consistent  # the holes are closed
+    assert mesh.volume == pytest.approx(mug.volume, rel=0.02)
+    kept = int(0.95 * len(mug.faces))
+    assert len(mesh.faces) > kept  # the scan's faces first, then the fills
+    # the soup's duplicates were merged: only the fans' centres are new vertices
+    assert len(mug.vertices) <= len(mesh.vertices) < len(mug.vertices) + len(mesh.faces) - kept
+    # every face of the scan points the way the original (outward) face at the same place does
     tree = cKDTree(mug.triangles_center)
-    _, idx = tree.query(mesh.triangles_center)
-    dots = np.einsum("ij,ij->i", mesh.face_normals, mug.face_normals[idx])
+    _, idx = tree.query(mesh.triangles_center[:kept])
+    dots = np.einsum("ij,ij->i", mesh.face_normals[:kept], mug.face_normals[idx])
     assert np.all(dots > 0.99)
+
+
+def _open_box_mm() -> trimesh.Trimesh:
+    """The built-in box in mm without its top face (two triangles): a 60 x 40 mm hole."""
+    box = load_builtin("box")
+    box.apply_scale(1000.0)
+    top = box.face_normals[:, 2] > 0.9
+    return trimesh.Trimesh(box.vertices, box.faces[~top], process=False)
+
+
+def test_open_box_is_closed_exactly_with_a_warning(tmp_path: Path) -> None:
+    path = tmp_path / "open_box.stl"
+    _open_box_mm().export(str(path))
+    with pytest.warns(MeshRepairWarning, match=r"closed 1 hole\(s\) \(4 boundary edges") as rec:
+        mesh, _ = load_object(str(path), units="mm")
+    assert "60 mm across" in str(rec[0].message) and "4 new faces" in str(rec[0].message)
+    box = load_builtin("box")
+    assert mesh.is_watertight and mesh.volume == pytest.approx(box.volume, rel=1e-9)
+    np.testing.assert_allclose(mesh.bounds, box.bounds, atol=1e-9)
+    # the fill lies in the missing face's plane, facing out
+    new = mesh.triangles_center[:, 2] > box.bounds[1, 2] - 1e-9
+    assert new.sum() == 4 and np.all(mesh.face_normals[new, 2] > 0.999)
+
+
+def test_open_bodies_are_each_closed() -> None:
+    a = _open_box_mm()
+    b = a.copy()
+    b.apply_translation([100.0, 0.0, 0.0])
+    with pytest.warns(MeshRepairWarning) as record:
+        mesh, _ = load_object(trimesh.util.concatenate([a, b]), units="mm")
+    messages = " ".join(str(r.message) for r in record)
+    assert "2 separate bodies" in messages and "closed 2 hole(s)" in messages
+    assert mesh.is_watertight and mesh.volume == pytest.approx(2 * load_builtin("box").volume)
+
+
+@pytest.mark.filterwarnings("ignore::planners.mesh.io.MeshRepairWarning")  # the fin: a body
+def test_open_non_manifold_mesh_is_refused() -> None:
+    a = _open_box_mm()
+    edge = np.flatnonzero((a.vertices[:, 1] == 0) & (a.vertices[:, 2] == 0))  # x from 0 to 60
+    assert len(edge) == 2
+    fin = trimesh.Trimesh(  # a third face on that edge of the bottom
+        np.vstack([a.vertices, [[30.0, -20.0, -20.0]]]),
+        np.vstack([a.faces, [[edge[0], edge[1], len(a.vertices)]]]),
+        process=False,
+    )
+    with pytest.raises(MeshError, match="non-manifold"):
+        load_object(fin, units="mm")
+
+
+def test_trimesh_object_in_units_and_its_name() -> None:
+    box = load_builtin("box")
+    mm = trimesh.Trimesh(box.vertices * 1000.0, box.faces)  # no metadata
+    before = mm.vertices.copy()
+    mesh, name = load_object(mm, units="mm")
+    np.testing.assert_allclose(mesh.bounds, box.bounds, atol=1e-12)
+    assert np.array_equal(mm.vertices, before)  # the caller's mesh is not modified
+    assert name.startswith("mesh-") and len(name) == 13
+    assert load_object(mm, units="mm")[1] == name  # the name is the content's
+    mm.metadata["name"] = "my-box"
+    assert load_object(mm, units="mm")[1] == "my-box"
+    with pytest.raises(MeshError, match="did you mean --units mm"):
+        load_object(mm)  # 72 m across in metres
+    with pytest.raises(UnknownObjectError, match=r"trimesh\.Trimesh"):
+        load_object(42)  # type: ignore[arg-type]
 
 
 def test_duplicate_and_degenerate_faces_removed(tmp_path: Path) -> None:
@@ -292,7 +358,8 @@ def test_messy_scan_gives_a_sensible_graph(tmp_path: Path) -> None:
 
     params = DmgParams.from_edge_units(area_res_mm=15.0)
     path, mug = _messy_mug(tmp_path, "stl")
-    mesh, name = load_object(str(path), units="mm")
+    with pytest.warns(MeshRepairWarning, match="closed"):
+        mesh, name = load_object(str(path), units="mm")
     graph = build_dmg(mesh, params, name=name)
     clean = build_dmg(mug, params, name="mug")
     assert graph.n_nodes > 100
