@@ -29,10 +29,13 @@ def register(subparsers: Any) -> None:
         help="build the Dexterous Manipulation Graph of an object",
         description=(
             "Build the DMG of a built-in object "
-            f"({', '.join(BUILTIN_OBJECTS)}) or of a mesh file (STL, OBJ, PLY, OFF, GLB)."
+            f"({', '.join(BUILTIN_OBJECTS)}), of one of the project's own objects "
+            "(own:NAME, e.g. own:l-extrusion-1) or of a mesh file (STL, OBJ, PLY, OFF, GLB)."
         ),
     )
-    parser.add_argument("object", metavar="OBJECT", help="built-in object name or mesh file")
+    parser.add_argument(
+        "object", metavar="OBJECT", help="built-in object name, own:NAME or mesh file"
+    )
     add_object_options(parser)
     add_dmg_options(parser)
     parser.add_argument("-o", "--output", metavar="GRAPH.npz", help="save the graph to this file")

@@ -23,7 +23,7 @@ def register(subparsers: Any) -> None:
         "episodes as a Minari dataset under $MINARI_DATASETS_PATH.",
     )
     p.add_argument("--env", default="dmg_gym/YumiInHand-v0", help="env id (default %(default)s)")
-    p.add_argument("--object", default="stairs", help="built-in object or mesh file")
+    p.add_argument("--object", default="stairs", help="built-in object, own:NAME or mesh file")
     add_object_options(p)
     p.add_argument("--task", default="any", choices=("in-hand", "regrasp", "any"))
     p.add_argument("--episodes", type=int, default=10, help="episodes (default %(default)s)")

@@ -1,1 +1,1 @@
-"""Object meshes: loading and cleaning mesh files, simplification, the built-in objects."""
+"""Object meshes: loading and cleaning, simplification, built-in and own procedural objects."""

@@ -16,6 +16,7 @@ import trimesh
 from planners.dmg.params import MAX_OBJECT_SIZE_M
 from planners.errors import InvalidParameterError, MeshError, UnknownObjectError
 from planners.mesh.objects import BUILTIN_OBJECTS, is_builtin, load_builtin
+from planners.mesh.procedural import OWN_PREFIX, is_own, own_object, own_objects
 from planners.mesh.simplify import simplify_to_face_count
 
 #: Length of one unit of each accepted ``units`` value, in metres.
@@ -56,16 +57,18 @@ def load_object(spec: ObjectSpec, units: str = "m") -> tuple[trimesh.Trimesh, st
     closed that way is refused. Every mesh returned is watertight.
 
     Args:
-        spec: A name in :data:`~planners.mesh.objects.BUILTIN_OBJECTS`, the path of a mesh
-            file that trimesh reads (STL, OBJ, PLY, OFF, GLB, ...) or a
+        spec: A name in :data:`~planners.mesh.objects.BUILTIN_OBJECTS`, an own object
+            ``own:<name>`` (:func:`planners.mesh.procedural.own_objects`), the path of a
+            mesh file that trimesh reads (STL, OBJ, PLY, OFF, GLB, ...) or a
             :class:`trimesh.Trimesh` (not modified; cleaned like a file's mesh).
         units: Length unit of the file's or mesh's coordinates: ``"m"``, ``"cm"`` or
-            ``"mm"``. Built-in objects are defined in metres and ignore it.
+            ``"mm"``. Built-in and own objects are defined in metres and ignore it.
 
     Returns:
-        ``(mesh, name)``: the mesh in metres and the object name (built-in name, the file
-        stem, or for a mesh its ``metadata["name"]``, its file's stem or
-        ``mesh-<first 8 hex digits of its content hash>``).
+        ``(mesh, name)``: the mesh in metres and the object name (built-in name, the own
+        object's spec ``own:<name>``, the file stem, or for a mesh its
+        ``metadata["name"]``, its file's stem or ``mesh-<first 8 hex digits of its content
+        hash>``).
 
     Raises:
         InvalidParameterError: ``units`` is not one of m, cm, mm.
@@ -87,13 +90,16 @@ def load_object(spec: ObjectSpec, units: str = "m") -> tuple[trimesh.Trimesh, st
     spec = os.fspath(spec)
     if is_builtin(spec):
         return load_builtin(spec), spec
+    if is_own(spec):
+        return own_object(spec), spec
     path = Path(spec)
     if not path.exists():
         if path.suffix.lower() in MESH_SUFFIXES or os.sep in spec or "/" in spec:
             raise MeshError(f"mesh file {spec!r} does not exist; check the path")
         raise UnknownObjectError(
-            f"{spec!r} is neither a built-in object ({', '.join(BUILTIN_OBJECTS)}) "
-            "nor an existing mesh file; check the name or path"
+            f"{spec!r} is neither a built-in object ({', '.join(BUILTIN_OBJECTS)}), an own "
+            f"object ({OWN_PREFIX}<name>, e.g. {OWN_PREFIX}{own_objects()[0]}) nor an existing "
+            "mesh file; check the name or path"
         )
     return load_mesh_file(path, units), path.stem
 

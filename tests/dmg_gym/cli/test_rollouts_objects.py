@@ -100,3 +100,12 @@ def test_forgotten_units_is_one_error_line(meshes: dict[str, Path], datasets: Pa
     err = capsys.readouterr().err
     assert code == 2 and len(err.strip().splitlines()) == 1
     assert err.startswith("error: ") and "did you mean --units mm?" in err
+
+
+def test_own_object_builds_from_the_cli(capsys) -> None:
+    code = main(["build", "own:ring-2", "--json"])
+    out, err = capsys.readouterr()
+    assert code == 0 and err == ""
+    report = json.loads(out)
+    assert report["object"] == "own:ring-2" and report["mesh"]["watertight"]
+    assert report["mesh"]["bodies"] == 1 and report["nodes"] > 0

@@ -136,3 +136,11 @@ def test_object_too_big_for_the_gripper_is_refused_in_one_line(
     assert "cannot hold 'crate_mm'" in message and "too big" in message
     assert "120 mm apart" in message and "opens 45 mm" in message
     assert "scaled by 0.38 or less" in message
+
+
+def test_own_object_by_name() -> None:
+    env = gym.make(INHAND, object="own:t-extrusion-1", task="in-hand")
+    obj = env.unwrapped.env_object
+    assert obj.name == "own:t-extrusion-1" and obj.mesh.is_watertight
+    assert _held_after_reset(env, 0)
+    env.close()
