@@ -43,5 +43,9 @@ class MissingDependencyError(DmgError, ImportError):
     """An optional dependency is needed for this feature; the message says what to install."""
 
 
-class UnholdableObjectError(DmgError, ValueError):
-    """The gripper cannot hold an object (too big, too thin, no pair of faces to close on)."""
+class UnholdableObjectError(InvalidParameterError):
+    """The gripper cannot hold an object (too big, too thin, no pair of faces to close on).
+
+    An :class:`InvalidParameterError` (the env's ``object``), so code that caught the envs'
+    earlier refusals of such objects still does.
+    """
