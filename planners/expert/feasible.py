@@ -30,6 +30,7 @@ from planners.planning.context import PlannerContext
 from planners.planning.goal_grasp import vector_grasp
 from planners.planning.grasp import rotation_from_columns
 from planners.planning.grasp_map import MappedGrasp
+from planners.planning.gripper_model import REAR_CLEARANCE_M
 from planners.planning.inhand_search import CostModel
 
 #: Cost factor of "pull" translations (fingertip toward the gripper base): YumiInHand-v0
@@ -38,8 +39,14 @@ PULL_PENALTY = 20.0
 
 
 def expert_cost() -> CostModel:
-    """The in-hand cost model of the expert: pulls cost :data:`PULL_PENALTY` times more."""
-    return CostModel(pull_penalty=PULL_PENALTY)
+    """The in-hand cost model of the expert.
+
+    Pulls cost :data:`PULL_PENALTY` times more, and the search keeps the object clear of
+    the holder's palm (:data:`~planners.planning.gripper_model.REAR_CLEARANCE_M`, the
+    env's own limit on slides): the DMG models the fingers only, and a route through
+    states deeper in the hand is one the env refuses.
+    """
+    return CostModel(pull_penalty=PULL_PENALTY, rear_clearance_m=REAR_CLEARANCE_M)
 
 
 def step_feasible(env: Any, step: Step, action: dict[str, Any]) -> bool:

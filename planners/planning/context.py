@@ -54,7 +54,7 @@ class PlannerContext:
         """The in-hand search structure (successor lists, bit masks)."""
         table = self.table
         t0 = time.perf_counter()
-        s = InHandSearch(self.graph, table)
+        s = InHandSearch(self.graph, table, np.asarray(self.mesh.convex_hull.vertices))
         s.successors("adjacent")
         _ = self.slide_bins, self.tangent_uv
         self.timings_s["search_index"] = time.perf_counter() - t0

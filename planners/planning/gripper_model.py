@@ -16,6 +16,9 @@ MAX_GRASP_OPENING_M = 0.045
 MIN_GRASP_OPENING_M = 0.003
 #: Distance from the TCP back to the gripper base face (the object must stay in front), m.
 BASE_FACE_BEHIND_TCP_M = 0.0235
+#: Deepest the object may reach behind the TCP, m: 3 mm before the base face (the env's
+#: grasp candidates, its slides and the expert's in-hand search keep to it).
+REAR_CLEARANCE_M = BASE_FACE_BEHIND_TCP_M - 0.003
 
 
 @dataclass(frozen=True)

@@ -88,7 +88,13 @@ def sequence_from_path(
         if not pairs or pairs[-1] != s.pair:
             pairs.append(s.pair)
     penalty = ctx.search.translation_penalties(pairs, cost or CostModel())
-    seq = choose_angles(t.joint[pairs], start.state.bin, goal.state.bin, strategy, penalty)
+    masks = t.joint[pairs]
+    if cost is not None and cost.rear_clearance_m is not None:
+        # the angles stay where the object clears the palm, as the search did
+        masks = masks & ctx.search.palm_mask(cost.rear_clearance_m)[pairs]
+        masks[0, start.state.bin] = t.joint[pairs[0], start.state.bin]
+        masks[-1, goal.state.bin] = t.joint[pairs[-1], goal.state.bin]
+    seq = choose_angles(masks, start.state.bin, goal.state.bin, strategy, penalty)
     rot_bins = seq.rotation_bins
     bins = [int(b) for b in seq.translation_bins]
     if len(pairs) == 1:  # same pair: rotate, then slide inside the area

@@ -9,6 +9,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from planners.dmg.graph import DexterousManipulationGraph
 from planners.errors import InvalidParameterError
@@ -38,6 +39,11 @@ class CostModel:
             stays on its node or moves to a DMG neighbour of it. ``"component"``: any valid
             secondary node of the secondary's component (the paper's Algorithm 6).
         extra_cost: Optional hook adding a cost >= 0 to each translation.
+        rear_clearance_m: If set, the search keeps to states whose object stays this far
+            in front of the gripper base face or less deep behind the TCP: no vertex of
+            the object's convex hull more than ``rear_clearance_m`` behind the TCP along the
+            finger direction (the gripper's palm; the DMG models the fingers only). The
+            start and goal states are kept as they are. ``None``: the paper's DMG.
     """
 
     rotation_cost_m_per_rad: float = 0.01
@@ -46,8 +52,15 @@ class CostModel:
     large_rotation_cost_m_per_rad: float = 0.0
     secondary_rule: str = "adjacent"
     extra_cost: EdgeCostHook | None = None
+    rear_clearance_m: float | None = None
 
     def __post_init__(self) -> None:
+        if self.rear_clearance_m is not None and not (
+            math.isfinite(self.rear_clearance_m) and self.rear_clearance_m > 0.0
+        ):
+            raise InvalidParameterError(
+                "rear_clearance_m must be > 0 (e.g. 0.0205) or None for no palm check"
+            )
         if not (math.isfinite(self.rotation_cost_m_per_rad) and self.rotation_cost_m_per_rad >= 0):
             raise InvalidParameterError("rotation_cost_m_per_rad must be >= 0, e.g. 0.01")
         if not (math.isfinite(self.pull_penalty) and self.pull_penalty >= 1.0):
@@ -112,8 +125,16 @@ class InHandSearch:
     and shared by all queries; nothing is written into the graph or the table.
     """
 
-    def __init__(self, graph: DexterousManipulationGraph, table: SecondaryTable) -> None:
+    def __init__(
+        self,
+        graph: DexterousManipulationGraph,
+        table: SecondaryTable,
+        hull_in_object: npt.NDArray[np.float64] | None = None,
+    ) -> None:
         self.graph = graph
+        #: (M, 3) vertices of the object's convex hull (for ``CostModel.rear_clearance_m``).
+        self.hull = None if hull_in_object is None else np.asarray(hull_in_object, np.float64)
+        self._palm: dict[float, npt.NDArray[np.bool_]] = {}
         self.table = table
         k = graph.params.n_angles
         self.k = k
@@ -127,6 +148,52 @@ class InHandSearch:
         self._succ: dict[str, list[list[tuple[int, float, float, float]]]] = {}
         self.principal: list[int] = table.principal.tolist()
         self.node_contacts = np.ascontiguousarray(graph.node_contacts_in_object)
+
+    def palm_bits(self, clearance_m: float) -> list[int]:
+        """:meth:`palm_mask` per pair as Python int bit sets (the search's masks)."""
+        return [
+            int.from_bytes(np.packbits(row, bitorder="little").tobytes(), "little")
+            for row in self.palm_mask(clearance_m)
+        ]
+
+    def palm_mask(self, clearance_m: float) -> npt.NDArray[np.bool_]:
+        """(P, K) bool: per pair, the bins whose object stays clear of the palm (cached).
+
+        A bin is clear when no hull vertex lies more than ``clearance_m`` behind the TCP
+        (midpoint of the contacts) along the finger direction, the bin's direction made
+        orthogonal to the closing axis (the gripper frame of
+        :func:`~planners.planning.gripper_model.gripper_boxes_batch`).
+
+        Raises:
+            InvalidParameterError: The search was built without the object's hull.
+        """
+        key = float(clearance_m)
+        if key in self._palm:
+            return self._palm[key]
+        if self.hull is None:
+            raise InvalidParameterError(
+                "a palm clearance needs the object's hull: build the search through "
+                "PlannerContext (ctx.search)"
+            )
+        g, t = self.graph, self.table
+        nodes = t.principal
+        p1 = g.node_contacts_in_object[nodes]
+        x = t.hit_in_object - p1
+        x /= np.maximum(np.linalg.norm(x, axis=1, keepdims=True), 1e-12)
+        centre = 0.5 * (p1 + t.hit_in_object)
+        u, v = tangent_axes(g, nodes)
+        phi = np.arange(self.k) * self.res
+        f = np.cos(phi)[None, :, None] * u[:, None, :] + np.sin(phi)[None, :, None] * v[:, None, :]
+        f -= np.einsum("pkj,pj->pk", f, x)[..., None] * x[:, None, :]
+        f /= np.maximum(np.linalg.norm(f, axis=2, keepdims=True), 1e-12)
+        out = np.zeros((t.n_pairs, self.k), dtype=bool)
+        for lo in range(0, t.n_pairs, 512):  # (chunk, K, M) depths
+            hi = min(lo + 512, t.n_pairs)
+            depth = np.einsum("pkj,mj->pkm", f[lo:hi], self.hull).max(axis=2)
+            depth -= np.einsum("pkj,pj->pk", f[lo:hi], centre[lo:hi])
+            out[lo:hi] = depth <= key
+        self._palm[key] = out
+        return out
 
     def successors(self, rule: str) -> list[list[tuple[int, float, float, float]]]:
         """Translation successors of every pair under a secondary rule (cached)."""
@@ -178,6 +245,12 @@ class InHandSearch:
             if not (self.bits[st.pair] >> st.bin) & 1:
                 return InHandResult(None, f"the {name} angle is not free for both fingers")
         succ = self.successors(cost.secondary_rule)
+        bits = self.bits
+        if cost.rear_clearance_m is not None:
+            palm = self.palm_bits(cost.rear_clearance_m)
+            bits = [b & m for b, m in zip(self.bits, palm, strict=True)]
+            for st in (start, goal):  # their own states are the env's: kept
+                bits[st.pair] |= 1 << st.bin
         rot = cost.rotation_cost_m_per_rad * self.res
         big_bins = cost.large_rotation_threshold_rad / self.res
         big = cost.large_rotation_cost_m_per_rad * self.res
@@ -187,7 +260,7 @@ class InHandSearch:
         contacts = self.node_contacts
         hnode = np.linalg.norm(contacts - contacts[goal.node], axis=1).tolist()
         principal = self.principal
-        bits, cosl, sinl = self.bits, self.cos, self.sin
+        cosl, sinl = self.cos, self.sin
         half = k // 2
 
         def cdist(a: int, b: int) -> int:

@@ -32,6 +32,7 @@ from dmg_gym.robot.push_points import (
     translation_push_point,
 )
 from planners.errors import InvalidParameterError
+from planners.planning.gripper_model import REAR_CLEARANCE_M as GRIPPER_REAR_CLEARANCE_M
 
 #: Approach / retreat distance of grasps and releases, m.
 STANDOFF_M = 0.05
@@ -50,7 +51,7 @@ SLIDE_WIDTH_TOL_M = 0.003
 SLIDE_MAX_NORMAL_ANGLE_RAD = float(np.radians(20.0))
 #: Deepest the object may reach behind the holding TCP after a slide, m (the env's
 #: candidates' own limit: 3 mm before the gripper's base face at 23.5 mm).
-REAR_CLEARANCE_M = 0.0205
+REAR_CLEARANCE_M = GRIPPER_REAR_CLEARANCE_M
 #: Largest angle between a translation push and the pushed face's outward normal, rad.
 MAX_PUSH_OBLIQUITY_RAD = float(np.radians(30.0))
 #: Largest obliquity of a push made as one (rad): an obliquer one is made as two pushes,
