@@ -6,6 +6,7 @@ import dataclasses
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from dmg_gym.policies.run_config import CONFIG_ATTR, CONFIG_NAME
 from planners.atomic import atomic_path
 from planners.errors import InvalidParameterError
 from training.config import RunConfig, env_kwargs, write_yaml
@@ -16,9 +17,6 @@ if TYPE_CHECKING:
     import gymnasium as gym
 
 MODEL_NAME = "model.zip"
-CONFIG_NAME = "config.yml"
-#: Attribute of the saved SB3 model (stored in the .zip's data) holding the run config.
-CONFIG_ATTR = "dmg_gym_run_config"
 
 
 def algo_kwargs(cfg: RunConfig) -> dict[str, Any]:

@@ -10,10 +10,10 @@ import pytest
 import torch as th
 from rl_helpers import ENV_ID, tiny_config
 
+from dmg_gym.policies.learned_push import LearnedPushPrimitive, _Reference
 from planners.errors import InvalidParameterError
 from training.config import RunConfig, env_kwargs, eval_env_kwargs, load_hyperparams, resolve
 from training.features import ScaledDictExtractor
-from training.learned_push import LearnedPushPrimitive, _Reference
 from training.plot_curve import plot_learning_curve, read_monitors, rolling_mean
 from training.train import train
 
@@ -106,9 +106,23 @@ def test_adapter_reproduces_the_push_env_rollout(tiny_model: Path) -> None:
     env.close()
 
 
+def test_training_keeps_the_learned_push_import_paths() -> None:
+    """The run-time side moved to dmg_gym.policies; the training modules re-export it."""
+    import dmg_gym.policies.learned_push as new
+    import dmg_gym.policies.residual as new_residual
+    import training.learned_push as old
+    import training.residual as old_residual
+    from dmg_gym.policies.load import load_run
+    from training.evaluate import load_run as old_load_run
+
+    assert old.__all__ and all(getattr(old, n) is getattr(new, n) for n in old.__all__)
+    assert old_residual.ResidualPolicy is new_residual.ResidualPolicy
+    assert old_load_run is load_run
+
+
 def test_push_settings_keep_the_training_step_duration_in_other_scenes() -> None:
     """A policy trained at 4 ms x 10 (or 1 ms x 40) acts every 40 ms in the 2 ms in-hand scene."""
-    from training.learned_push import PushSettings
+    from dmg_gym.policies.learned_push import PushSettings
 
     s = PushSettings.from_env_kwargs({"task": "translation"})
     assert (s.frame_skip, s.timestep_s) == (10, 0.004)

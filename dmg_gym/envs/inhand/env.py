@@ -24,6 +24,7 @@ from dmg_gym.envs.inhand.observation import OBS_DIM, InHandObservation
 from dmg_gym.envs.inhand.primitives import REAR_CLEARANCE_M, PrimitiveExecutor
 from dmg_gym.envs.inhand.queries import FeasibilityQueries
 from dmg_gym.envs.inhand.second_motion import REGRASP_DIM
+from dmg_gym.policies.learned_push import LearnedPushPrimitive
 from dmg_gym.robot.kinematics import Side
 from dmg_gym.robot.motions import DualArmController
 from dmg_gym.sim.held_scene import hold_tcp_pose
@@ -135,7 +136,7 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
 
     ``push_policy``: path of a ``model.zip`` trained on ``YumiPush-v0`` by ``dmg-gym train``;
     its policy then executes the translation and rotation pushes instead of the scripted
-    push (:class:`training.learned_push.LearnedPushPrimitive`; needs the ``rl`` extra).
+    push (:class:`dmg_gym.policies.learned_push.LearnedPushPrimitive`; needs the ``rl`` extra).
     Regrasps stay scripted.
     """
 
@@ -217,11 +218,7 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
         self.hold_pos0, self.hold_mat0 = self.hold_pose
         self.ctl = DualArmController(m, d)
         self.push_policy = push_policy
-        push = None
-        if push_policy is not None:
-            from training.learned_push import LearnedPushPrimitive  # torch + SB3, lazily
-
-            push = LearnedPushPrimitive(push_policy)
+        push = None if push_policy is None else LearnedPushPrimitive(push_policy)
         self.executor = PrimitiveExecutor(self.ctl, obj, holding_side, push, self)
         self._desired = np.zeros(GRASP_GOAL_DIM)
         self.homes: dict[Side, tuple[FloatArray, FloatArray]] = {}

@@ -55,7 +55,7 @@ __all__ = [
 
 
 class PushPrimitive(Protocol):
-    """A replacement for the scripted push (e.g. ``training.learned_push.LearnedPushPrimitive``).
+    """A replacement for the scripted push (the learned push of :mod:`dmg_gym.policies`).
 
     Both methods approach the push point with the pusher, push and leave the pusher at the
     object (``retreat=False``: the executor takes it home); their result has ``success``.

@@ -91,7 +91,7 @@ class ScriptedPushPolicy:
         """The policy (default gains) for the action scales and tolerances of a YumiPush env.
 
         For running it outside a ``YumiPush-v0`` env (e.g. on the rebuilt observation of
-        :class:`training.learned_push.LearnedPushPrimitive`); the arguments are the env's
+        :class:`dmg_gym.policies.learned_push.LearnedPushPrimitive`); the arguments are the env's
         ``max_linear_speed`` (m/s), ``max_angular_speed`` (rad/s), ``grip_force_range`` (N)
         and success tolerances (m, rad).
         """

@@ -1,0 +1,111 @@
+"""The run record a trained model carries: enough to rerun its training or rebuild its env.
+
+``dmg-gym train`` (:func:`training.train.train`) stores it in the saved model's data
+(:data:`CONFIG_ATTR`) and next to it (:data:`CONFIG_NAME`);
+:func:`dmg_gym.policies.load.load_run` reads it back.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from dmg_gym.policies.residual import check_scale
+from planners.errors import InvalidParameterError
+
+ALGOS = ("sac", "ppo")
+VEC_ENVS = ("dummy", "subproc")
+#: File next to a saved model holding its run config.
+CONFIG_NAME = "config.yml"
+#: Attribute of the saved SB3 model (stored in the .zip's data) holding the run config.
+CONFIG_ATTR = "dmg_gym_run_config"
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything needed to rerun a training run or to rebuild its env for evaluation.
+
+    Attributes:
+        env_id: Gymnasium id.
+        algo: ``"sac"`` or ``"ppo"``.
+        seed: Seed of torch/numpy/random (``set_random_seed``) and of env ``i`` (seed + i).
+        timesteps: Total env steps over all envs.
+        n_envs: Number of vectorized envs.
+        vec_env: ``"dummy"`` (one process) or ``"subproc"``.
+        checkpoint_freq: Env steps between checkpoints (over all envs).
+        env_kwargs: Keyword arguments of ``gym.make`` during training.
+        eval_randomization: Env kwargs added by ``evaluate-push --randomize``.
+        drop_penalty: Train with :class:`training.wrappers.DropPenalty` (a drop costs the
+            rest of the episode).
+        residual_scale: ``0``: the policy's action is applied. ``> 0``: residual RL, the
+            applied action is the scripted push's plus this times the policy's
+            (:mod:`training.residual`; not with ``HerReplayBuffer``).
+        actor_burn_in: Env steps during which a residual policy's deterministic output is
+            held at zero while the critic learns (:class:`training.callbacks.ActorBurnIn`).
+        hyperparams: Keyword arguments of the algorithm (YAML values; see
+            :func:`training.train.algo_kwargs` for the string-to-class mapping).
+        command: The command line that produced the run.
+        trained_timesteps: Env steps actually trained (set after training; fewer than
+            ``timesteps`` when a wall-clock budget stopped the run).
+    """
+
+    env_id: str
+    algo: str
+    seed: int
+    timesteps: int
+    n_envs: int = 1
+    vec_env: str = "dummy"
+    checkpoint_freq: int = 10_000
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    eval_randomization: dict[str, Any] = field(default_factory=dict)
+    drop_penalty: bool = False
+    residual_scale: float = 0.0
+    actor_burn_in: int = 0
+    hyperparams: dict[str, Any] = field(default_factory=dict)
+    command: str = ""
+    trained_timesteps: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.algo not in ALGOS:
+            raise InvalidParameterError(f"algo must be one of {ALGOS}, got {self.algo!r}")
+        if self.vec_env not in VEC_ENVS:
+            raise InvalidParameterError(f"vec_env must be one of {VEC_ENVS}, got {self.vec_env!r}")
+        for name in ("timesteps", "n_envs", "checkpoint_freq"):
+            if int(getattr(self, name)) < 1:
+                raise InvalidParameterError(f"{name} must be a positive integer")
+        if int(self.seed) < 0:
+            raise InvalidParameterError(f"seed must be >= 0, got {self.seed}")
+        if int(self.actor_burn_in) < 0:
+            raise InvalidParameterError("actor_burn_in must be >= 0")
+        if self.actor_burn_in and not self.residual_scale:
+            raise InvalidParameterError("actor_burn_in needs a residual run (residual_scale > 0)")
+        if self.residual_scale:
+            check_scale(self.residual_scale)
+            if self.hyperparams.get("replay_buffer_class") == "HerReplayBuffer":
+                raise InvalidParameterError(
+                    "residual_scale and HerReplayBuffer do not mix: relabelling the goal "
+                    "changes the scripted action the stored residual was added to"
+                )
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain YAML/JSON-safe dict."""
+        return copy.deepcopy(asdict(self))
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> RunConfig:
+        """Inverse of :meth:`to_dict` (unknown keys are an error)."""
+        unknown = set(data) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise InvalidParameterError(f"unknown run config keys {sorted(unknown)}")
+        return cls(**copy.deepcopy(data))
+
+
+def env_kwargs(cfg: RunConfig) -> dict[str, Any]:
+    """``gym.make`` kwargs of training (YAML lists become tuples)."""
+    return as_tuples(cfg.env_kwargs)
+
+
+def as_tuples(kwargs: dict[str, Any]) -> dict[str, Any]:
+    """``kwargs`` with list values as tuples (YAML has no tuples; the envs' kwargs are)."""
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in kwargs.items()}
