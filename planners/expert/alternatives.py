@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from planners.expert.env_protocol import InHandEnvLike
 from planners.expert.feasible import alternatives, regrasp_alternative, turns_before_slide
 from planners.expert.landing import inhand_start_check
 from planners.expert.state import EpisodeState
@@ -18,7 +19,7 @@ from planners.planning.inhand_search import CostModel
 
 
 def step_alternatives(
-    env: Any,
+    env: InHandEnvLike | None,
     ctx: PlannerContext,
     ep: EpisodeState,
     step: Step,
@@ -66,7 +67,7 @@ def step_alternatives(
             yield ep.turn_for_handover
 
 
-def handover_now(env: Any, ctx: PlannerContext, ep: EpisodeState) -> list[Step]:
+def handover_now(env: InHandEnvLike | None, ctx: PlannerContext, ep: EpisodeState) -> list[Step]:
     """An executable regrasp to the goal from here (after a turn for it), or ``[]``."""
     if env is None or not ep.steps:
         return []

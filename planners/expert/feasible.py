@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from planners.expert.env_protocol import InHandEnvLike
 from planners.expert.goal_grasps import (
     goal_stand_ins,
     near_goal_grasps,
@@ -42,7 +43,7 @@ def expert_cost() -> CostModel:
     return CostModel(pull_penalty=PULL_PENALTY)
 
 
-def step_feasible(env: Any, step: Step, action: dict[str, Any]) -> bool:
+def step_feasible(env: InHandEnvLike | None, step: Step, action: dict[str, Any]) -> bool:
     """Whether the env reports the step's action executable from its current state.
 
     Args:
@@ -123,13 +124,13 @@ def turns_before_slide(ctx: PlannerContext, start: MappedGrasp, rest: list[Step]
 REGRASP_TRIES = 120
 
 
-def candidate_grasp6(env: Any, i: int) -> np.ndarray:
+def candidate_grasp6(env: InHandEnvLike, i: int) -> np.ndarray:
     """(6,) principal contact (m) and finger direction of the env's grasp candidate ``i``."""
     return np.asarray(env.candidates.grasps6()[i], dtype=np.float64)
 
 
 def executable_regrasps(
-    env: Any, firsts: list[np.ndarray], avoid: list[np.ndarray] | None = None
+    env: InHandEnvLike, firsts: list[np.ndarray], avoid: list[np.ndarray] | None = None
 ) -> Iterator[np.ndarray]:
     """(12,) regrasp actions the env accepts: a candidate second grasp, then a first grasp.
 
@@ -173,7 +174,7 @@ def executable_regrasps(
 
 
 def regrasp_firsts(
-    env: Any,
+    env: InHandEnvLike,
     goal6: np.ndarray,
     plan_first: np.ndarray | None,
     avoid: list[np.ndarray],
@@ -196,7 +197,7 @@ def regrasp_firsts(
 
 
 def regrasp_alternative(
-    env: Any,
+    env: InHandEnvLike,
     ctx: PlannerContext,
     desired: np.ndarray,
     step: Step,

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any
 
 import numpy as np
 
+from planners.expert.env_protocol import InHandEnvLike
 from planners.planning.context import PlannerContext
 from planners.planning.goal_grasp import surface_normal
 
@@ -18,7 +18,7 @@ NEAR_GOAL_SCAN = 40
 
 
 def near_goal_grasps(
-    env: Any,
+    env: InHandEnvLike,
     goal6: np.ndarray,
     executable: Callable[[np.ndarray], bool] | None = None,
 ) -> list[np.ndarray]:
@@ -59,7 +59,7 @@ def near_goal_grasps(
     return out
 
 
-def nearest_node_grasps(env: Any, goal6: np.ndarray) -> list[np.ndarray]:
+def nearest_node_grasps(env: InHandEnvLike, goal6: np.ndarray) -> list[np.ndarray]:
     """(6,) grasps of the env's candidates on the goal's component, one per node.
 
     Nearest principal contact first, whatever the finger direction, the candidate
@@ -103,7 +103,7 @@ MAX_STAND_IN_SHIFT_M = 0.002
 GOAL_STAND_INS = 3
 
 
-def goal_stand_ins(env: Any, ctx: PlannerContext, goal6: np.ndarray) -> list[np.ndarray]:
+def goal_stand_ins(env: InHandEnvLike, ctx: PlannerContext, goal6: np.ndarray) -> list[np.ndarray]:
     """(6,) grasps within the goal tolerances that a gripper can come in to, if the goal not.
 
     Some DMG grasps next to the stairs' step put a finger box into the step (the DMG's

@@ -8,6 +8,7 @@ from typing import Any, cast
 import numpy as np
 
 from planners.errors import DmgError
+from planners.expert.env_protocol import InHandEnvLike
 from planners.expert.feasible import alternatives, step_feasible
 from planners.expert.steps import plan_steps
 from planners.planning.context import PlannerContext
@@ -17,7 +18,7 @@ from planners.planning.plan import plan
 
 
 def inhand_start_check(
-    env: Any, ctx: PlannerContext, goal: MappedGrasp, angles: str, cost: CostModel
+    env: InHandEnvLike, ctx: PlannerContext, goal: MappedGrasp, angles: str, cost: CostModel
 ) -> Callable[[np.ndarray], bool]:
     """A check of a (6,) grasp: can the in-hand plan from it to ``goal`` start there.
 

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from planners.expert.env_protocol import InHandEnvLike
 from planners.expert.state import REACHED, RUNNING, EpisodeState
 from planners.expert.steps import REGRASP, ROTATE, Step
 
@@ -35,7 +36,7 @@ def episode_copy(ep: EpisodeState) -> EpisodeState:
     )
 
 
-def flip_after(env: Any, action: dict[str, Any]) -> bool:
+def flip_after(env: InHandEnvLike, action: dict[str, Any]) -> bool:
     """The holder's wrist flip state after ``action`` (a translation or rotation), from here."""
     kind = int(action["type"])
     value = action["translation_m"] if kind == 0 else action["rotation_rad"]
@@ -63,7 +64,7 @@ def turned_by(step: Step, before_direction: Any, scale: float) -> Step:
 
 
 def step_leads_to_goal(
-    env: Any,
+    env: InHandEnvLike,
     decide: Decide,
     ep: EpisodeState,
     step: Step,
@@ -110,7 +111,7 @@ def step_leads_to_goal(
 
 
 def _dry_run(
-    env: Any,
+    env: InHandEnvLike,
     decide: Decide,
     ep: EpisodeState,
     step: Step,

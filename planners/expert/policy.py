@@ -7,11 +7,13 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, cast
 
+import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
 
 from planners.errors import PlanningError
 from planners.expert.alternatives import handover_now, step_allowed, step_alternatives
+from planners.expert.env_protocol import InHandEnvLike
 from planners.expert.feasible import expert_cost, step_feasible
 from planners.expert.graph_cache import load_or_build_graph
 from planners.expert.lookahead import episode_copy, step_leads_to_goal
@@ -90,15 +92,17 @@ class DmgExpertPolicy:
 
     def __init__(
         self,
-        env: Any,
+        env: gym.Env[Any, Any],
         angles: str = "fewest-rotations",
         contact_tol_m: float = 0.003,
         angle_tol_rad: float = math.radians(5.0),
         max_plans: int = 20,
         lookahead: bool = True,
     ) -> None:
-        obj = env.unwrapped.env_object
-        self.env = env.unwrapped if hasattr(env.unwrapped, "rotation_feasible") else None
+        inner = cast(InHandEnvLike, env.unwrapped)
+        obj = inner.env_object
+        #: The env's queries (``None``: an env without them, every step counts as feasible).
+        self.env: InHandEnvLike | None = inner if hasattr(inner, "rotation_feasible") else None
         self.cost = expert_cost()
         graph, self.graph_path = load_or_build_graph(
             obj.mesh, obj.graph.params, obj.name, prebuilt=obj.graph
@@ -231,7 +235,8 @@ class DmgExpertPolicy:
         does after the first step, the first executable one is sent (the prediction may
         be wrong, and the object has moved already).
         """
-        judge = lookahead and self.lookahead and hasattr(self.env, "grasp_assumed")
+        judged = self.env if lookahead and self.lookahead else None
+        judge = judged is not None and hasattr(judged, "grasp_assumed")
         first: tuple[Step, list[Step], bool] | None = None
 
         def options() -> Iterator[tuple[Step, list[Step], bool]]:
@@ -243,12 +248,12 @@ class DmgExpertPolicy:
             ok = step_allowed(ep, cand[0]) and step_feasible(self.env, cand[0], cand[0].action(o))
             if not ok:
                 continue
-            if not judge:
+            if not judge or judged is None:
                 return cand
             first = first or cand
             trial = episode_copy(ep)
             trial.steps, trial.handover_next = cand[1] + ep.steps, cand[2]
-            if step_leads_to_goal(self.env, self._decide, trial, cand[0], achieved, o):
+            if step_leads_to_goal(judged, self._decide, trial, cand[0], achieved, o):
                 return cand
         if first is None or ep.executed > 0:
             return first

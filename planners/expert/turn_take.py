@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 
+from planners.expert.env_protocol import InHandEnvLike
 from planners.expert.feasible import executable_regrasps
 from planners.expert.goal_grasps import goal_stand_ins
 from planners.expert.steps import Step, swept_free, turn_steps
@@ -20,7 +20,7 @@ TAKE_TURNS_RAD = tuple(math.radians(a) for a in (30.0, 60.0, 90.0, 120.0, 150.0,
 
 
 def turn_for_handover(
-    env: Any,
+    env: InHandEnvLike,
     ctx: PlannerContext,
     start: MappedGrasp,
     desired: np.ndarray,
