@@ -5,7 +5,7 @@ from __future__ import annotations
 import inspect
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import mujoco
 import numpy as np
@@ -33,6 +33,22 @@ from planners.errors import InvalidParameterError
 FloatArray = npt.NDArray[np.float64]
 #: A push point and its outward normal, object frame (m).
 PushPoint = tuple[FloatArray, FloatArray]
+
+
+class PushPolicy(Protocol):
+    """An SB3-style ``YumiPush-v0`` policy (a trained model, the residual, the scripted push)."""
+
+    def predict(
+        self,
+        observation: dict[str, FloatArray],
+        state: Any = ...,
+        episode_start: Any = ...,
+        deterministic: bool = ...,
+    ) -> tuple[Any, Any]:
+        """``(action, state)`` of one observation."""
+        ...
+
+
 #: Pre-contact stand-off of the approach and the retreat, m (as the scripted executor).
 STANDOFF_M = 0.04
 #: Rotation push points tried, as fractions of the trained lateral offset ``push_offset_m``.
@@ -172,7 +188,7 @@ class LearnedPushPrimitive:
         self.scripted = ScriptedPushPolicy.from_limits(
             s.max_linear_speed, s.max_angular_speed, s.grip_force_range, s.pos_tol_m, s.rot_tol_rad
         )
-        self.policy: Any = model
+        self.policy: PushPolicy = model
         if self.run_config.residual_scale:
             self.policy = ResidualPolicy(model, self.scripted, self.run_config.residual_scale)
         self.max_steps = int(max_steps)
@@ -268,7 +284,11 @@ class LearnedPushPrimitive:
 
     # ------------------------------------------------------------------ the learned push
     def push(
-        self, env: YumiSceneEnv, holder: Side, desired_goal: npt.ArrayLike, policy: Any = None
+        self,
+        env: YumiSceneEnv,
+        holder: Side,
+        desired_goal: npt.ArrayLike,
+        policy: PushPolicy | None = None,
     ) -> PushOutcome:
         """Run the policy from the current state (pusher at the push point) toward the goal.
 

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Any
+from contextlib import AbstractContextManager
+from typing import Any, cast
 
 import mujoco
 import numpy as np
@@ -20,9 +21,10 @@ from dmg_gym.envs.common.object_cache import env_object
 from dmg_gym.envs.common.poses import arm_ik, other_side, solve_tcp
 from dmg_gym.envs.common.randomization import DomainRandomization, ModelRandomizer
 from dmg_gym.envs.inhand.goals import FAMILIES, GRASP_GOAL_DIM, candidate_vector, sample_start_goal
-from dmg_gym.envs.inhand.observation import OBS_DIM, InHandObservation
+from dmg_gym.envs.inhand.observation import OBS_DIM, InHandObserver, sparse_reward
 from dmg_gym.envs.inhand.primitives import REAR_CLEARANCE_M, PrimitiveExecutor
 from dmg_gym.envs.inhand.queries import FeasibilityQueries
+from dmg_gym.envs.inhand.result import NO_MOTION, GraspMotion, PrimitiveResult
 from dmg_gym.envs.inhand.second_motion import REGRASP_DIM
 from dmg_gym.policies.learned_push import LearnedPushPrimitive
 from dmg_gym.robot.kinematics import Side
@@ -48,7 +50,7 @@ DEFAULT_MIN_OPENING_M = 0.01
 RESET_TRIES = 10
 
 
-class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
+class YumiInHandEnv(YumiSceneEnv):
     """Primitive-level grasp reconfiguration of an object held by the first gripper.
 
     Action ``Dict``: ``type`` ``Discrete(3)`` (0 translation, 1 rotation, 2 regrasp);
@@ -189,7 +191,7 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
             self.candidates = with_handover_grasps(self.candidates, walls)
         box = spaces.Box(-np.inf, np.inf, (OBS_DIM,), dtype=np.float64)
         goal = spaces.Box(-np.inf, np.inf, (GRASP_GOAL_DIM,), dtype=np.float64)
-        self._fields: dict[str, Any] = {}
+        self._fields: dict[str, spaces.Space[Any]] = {}
         self.action_space = spaces.Dict(
             {
                 "type": spaces.Discrete(3),
@@ -204,7 +206,11 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
             obj, ObjectPhysics(), frame_skip, obs_space, render_mode, width, height, camera_name
         )
         m, d = self.model, self.data
-        self.sensors = {s: ContactSensor(m, self.object_geoms, s) for s in ("left", "right")}
+        self.sensors: dict[Side, ContactSensor] = {
+            s: ContactSensor(m, self.object_geoms, s) for s in ("left", "right")
+        }
+        #: Observation, achieved goal and info (:mod:`dmg_gym.envs.inhand.observation`).
+        self.observer = InHandObserver(self, self.sensors, holding_side)
         self.randomizer = ModelRandomizer(
             m, self.object_body, self.object_geoms, np.array(list(self.gripper_act.values()))
         )
@@ -220,6 +226,8 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
         self.push_policy = push_policy
         push = None if push_policy is None else LearnedPushPrimitive(push_policy)
         self.executor = PrimitiveExecutor(self.ctl, obj, holding_side, push, self)
+        #: The feasibility queries (:mod:`dmg_gym.envs.inhand.queries`).
+        self.queries = FeasibilityQueries(self)
         self._desired = np.zeros(GRASP_GOAL_DIM)
         self.homes: dict[Side, tuple[FloatArray, FloatArray]] = {}
 
@@ -306,29 +314,30 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
         if kind not in (0, 1, 2) or not all(np.isfinite(v).all() for v in fields.values()):
             raise ValueError("action type must be 0, 1 or 2 and every field finite (no NaN/inf)")
         for k, v in fields.items():
-            sp = self._fields[k]
+            sp = cast(spaces.Box, self._fields[k])  # the Box fields
             np.clip(v, sp.low, sp.high, out=v)
         t = fields["translation_m"]
         t *= min(1.0, 0.05 / max(float(np.linalg.norm(t)), 1e-12))
-        ok = True
-        self.executor.failure = ""
-        self.executor.s2_measured = (0.0, 0.0)
         before = self._get_obs()
+        result: PrimitiveResult
         if kind == TRANSLATE:
-            ok = self.executor.translate(fields["translation_m"])
+            result = self.executor.translate(fields["translation_m"])
         elif kind == ROTATE:
-            ok = self.executor.rotate(-float(fields["rotation_rad"][0]))
+            result = self.executor.rotate(-float(fields["rotation_rad"][0]))
         else:
-            args = self._regrasp_args(fields["regrasp"])
-            ok = args is not None and self.executor.regrasp(*args)
-            if args is None:
-                self.executor.failure = "no_handover"
+            args = self.queries.regrasp_args(fields["regrasp"])
+            result = (
+                PrimitiveResult(False, "no_handover")
+                if args is None
+                else self.executor.regrasp(*args)
+            )
+        ok = result.ok
         unstable = self.diverged()
         obs = self._get_obs()
         o = obs["observation"]
         held = o[13] > 0.0 and o[14] > 0.0
         dropped = not held and not unstable
-        info = self._info(obs, ok, held, unstable)
+        info = self._info(obs, ok, held, unstable, result.s2_motion)
         expected = before["achieved_goal"][:3].copy()  # a turn or a refused step: no motion
         if ok and kind == TRANSLATE:
             seen = before["observation"]
@@ -340,7 +349,87 @@ class YumiInHandEnv(InHandObservation, FeasibilityQueries, YumiSceneEnv):
         if unstable or dropped or not ok:
             info["failure"] = (
                 ("sim_unstable" if unstable else "drop" if dropped else "")
-                or self.executor.failure
+                or result.failure
                 or "execution"
             )
         return obs, float(info["reward_success"]), dropped, unstable, info
+
+    # --- observation ---------------------------------------------------------------------
+    def _get_obs(self) -> dict[str, FloatArray]:
+        return self.observer.observe(self._desired)
+
+    def _info(
+        self,
+        obs: dict[str, FloatArray],
+        ok: bool,
+        held: bool,
+        unstable: bool,
+        s2_motion: GraspMotion = NO_MOTION,
+    ) -> dict[str, Any]:
+        return {**self.observer.info(obs, ok, held, unstable, s2_motion), **self._get_reset_info()}
+
+    def compute_reward(
+        self, achieved_goal: npt.ArrayLike, desired_goal: npt.ArrayLike, info: Any
+    ) -> FloatArray:
+        """Sparse reward of goal batches: 0 within 5 mm and 10 deg, else -1 (``(B,)``)."""
+        return sparse_reward(achieved_goal, desired_goal)
+
+    def observation_now(self) -> dict[str, FloatArray]:
+        """The observation dict of the current state (copies).
+
+        Inside ``grasp_assumed``: the observation the assumed grasp would give (contact
+        forces aside).
+        """
+        return {k: np.array(v) for k, v in self._get_obs().items()}
+
+    def observation_vector(self) -> FloatArray:
+        """(17,) the ``observation`` entry of the current state (a copy)."""
+        return self.observation_now()["observation"]
+
+    # --- feasibility queries (no simulation; :class:`FeasibilityQueries`) ----------------
+    def grasp_assumed(
+        self, grasp: npt.ArrayLike, flipped: bool | None = None
+    ) -> AbstractContextManager[bool]:
+        """Ask the queries as if the holder held the object at the (6,) ``grasp``.
+
+        See :meth:`FeasibilityQueries.grasp_assumed`: ``with env.grasp_assumed(g) as
+        mapped:`` places the object (kinematics only) so that the holding TCP grasps it at
+        ``g`` (principal contact m, finger direction, object frame), optionally with the
+        holder's wrist in flip state ``flipped``; every ``MjData`` field is restored on exit.
+        """
+        return self.queries.grasp_assumed(grasp, flipped)
+
+    def grasp_approachable(self, grasp: npt.ArrayLike) -> bool:
+        """Whether a gripper can come in to a (6,) grasp (principal contact m, direction).
+
+        See :meth:`FeasibilityQueries.grasp_approachable`.
+        """
+        return self.queries.grasp_approachable(grasp)
+
+    def translation_feasible(self, t_in_tcp: npt.ArrayLike) -> bool:
+        """Whether a translation action (holder TCP frame, m) is executable from here.
+
+        See :meth:`FeasibilityQueries.translation_feasible`.
+        """
+        return self.queries.translation_feasible(t_in_tcp)
+
+    def rotation_feasible(self, rotation_rad: float) -> bool:
+        """Whether a rotation action (``gamma``, rad) has an arc push point from here.
+
+        See :meth:`FeasibilityQueries.rotation_feasible`.
+        """
+        return self.queries.rotation_feasible(rotation_rad)
+
+    def regrasp_feasible(self, regrasp: npt.ArrayLike) -> bool:
+        """Whether a regrasp action (16 values, or 12 without ``S2``) is executable from here.
+
+        See :meth:`FeasibilityQueries.regrasp_feasible`.
+        """
+        return self.queries.regrasp_feasible(regrasp)
+
+    def takeable_candidates(self, slack: float = 0.05) -> npt.NDArray[np.bool_]:
+        """(C,) grasp candidates the second gripper might take from here, vectorized.
+
+        See :meth:`FeasibilityQueries.takeable_candidates`.
+        """
+        return self.queries.takeable_candidates(slack)

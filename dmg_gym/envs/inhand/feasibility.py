@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import mujoco
 import numpy as np
 import numpy.typing as npt
 
 from dmg_gym.envs.common.object_cache import EnvObject
+from dmg_gym.envs.common.poses import other_side
 from dmg_gym.envs.common.push_geometry import (
     contact_stays_on_face,
     flat_patch,
@@ -31,6 +30,7 @@ from dmg_gym.robot.push_points import (
     rotation_push_point,
     translation_push_point,
 )
+from dmg_gym.sim.held_scene import hold_tcp_pose
 from planners.errors import InvalidParameterError
 
 #: Approach / retreat distance of grasps and releases, m.
@@ -90,22 +90,44 @@ def slide_keeps_grasp(obj: EnvObject, pose: FloatArray, t: FloatArray, opening_m
 
 
 class PushFeasibility:
-    """Geometric queries of :class:`~dmg_gym.envs.inhand.primitives.PrimitiveExecutor` (mixin).
+    """The holder's frames and the pushes' geometric feasibility (base of the executor).
 
     Where the pusher goes for a translation or an arc push, whether its IK reaches there
     clear of the holding gripper, in which flip state of the holder's wrist, and where it
-    parks out of the object's swept sphere.
+    parks out of the object's swept sphere. The state is the executor's
+    (:class:`~dmg_gym.envs.inhand.primitives.PrimitiveExecutor`, which moves the arms).
+
+    Args:
+        ctl: Controller bound to the env's model and data.
+        obj: The env object.
+        holder: The holding gripper (the other one pushes).
     """
 
-    ctl: DualArmController
-    obj: EnvObject
-    holder: Side
-    pusher: Side
-    flipped: bool
-    home_qpos: FloatArray | None
-    _scratch: mujoco.MjData
-    hold_pose: Callable[..., Pose]
-    grasp_pose: Callable[[Side], FloatArray]
+    def __init__(self, ctl: DualArmController, obj: EnvObject, holder: Side) -> None:
+        self.ctl = ctl
+        self.obj = obj
+        self.holder: Side = holder
+        self.pusher: Side = other_side(holder)
+        #: Whether the holder's wrist is turned half a turn (:func:`hold_tcp_pose`).
+        self.flipped = False
+        #: Joint positions the pusher's IK also starts from (the arms' home state, set by the
+        #: env at reset; the IK is local, and a parked arm may start it in another basin).
+        self.home_qpos: FloatArray | None = None
+        self._scratch = mujoco.MjData(ctl.model)
+
+    # --- frames --------------------------------------------------------------------------
+    def hold_pose(self, flipped: bool | None = None) -> Pose:
+        """Layout TCP pose of the holder (current flip state by default), world."""
+        return hold_tcp_pose(self.holder, self.flipped if flipped is None else flipped)
+
+    def grasp_pose(self, side: Side) -> FloatArray:
+        """Current TCP pose of ``side`` in the object frame ``T_O_G`` (4x4)."""
+        o_pos, o_mat = self.ctl.object_pose()
+        t_pos, t_mat = self.ctl.tracker.tcp_pose(side)
+        out = np.eye(4)
+        out[:3, :3] = o_mat.T @ t_mat
+        out[:3, 3] = o_mat.T @ (t_pos - o_pos)
+        return out
 
     def object_pose_at(self, flipped: bool, grasp: FloatArray | None = None) -> Pose:
         """World pose of the object with the holder at its layout pose of ``flipped``.

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Any, Protocol
+from typing import Protocol
 
 import mujoco
 import numpy as np
 import numpy.typing as npt
 
+from dmg_gym.envs.common.base import YumiSceneEnv
 from dmg_gym.envs.common.object_cache import EnvObject
-from dmg_gym.envs.common.poses import other_side
 from dmg_gym.envs.common.pusher_volumes import (
     GRIPPER_MARGIN_M,
     FloatArray,
@@ -28,11 +28,18 @@ from dmg_gym.envs.inhand.feasibility import (
     STANDOFF_M,
     PushFeasibility,
 )
-from dmg_gym.envs.inhand.regrasp import JOINT_LIMIT_MARGIN_RAD, MIN_TCP_GAP_M, RegraspMixin
+from dmg_gym.envs.inhand.regrasp import (
+    JOINT_LIMIT_MARGIN_RAD,
+    MIN_TCP_GAP_M,
+    OPEN_WIDTH_M,
+    Handover,
+)
+from dmg_gym.envs.inhand.result import PrimitiveResult, grasp_motion
+from dmg_gym.envs.inhand.second_motion import NO_S2, S2Motion
 from dmg_gym.robot.kinematics import Side
 from dmg_gym.robot.motions import DualArmController
 from dmg_gym.robot.primitive_execution import execute_rotation, execute_translation
-from dmg_gym.sim.held_scene import FLIP_TURN_SIGN, hold_tcp_pose
+from dmg_gym.sim.held_scene import FLIP_TURN_SIGN
 from planners.errors import InvalidParameterError
 
 __all__ = [
@@ -49,25 +56,49 @@ __all__ = [
     "SLIDE_WIDTH_TOL_M",
     "STANDOFF_M",
     "PrimitiveExecutor",
+    "PrimitiveResult",
+    "PushOutcomeLike",
     "PushPrimitive",
     "pusher_hits_holder",
 ]
+
+
+class PushOutcomeLike(Protocol):
+    """The result of a :class:`PushPrimitive` push (it may also tell its policy ``steps``)."""
+
+    @property
+    def success(self) -> bool:
+        """Whether the push reached its goal."""
+        ...
 
 
 class PushPrimitive(Protocol):
     """A replacement for the scripted push (the learned push of :mod:`dmg_gym.policies`).
 
     Both methods approach the push point with the pusher, push and leave the pusher at the
-    object (``retreat=False``: the executor takes it home); their result has ``success``.
+    object (``retreat=False``: the executor takes it home); their result has ``success``
+    (and ``steps``: 0 means no push point was found).
     """
 
     def translate(
-        self, env: Any, ctl: Any, holder: Side, t_grasp: npt.ArrayLike, retreat: bool = True
-    ) -> Any:
+        self,
+        env: YumiSceneEnv,
+        ctl: DualArmController,
+        holder: Side,
+        t_grasp: npt.ArrayLike,
+        retreat: bool = True,
+    ) -> PushOutcomeLike:
         """Slide the holder's contacts by ``t_grasp`` (holder TCP frame, m)."""
         ...
 
-    def rotate(self, env: Any, ctl: Any, holder: Side, gamma: float, retreat: bool = True) -> Any:
+    def rotate(
+        self,
+        env: YumiSceneEnv,
+        ctl: DualArmController,
+        holder: Side,
+        gamma: float,
+        retreat: bool = True,
+    ) -> PushOutcomeLike:
         """Turn the finger by ``gamma`` rad on the object (the object turns by ``-gamma``)."""
         ...
 
@@ -77,7 +108,7 @@ def _rz(sign: float) -> FloatArray:
     return np.array([[0.0, -sign, 0.0], [sign, 0.0, 0.0], [0.0, 0.0, 1.0]])
 
 
-class PrimitiveExecutor(PushFeasibility, RegraspMixin):
+class PrimitiveExecutor(PushFeasibility):
     """Translation, rotation and regrasp of the object held by ``holder`` in the side layout.
 
     The holder sits at :func:`dmg_gym.sim.held_scene.hold_tcp_pose` (grasp plane vertical,
@@ -85,7 +116,9 @@ class PrimitiveExecutor(PushFeasibility, RegraspMixin):
     tip first (:mod:`dmg_gym.robot.primitive_execution`). Pushes that would need the pusher
     below the object are made reachable by flipping the holder's wrist half a turn first
     (:attr:`flipped`); pushes from the holder's side (contacts toward the fingertips,
-    ``t_z < 0``) are infeasible. Regrasps use :mod:`dmg_gym.robot.handover`.
+    ``t_z < 0``) are infeasible. Regrasps are handovers
+    (:class:`~dmg_gym.envs.inhand.regrasp.Handover`, :mod:`dmg_gym.robot.handover`). Each
+    primitive returns a :class:`~dmg_gym.envs.inhand.result.PrimitiveResult`.
 
     Args:
         ctl: Controller bound to the env's model and data.
@@ -102,39 +135,19 @@ class PrimitiveExecutor(PushFeasibility, RegraspMixin):
         obj: EnvObject,
         holder: Side,
         push: PushPrimitive | None = None,
-        scene: Any = None,
+        scene: YumiSceneEnv | None = None,
     ) -> None:
         if push is not None and scene is None:
             raise InvalidParameterError("PrimitiveExecutor: a push primitive needs its scene env")
+        super().__init__(ctl, obj, holder)
         self.push = push
         self.scene = scene
-        self.ctl = ctl
-        self.obj = obj
-        self.holder: Side = holder
-        self.pusher: Side = other_side(holder)
-        self.flipped = False
         self.homes: dict[Side, Pose] = {}
-        #: Joint positions the pusher's IK also starts from (the arms' home state, set by the
-        #: env at reset; the IK is local, and a parked arm may start it in another basin).
-        self.home_qpos: FloatArray | None = None
-        self._scratch = mujoco.MjData(ctl.model)
-        #: Why the last primitive was refused or failed ("" if it ran): see
-        #: :data:`dmg_gym.envs.inhand.env.FAILURES`.
-        self.failure = ""
-
-    # --- frames --------------------------------------------------------------------------
-    def hold_pose(self, flipped: bool | None = None) -> Pose:
-        """Layout TCP pose of the holder (current flip state by default), world."""
-        return hold_tcp_pose(self.holder, self.flipped if flipped is None else flipped)
-
-    def grasp_pose(self, side: Side) -> FloatArray:
-        """Current TCP pose of ``side`` in the object frame ``T_O_G`` (4x4)."""
-        o_pos, o_mat = self.ctl.object_pose()
-        t_pos, t_mat = self.ctl.tracker.tcp_pose(side)
-        out = np.eye(4)
-        out[:3, :3] = o_mat.T @ t_mat
-        out[:3, 3] = o_mat.T @ (t_pos - o_pos)
-        return out
+        #: The regrasps (handovers to the pusher and back).
+        self.handover = Handover(self)
+        #: The executor with the roles swapped, for a regrasp's ``S2``
+        #: (:func:`~dmg_gym.envs.inhand.second_motion.second_executor`).
+        self._second_executor: PrimitiveExecutor | None = None
 
     # --- motions -------------------------------------------------------------------------
     def set_flip(self, flipped: bool, park: bool = True) -> None:
@@ -223,7 +236,7 @@ class PrimitiveExecutor(PushFeasibility, RegraspMixin):
             parked = self.parked(home_pos)  # a large object may reach the home pose
             self.ctl.move_to(self.pusher, home_pos if parked is None else parked, home_mat)
 
-    def translate(self, t_in_tcp: FloatArray) -> bool:
+    def translate(self, t_in_tcp: FloatArray) -> PrimitiveResult:
         """Slide the holder's contacts by ``t`` (grasp-plane part, holder TCP frame, m).
 
         Runs the pushes of :meth:`translation_legs` (one, or two for a push that would be
@@ -231,61 +244,95 @@ class PrimitiveExecutor(PushFeasibility, RegraspMixin):
         """
         t = np.array([0.0, t_in_tcp[1], t_in_tcp[2]])
         if float(np.linalg.norm(t)) < 1e-4:
-            return True
+            return PrimitiveResult(True)
         opening = self.ctl.tracker.grippers[self.holder].width(self.ctl.data)
         legs = self.translation_legs(t, opening)
         if legs is None:
-            self.failure = "unreachable" if self.translation_flip(t) is None else "no_push_point"
-            return False
-        return all(self._push(leg) for leg in legs)
+            failure = "unreachable" if self.translation_flip(t) is None else "no_push_point"
+            return PrimitiveResult(False, failure)
+        before = self.grasp_pose(self.holder)
+        ok, failure = True, ""
+        for leg in legs:
+            ok, why = self._push(leg)
+            failure = why or failure
+            if not ok:
+                break
+        return PrimitiveResult(ok, failure, grasp_motion(before, self.grasp_pose(self.holder)))
 
-    def _learned(self, outcome: Any) -> bool:
+    def _learned(self, outcome: PushOutcomeLike) -> tuple[bool, str]:
         """Success of a :class:`PushPrimitive` push; no policy step means no push point."""
-        if int(getattr(outcome, "steps", 1)) == 0:
-            self.failure = "no_push_point"
-        return bool(outcome.success)
+        why = "no_push_point" if int(getattr(outcome, "steps", 1)) == 0 else ""
+        return bool(outcome.success), why
 
-    def _push(self, t: FloatArray) -> bool:
-        """One translation push by ``t`` (holder TCP frame, m), flipping the wrist if needed."""
+    def _push(self, t: FloatArray) -> tuple[bool, str]:
+        """One translation push by ``t`` (holder TCP frame, m), flipping the wrist if needed.
+
+        Returns:
+            Whether it succeeded, and why not (``""``: no reason known, or it succeeded).
+        """
         f = self.translation_flip(t)
         if f is None:
-            self.failure = "unreachable"
-            return False
+            return False, "unreachable"
         self.set_flip(f)
         try:
-            if self.push is not None:
+            if self.push is not None and self.scene is not None:  # both or neither
                 return self._learned(
                     self.push.translate(self.scene, self.ctl, self.holder, t, False)
                 )
             res = execute_translation(self.ctl, self.holder, self.obj.mesh, t)
         except InvalidParameterError:
-            self.failure = "no_push_point"
-            return False
+            return False, "no_push_point"
         finally:
             self._pusher_home()
-        return res.success
+        return res.success, ""
 
-    def rotate(self, gamma: float) -> bool:
+    def rotate(self, gamma: float) -> PrimitiveResult:
         """Turn the finger by ``gamma`` rad on the object (the object turns by ``-gamma``)."""
         if abs(gamma) < 1e-3:
-            return True
+            return PrimitiveResult(True)
         lever = self.rotation_lever(-gamma)
         if lever is None:
-            self.failure = "no_push_point"
-            return False
+            return PrimitiveResult(False, "no_push_point")
+        before = self.grasp_pose(self.holder)
         flip = self.rotation_flip(-gamma)
         if flip != self.flipped:
             self.set_flip(flip)
             lever = self.rotation_lever(-gamma) or lever  # the flip may shift the grasp
         try:
-            if self.push is not None:
-                return self._learned(
+            if self.push is not None and self.scene is not None:  # both or neither
+                ok, failure = self._learned(
                     self.push.rotate(self.scene, self.ctl, self.holder, gamma, False)
                 )
-            res = execute_rotation(self.ctl, self.holder, self.obj.mesh, -gamma, lever)
+            else:
+                res = execute_rotation(self.ctl, self.holder, self.obj.mesh, -gamma, lever)
+                ok, failure = res.success, ""
         except InvalidParameterError:
-            self.failure = "no_push_point"
-            return False
+            ok, failure = False, "no_push_point"
         finally:
             self._pusher_home()
-        return res.success
+        return PrimitiveResult(ok, failure, grasp_motion(before, self.grasp_pose(self.holder)))
+
+    # --- regrasp -------------------------------------------------------------------------
+    def release_width(self) -> float | None:
+        """Opening (m) the holder can let go with (:meth:`Handover.release_width`)."""
+        return self.handover.release_width()
+
+    def regrasp_plan(
+        self,
+        second_in_object: FloatArray,
+        first_in_object: FloatArray,
+        s2: S2Motion = NO_S2,
+        widths_m: tuple[float, float] = (OPEN_WIDTH_M, OPEN_WIDTH_M),
+    ) -> tuple[Pose, Pose, bool, list[Pose]] | None:
+        """The handover's poses, or ``None`` if infeasible (:meth:`Handover.regrasp_plan`)."""
+        return self.handover.regrasp_plan(second_in_object, first_in_object, s2, widths_m)
+
+    def regrasp(
+        self,
+        second_in_object: FloatArray,
+        first_in_object: FloatArray,
+        s2: S2Motion = NO_S2,
+        widths_m: tuple[float, float] = (OPEN_WIDTH_M, OPEN_WIDTH_M),
+    ) -> PrimitiveResult:
+        """Handover and back: the holder ends at ``first`` (:meth:`Handover.regrasp`)."""
+        return self.handover.regrasp(second_in_object, first_in_object, s2, widths_m)

@@ -4,44 +4,44 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import Any
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 import numpy.typing as npt
 
-from dmg_gym.envs.common.candidates import GraspCandidates
-from dmg_gym.envs.common.object_cache import EnvObject
 from dmg_gym.envs.common.push_geometry import MAX_GRASP_OPENING_M
-from dmg_gym.envs.inhand.primitives import PrimitiveExecutor
 from dmg_gym.envs.inhand.regrasp import MIN_TCP_GAP_M, TAKER_MAX_COS, approach_width
 from dmg_gym.envs.inhand.second_motion import REGRASP_DIM, S2Motion, split_regrasp
-from dmg_gym.robot.kinematics import Side
 from planners.errors import DmgError
 from planners.planning.grasp import Grasp
 from planners.planning.grasp_map import InfeasibleGrasp, MappedGrasp, map_grasp
 
+if TYPE_CHECKING:
+    from dmg_gym.envs.inhand.env import YumiInHandEnv
+
 FloatArray = npt.NDArray[np.float64]
+#: The executor's regrasp arguments of a regrasp action: ``T_O_G`` of the second and of the
+#: first gripper's grasp (4, 4), the ``S2`` motion, the (second, first) approach openings m.
+RegraspArgs = tuple[FloatArray, FloatArray, S2Motion, tuple[float, float]]
 
 
 class FeasibilityQueries:
-    """``translation_feasible`` / ``rotation_feasible`` / ``regrasp_feasible`` (env mixin).
+    """Whether a primitive is executable from the env's state, without simulating.
 
-    The host env provides ``model``, ``data``, ``tcp_site``, ``set_object_pose``,
-    ``env_object``, ``executor``, ``candidates``, ``first`` and ``_get_obs``.
+    The implementation of ``YumiInHand-v0``'s ``translation_feasible``,
+    ``rotation_feasible``, ``regrasp_feasible``, ``grasp_approachable``,
+    ``takeable_candidates`` and ``grasp_assumed``, which the env delegates here.
+
+    Args:
+        env: The env asked about (its state, object, candidates and executor).
     """
 
-    model: mujoco.MjModel
-    data: mujoco.MjData
-    tcp_site: dict[str, int]
-    set_object_pose: Any
-    env_object: EnvObject
-    executor: PrimitiveExecutor
-    candidates: GraspCandidates
-    first: Side
-    _get_obs: Any
-    _assumed_backups: list[mujoco.MjData] | None = None
-    _assumed_depth: int = 0
+    def __init__(self, env: YumiInHandEnv) -> None:
+        self.env = env
+        #: One ``MjData`` backup per nesting level of :meth:`grasp_assumed`.
+        self._assumed_backups: list[mujoco.MjData] = []
+        self._assumed_depth = 0
 
     @contextmanager
     def grasp_assumed(self, grasp: npt.ArrayLike, flipped: bool | None = None) -> Iterator[bool]:
@@ -72,44 +72,31 @@ class FeasibilityQueries:
             yield False
             return
         pose = t_og.pose_in_object()
-        m, d = self.model, self.data
-        if self._assumed_backups is None:
-            self._assumed_backups = []
+        env = self.env
+        m, d = env.model, env.data
         if len(self._assumed_backups) <= self._assumed_depth:
             self._assumed_backups.append(mujoco.MjData(m))
         backup = self._assumed_backups[self._assumed_depth]
         mujoco.mj_copyData(backup, m, d)
         self._assumed_depth += 1
-        flip_before = self.executor.flipped
+        flip_before = env.executor.flipped
         try:
             mujoco.mj_forward(m, d)  # the TCP of this qpos (a step leaves xpos one behind)
-            if flipped is not None and not self.executor.assume_flip(bool(flipped)):
+            if flipped is not None and not env.executor.assume_flip(bool(flipped)):
                 mujoco.mj_copyData(d, m, backup)
                 yield False
                 return
-            site = self.tcp_site[self.first]
+            site = env.tcp_site[env.first]
             r_wo = d.site_xmat[site].reshape(3, 3) @ pose[:3, :3].T
-            self.set_object_pose(d.site_xpos[site] - r_wo @ pose[:3, 3], r_wo)
+            env.set_object_pose(d.site_xpos[site] - r_wo @ pose[:3, 3], r_wo)
             mujoco.mj_forward(m, d)
             yield True
         finally:
             self._assumed_depth -= 1
-            self.executor.flipped = flip_before
+            env.executor.flipped = flip_before
             mujoco.mj_copyData(d, m, backup)
 
-    def observation_now(self) -> dict[str, FloatArray]:
-        """The observation dict of the current state (copies).
-
-        Inside ``grasp_assumed``: the observation the assumed grasp would give (contact
-        forces aside).
-        """
-        return {k: np.array(v) for k, v in self._get_obs().items()}
-
-    def observation_vector(self) -> FloatArray:
-        """(17,) the ``observation`` entry of the current state (a copy; see the env)."""
-        return self.observation_now()["observation"]
-
-    def _regrasp_args(self, regrasp: FloatArray) -> tuple[Any, ...] | None:
+    def regrasp_args(self, regrasp: FloatArray) -> RegraspArgs | None:
         """Arguments of the executor's regrasp for a regrasp action (12 or 16 values).
 
         ``(T_O_G second (4, 4), T_O_G first (4, 4), S2Motion, (second, first) approach
@@ -135,7 +122,7 @@ class FeasibilityQueries:
         wall's inner face (a rim candidate of ``wall_grasps``), not the far side of the cup.
         """
         return map_grasp(
-            self.env_object.ctx,
+            self.env.env_object.ctx,
             v[:3],
             direction_in_object=v[3:6],
             max_opening_m=MAX_GRASP_OPENING_M,
@@ -145,7 +132,7 @@ class FeasibilityQueries:
         """``T_O_G`` (4, 4), opening (m) and approach opening (m, or ``None``) of a grasp."""
         opening = float(np.linalg.norm(g.secondary_contact_in_object - g.contact_in_object))
         pose = g.pose_in_object()
-        return pose, opening, approach_width(self.env_object, pose, opening)
+        return pose, opening, approach_width(self.env.env_object, pose, opening)
 
     def grasp_approachable(self, grasp: npt.ArrayLike) -> bool:
         """Whether a gripper can come in to a (6,) grasp (principal contact m, direction).
@@ -175,9 +162,9 @@ class FeasibilityQueries:
         """
         if not np.isfinite(np.asarray(t_in_tcp, dtype=np.float64)).all():
             return False
-        o = self._get_obs()["observation"]
-        return self.executor.translation_feasible(
-            t_in_tcp, float(o[11 if self.first == "left" else 12])
+        o = self.env.observation_vector()
+        return self.env.executor.translation_feasible(
+            t_in_tcp, float(o[11 if self.env.first == "left" else 12])
         )
 
     def rotation_feasible(self, rotation_rad: float) -> bool:
@@ -188,7 +175,9 @@ class FeasibilityQueries:
         """
         if not np.isfinite(rotation_rad):
             return False
-        return abs(rotation_rad) >= 1e-3 and self.executor.rotation_lever(rotation_rad) is not None
+        return (
+            abs(rotation_rad) >= 1e-3 and self.env.executor.rotation_lever(rotation_rad) is not None
+        )
 
     def regrasp_feasible(self, regrasp: npt.ArrayLike) -> bool:
         """Whether a regrasp action (16 values, or 12 without ``S2``) is executable from here.
@@ -205,8 +194,8 @@ class FeasibilityQueries:
         a = np.asarray(regrasp, dtype=np.float64).reshape(-1)
         if a.shape not in ((12,), (REGRASP_DIM,)) or not np.isfinite(a).all():
             return False
-        args = self._regrasp_args(a)
-        return args is not None and self.executor.regrasp_plan(*args) is not None
+        args = self.regrasp_args(a)
+        return args is not None and self.env.executor.regrasp_plan(*args) is not None
 
     def takeable_candidates(self, slack: float = 0.05) -> npt.NDArray[np.bool_]:
         """(C,) grasp candidates the second gripper might take from here, vectorized.
@@ -219,11 +208,12 @@ class FeasibilityQueries:
         ``slack`` (cosine, and m / 2), since a regrasp action's grasp is mapped onto the
         DMG again. A candidate outside is never accepted; one inside may still be refused.
         """
-        o_pos, o_mat = self.executor.ctl.object_pose()
-        poses = self.candidates.poses_in_object
+        ex = self.env.executor
+        o_pos, o_mat = ex.ctl.object_pose()
+        poses = self.env.candidates.poses_in_object
         z = poses[:, :3, 2] @ o_mat.T  # (C, 3) approach axes, world
         pos = o_pos + poses[:, :3, 3] @ o_mat.T
-        hold_pos, hold_mat = self.executor.hold_pose()
+        hold_pos, hold_mat = ex.hold_pose()
         gap = np.linalg.norm(pos - hold_pos, axis=1)
         return np.asarray(
             (z[:, 2] <= TAKER_MAX_COS + slack)

@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -18,10 +17,10 @@ from dmg_gym.envs.common.pusher_volumes import (
 )
 from dmg_gym.envs.inhand.feasibility import STANDOFF_M
 from dmg_gym.envs.inhand.handover_path import approach_vias, carry_route, take_path
+from dmg_gym.envs.inhand.result import NO_MOTION, GraspMotion, PrimitiveResult, grasp_motion
 from dmg_gym.envs.inhand.second_motion import (
     NO_S2,
     S2Motion,
-    grasp_change,
     plan_second_motion,
     run_second_motion,
 )
@@ -32,9 +31,11 @@ from dmg_gym.robot.handover import (
     release_and_retreat,
 )
 from dmg_gym.robot.kinematics import MAX_GRIP_FORCE, Side
-from dmg_gym.robot.motions import DualArmController
 from dmg_gym.robot.path_check import PathPrediction
 from dmg_gym.sim.held_scene import hold_tcp_pose
+
+if TYPE_CHECKING:
+    from dmg_gym.envs.inhand.primitives import PrimitiveExecutor
 
 #: Closest allowed distance between the two grippers' TCPs of a handover, m.
 MIN_TCP_GAP_M = 0.03
@@ -82,26 +83,18 @@ def approach_width(obj: EnvObject, pose_in_object: FloatArray, opening_m: float)
     return None
 
 
-class RegraspMixin:
-    """Regrasp of :class:`~dmg_gym.envs.inhand.primitives.PrimitiveExecutor` (mixin).
+class Handover:
+    """Regrasp of the object an executor's holder holds: a handover to the pusher and back.
 
     The pusher takes the object, the holder lets go and grasps it again at its new grasp
     (:mod:`dmg_gym.robot.handover`).
+
+    Args:
+        ex: The executor (its controller, object, sides, flip state and arm motions).
     """
 
-    ctl: DualArmController
-    obj: EnvObject
-    holder: Side
-    pusher: Side
-    flipped: bool
-    failure: str
-    #: Slide (m) and turn (rad) of the second gripper's grasp measured over the last ``S2``.
-    s2_measured: tuple[float, float] = (0.0, 0.0)
-    _scratch: mujoco.MjData
-    hold_pose: Callable[..., Pose]
-    grasp_pose: Callable[[Side], FloatArray]
-    set_flip: Callable[..., None]
-    _pusher_home: Callable[[], None]
+    def __init__(self, ex: PrimitiveExecutor) -> None:
+        self.ex = ex
 
     def release_width(self) -> float | None:
         """Opening (m) the holder can let go with and back off without touching the object.
@@ -112,15 +105,16 @@ class RegraspMixin:
         step opened to 50 mm, its finger side met the step and pulled the slab out of the
         taker's grasp as it backed off). ``None`` if even narrowed its fingers touch.
         """
-        gap = self.ctl.tracker.grippers[self.holder].width(self.ctl.data)
-        return approach_width(self.obj, self.grasp_pose(self.holder), gap)
+        ex = self.ex
+        gap = ex.ctl.tracker.grippers[ex.holder].width(ex.ctl.data)
+        return approach_width(ex.obj, ex.grasp_pose(ex.holder), gap)
 
     def _taker_ok(
         self,
         pos: FloatArray,
         mat: FloatArray,
         hold: Pose,
-        start: Any = None,
+        start: mujoco.MjData | None = None,
         approach: bool = True,
     ) -> FloatArray | None:
         """Taker pose reachable without meeting the holder: from above or its own side.
@@ -145,8 +139,8 @@ class RegraspMixin:
             gripper_bases_meet((pos - f * STANDOFF_M * z, mat), hold) for f in (0.0, 0.5, 1.0)
         ):
             return None
-        ik = self.ctl.tracker.ik[self.pusher]
-        data = self.ctl.data if start is None else start
+        ik = self.ex.ctl.tracker.ik[self.ex.pusher]
+        data = self.ex.ctl.data if start is None else start
         q = None
         for p in (pos, pos - STANDOFF_M * z):
             res = ik.solve(data, p, mat, pos_tol=1e-4, rot_tol=1e-3, max_iter=200)
@@ -184,36 +178,37 @@ class RegraspMixin:
             s2: The second gripper's in-hand motion between the first's release and regrasp.
             widths_m: Openings of the second and the first gripper as they come in, m.
         """
+        ex = self.ex
         if not (
-            fingers_clear(self.obj, second_in_object, widths_m[0])
-            and fingers_clear(self.obj, first_in_object, widths_m[1])
+            fingers_clear(ex.obj, second_in_object, widths_m[0])
+            and fingers_clear(ex.obj, first_in_object, widths_m[1])
         ):
             return None
         if self.release_width() is None:  # the holder cannot let go without touching
             return None
-        o_pos, o_mat = self.ctl.object_pose()
+        o_pos, o_mat = ex.ctl.object_pose()
         take = (o_pos + o_mat @ second_in_object[:3, 3], o_mat @ second_in_object[:3, :3])
-        q_take = self._taker_ok(*take, self.hold_pose())
+        q_take = self._taker_ok(*take, ex.hold_pose())
         if q_take is None:
             return None
         # the holder backs off twice its stand-off once the taker has the object
-        if fingers_meet_base(take, s2.opening_m, self.hold_pose(), 2.0 * STANDOFF_M):
+        if fingers_meet_base(take, s2.opening_m, ex.hold_pose(), 2.0 * STANDOFF_M):
             return None
         if s2.moves:
-            after = plan_second_motion(self, second_in_object, s2)
+            after = plan_second_motion(ex, second_in_object, s2)
             if after is None:
                 return None
             second_in_object = after  # the grasp the second gripper hands back with
-        start = self._scratch  # the IK reads qpos only (ArmIK.solve copies it)
+        start = ex._scratch  # the IK reads qpos only (ArmIK.solve copies it)
         taken: PathPrediction | None = None
-        for f in (self.flipped, not self.flipped):
-            hold = self.hold_pose(f)
+        for f in (ex.flipped, not ex.flipped):
+            hold = ex.hold_pose(f)
             r_wo = hold[1] @ first_in_object[:3, :3].T
             p_wo = hold[0] - r_wo @ first_in_object[:3, 3]
             give = (p_wo + r_wo @ second_in_object[:3, 3], r_wo @ second_in_object[:3, :3])
             # the taker holds the object there, the first gripper comes in to its grasp
-            start.qpos[:] = self.ctl.data.qpos
-            start.qpos[self.ctl.tracker.ik[self.pusher].qpos_adr] = q_take
+            start.qpos[:] = ex.ctl.data.qpos
+            start.qpos[ex.ctl.tracker.ik[ex.pusher].qpos_adr] = q_take
             if self._taker_ok(*give, hold, start, approach=False) is None:
                 continue
             if any(
@@ -225,11 +220,11 @@ class RegraspMixin:
             # to its layout pose) and of the hand back clear of its joint limits (the
             # most costly check, last; ``start`` is its scratch state)
             if taken is None:
-                layout = hold_tcp_pose(self.pusher, False) if s2.moves else None
-                taken = take_path(self.ctl, self.obj.mesh, self.pusher, take, start, layout)
+                layout = hold_tcp_pose(ex.pusher, False) if s2.moves else None
+                taken = take_path(ex.ctl, ex.obj.mesh, ex.pusher, take, start, layout)
                 if taken is None:
                     return None
-            vias = carry_route(self.ctl, self.pusher, start, taken, give)
+            vias = carry_route(ex.ctl, ex.pusher, start, taken, give)
             if vias is not None:
                 return take, give, f, vias
         return None
@@ -240,7 +235,7 @@ class RegraspMixin:
         first_in_object: FloatArray,
         s2: S2Motion = NO_S2,
         widths_m: tuple[float, float] = (OPEN_WIDTH_M, OPEN_WIDTH_M),
-    ) -> bool:
+    ) -> PrimitiveResult:
         """Handover and back (VII-E): the object ends held by the holder at ``first``.
 
         The second gripper takes the object, the first releases and backs off, the second
@@ -252,10 +247,17 @@ class RegraspMixin:
         """
         plan = self.regrasp_plan(second_in_object, first_in_object, s2, widths_m)
         if plan is None:
-            self.failure = "no_handover"
-            return False
+            return PrimitiveResult(False, "no_handover")
         take, _give, f, vias = plan
-        ctl, h, p = self.ctl, self.holder, self.pusher
+        ex = self.ex
+        ctl, h, p = ex.ctl, ex.holder, ex.pusher
+        grasp0 = ex.grasp_pose(h)
+
+        def result(
+            ok: bool, failure: str = "", s2_motion: GraspMotion = NO_MOTION
+        ) -> PrimitiveResult:
+            return PrimitiveResult(ok, failure, grasp_motion(grasp0, ex.grasp_pose(h)), s2_motion)
+
         release = self.release_width() or OPEN_WIDTH_M  # not None: checked by the plan
         self._approach_clear(p, take)
         # re-aimed on the way in: the object may have sagged in the holder's grip while the
@@ -278,44 +280,41 @@ class RegraspMixin:
         ):
             # the second gripper did not get the object: the first keeps it
             release_and_retreat(ctl, p, STANDOFF_M, widths_m[0])
-            self._pusher_home()
-            self.failure = "execution"
-            return False
-        first_before, flip_before = self.grasp_pose(h), self.flipped
+            ex._pusher_home()
+            return result(False, "execution")
+        first_before, flip_before = ex.grasp_pose(h), ex.flipped
         ok = release_and_retreat(ctl, h, STANDOFF_M, release).success
         ctl.leave_push(h, STANDOFF_M)
+        s2_motion = NO_MOTION
         if s2.moves:
-            before = self.grasp_pose(p)
-            moved = run_second_motion(self, s2)
-            self.s2_measured = grasp_change(before, self.grasp_pose(p))
-            self._approach_clear(h, self.hold_pose())
-            if not moved:  # S2 failed: the first gripper takes the object back as it is
-                failure = self.failure
+            before = ex.grasp_pose(p)
+            moved = run_second_motion(ex, s2)
+            s2_motion = grasp_motion(before, ex.grasp_pose(p))
+            self._approach_clear(h, ex.hold_pose())
+            if not moved.ok:  # S2 failed: the first gripper takes the object back as it is
                 if self._hand_back(first_before, flip_before, 1):
                     release_and_retreat(ctl, p, STANDOFF_M)
-                    self._pusher_home()
+                    ex._pusher_home()
                     ctl.wait(0.2)
-                self.failure = failure
-                return False
+                return result(False, moved.failure, s2_motion)
         for via in vias:  # a carry near a half turn: through its planned half-way pose
             ctl.move_to(p, *via)
         if not self._hand_back(first_in_object, f, REGRASP_ATTEMPTS, widths_m[1]):
             # the first gripper missed its new grasp twice: give the object back at the
             # grasp it had (reachable a moment ago), the regrasp itself failed
-            self.failure = "execution"
             if self._hand_back(first_before, flip_before, 1):
                 release_and_retreat(ctl, p, STANDOFF_M)
-                self._pusher_home()
+                ex._pusher_home()
                 ctl.wait(0.2)
-            return False  # else the object stays in the second gripper
+            return result(False, "execution", s2_motion)  # else the object stays in the second
         ok = release_and_retreat(ctl, p, STANDOFF_M, widths_m[0]).success and ok
-        self._pusher_home()
+        ex._pusher_home()
         ctl.wait(0.2)
-        return ok and grasp_state(ctl, h).held
+        return result(ok and grasp_state(ctl, h).held, "", s2_motion)
 
     def _taken_at(self, second_in_object: FloatArray) -> Pose:
         """World TCP pose of the second gripper's grasp at the object's current pose."""
-        o_pos, o_mat = self.ctl.object_pose()
+        o_pos, o_mat = self.ex.ctl.object_pose()
         return o_pos + o_mat @ second_in_object[:3, 3], o_mat @ second_in_object[:3, :3]
 
     def _hand_back(
@@ -335,14 +334,15 @@ class RegraspMixin:
         Returns:
             Whether the first gripper's fingertips both press the object.
         """
-        ctl, h, p = self.ctl, self.holder, self.pusher
-        hold_f = self.hold_pose(flipped)
+        ex = self.ex
+        ctl, h, p = ex.ctl, ex.holder, ex.pusher
+        hold_f = ex.hold_pose(flipped)
         r_wo = hold_f[1] @ first_in_object[:3, :3].T
         p_wo = hold_f[0] - r_wo @ first_in_object[:3, 3]
         for _ in range(attempts):
             place_object(ctl, p, p_wo, r_wo)
-            self.set_flip(flipped, park=False)
-            hold = self.hold_pose()
+            ex.set_flip(flipped, park=False)
+            hold = ex.hold_pose()
             # placed again at half stand-off: the object sags in the carrier's grip while
             # the first gripper comes round (mug by its rim: 3 mm, the give 5 mm off)
             ctl.tracker.grippers[h].open(ctl.data, width_m)
@@ -360,5 +360,5 @@ class RegraspMixin:
 
     def _approach_clear(self, side: Side, grasp: Pose) -> None:
         """Bring ``side`` to its grasp's stand-off pose around the object's bounding sphere."""
-        for via in approach_vias(self.ctl, self.obj.mesh, side, grasp):
-            self.ctl.move_to(side, via, grasp[1])
+        for via in approach_vias(self.ex.ctl, self.ex.obj.mesh, side, grasp):
+            self.ex.ctl.move_to(side, via, grasp[1])

@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 
 from dmg_gym.envs.common.pusher_volumes import FloatArray, axis_rotation
+from dmg_gym.envs.inhand.result import PrimitiveResult
+
+if TYPE_CHECKING:
+    from dmg_gym.envs.inhand.primitives import PrimitiveExecutor
 
 #: Length of a regrasp action: second grasp (6), first grasp (6), ``S2`` translation (3)
 #: and rotation (1).
@@ -86,30 +90,24 @@ def moved_grasp(grasp: FloatArray, legs: list[FloatArray], gamma: float) -> Floa
     return out
 
 
-def grasp_change(before: FloatArray, after: FloatArray) -> tuple[float, float]:
-    """Distance (m) between two ``T_O_G`` TCP positions and the angle (rad) between them."""
-    cos = (float(np.trace(after[:3, :3].T @ before[:3, :3])) - 1.0) / 2.0
-    dist = float(np.linalg.norm(after[:3, 3] - before[:3, 3]))
-    return dist, float(np.arccos(np.clip(cos, -1.0, 1.0)))
-
-
-def second_executor(ex: Any) -> Any:
+def second_executor(ex: PrimitiveExecutor) -> PrimitiveExecutor:
     """An executor of the same class with the roles swapped (the second gripper holds).
 
     It shares the controller, the object, the arms' homes and the IK start state.
     """
-    other = getattr(ex, "_second_executor", None)
+    other = ex._second_executor
     if other is None:
         other = type(ex)(ex.ctl, ex.obj, ex.pusher)
         ex._second_executor = other
     other.homes = ex.homes
     other.home_qpos = ex.home_qpos
     other.flipped = False
-    other.failure = ""
     return other
 
 
-def plan_second_motion(ex: Any, second_in_object: FloatArray, s2: S2Motion) -> FloatArray | None:
+def plan_second_motion(
+    ex: PrimitiveExecutor, second_in_object: FloatArray, s2: S2Motion
+) -> FloatArray | None:
     """The second gripper's grasp after ``S2`` if its pushes are feasible, else ``None``.
 
     The second gripper holds the object at its own layout pose (the mirror of the first's)
@@ -134,23 +132,27 @@ def plan_second_motion(ex: Any, second_in_object: FloatArray, s2: S2Motion) -> F
     return moved_grasp(second_in_object, legs, s2.turn_rad)
 
 
-def run_second_motion(ex: Any, s2: S2Motion) -> bool:
+def run_second_motion(ex: PrimitiveExecutor, s2: S2Motion) -> PrimitiveResult:
     """Execute ``S2``: the first gripper pushes the object held by the second.
 
     The second gripper carries the object to its layout pose, the first pushes it there
     (slide, then turn), the second's wrist turns back unflipped. Called while the second
-    gripper holds the object and the first has let go. Returns whether every push
-    succeeded (``ex.failure`` says why not).
+    gripper holds the object and the first has let go.
+
+    Returns:
+        Whether every push succeeded, and why not (``execution`` if no reason is known);
+        no motion (the regrasp measures the second grasp's over the whole ``S2``).
     """
     ex2 = second_executor(ex)
     ex2._pusher_home()  # the first gripper out of the way
     ex.ctl.move_to(ex2.holder, *ex2.hold_pose(False))
-    ok = True
+    res = PrimitiveResult(True)
+    failure = ""
     if s2.slides:
-        ok = ex2.translate(s2.slide_m)
-    if ok and s2.turns:
-        ok = ex2.rotate(-s2.turn_rad)
+        res = ex2.translate(s2.slide_m)
+        failure = res.failure or failure
+    if res.ok and s2.turns:
+        res = ex2.rotate(-s2.turn_rad)
+        failure = res.failure or failure
     ex2.set_flip(False)
-    if not ok:
-        ex.failure = ex2.failure or "execution"
-    return bool(ok)
+    return PrimitiveResult(res.ok, "" if res.ok else failure or "execution")
