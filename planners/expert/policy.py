@@ -235,8 +235,8 @@ class DmgExpertPolicy:
         does after the first step, the first executable one is sent (the prediction may
         be wrong, and the object has moved already).
         """
-        judged = self.env if lookahead and self.lookahead else None
-        judge = judged is not None and hasattr(judged, "grasp_assumed")
+        judge = lookahead and self.lookahead and hasattr(self.env, "grasp_assumed")
+        judged = self.env if judge else None  # the env the dry runs ask
         first: tuple[Step, list[Step], bool] | None = None
 
         def options() -> Iterator[tuple[Step, list[Step], bool]]:
@@ -248,7 +248,7 @@ class DmgExpertPolicy:
             ok = step_allowed(ep, cand[0]) and step_feasible(self.env, cand[0], cand[0].action(o))
             if not ok:
                 continue
-            if not judge or judged is None:
+            if judged is None:
                 return cand
             first = first or cand
             trial = episode_copy(ep)
