@@ -72,7 +72,7 @@ def default_dataset_id(obj: str, task: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``dmg-gym rollouts``; returns the exit code."""
-    from planners.planning.holdable import require_holdable
+    from planners.mesh.holdable import require_holdable
     from training.rollout_store import check_free, open_scratch, save_episode, write_dataset
     from training.rollouts import RolloutConfig, summarize, timed_collect
 

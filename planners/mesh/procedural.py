@@ -7,7 +7,7 @@ polyhedra (a random hull cut by two parallel planes) and random unions of boxes.
 object is built from a :class:`numpy.random.Generator` seeded by the set's seed and the
 object's index, so a name and a seed always give the same mesh (bit for bit on one
 platform). Every object is one watertight body, 40-150 mm in its largest extent, and
-holdable by the YuMi gripper by the rule of :func:`planners.planning.holdable.hold_check`
+holdable by the YuMi gripper by the rule of :func:`planners.mesh.holdable.hold_check`
 (the one ``gym.make`` refuses objects by); a draw that breaks one of these is drawn again
 from the same generator.
 
@@ -255,7 +255,7 @@ def _split(name: str) -> tuple[str, int, int]:
 
 def _valid(mesh: trimesh.Trimesh) -> bool:
     """One watertight outward body, extent in range, holdable by the gym.make rule."""
-    from planners.planning.holdable import hold_check  # planning depends on mesh, not back
+    from planners.mesh.holdable import hold_check  # planning depends on mesh, not back
 
     if not (mesh.is_watertight and mesh.is_winding_consistent and mesh.volume > 0):
         return False

@@ -8,14 +8,12 @@ import numpy as np
 import numpy.typing as npt
 
 from planners.errors import PlanningError
+from planners.mesh.gripper_limits import (
+    BASE_FACE_BEHIND_TCP_M as BASE_FACE_BEHIND_TCP_M,
+)
+from planners.mesh.gripper_limits import MAX_GRASP_OPENING_M as MAX_GRASP_OPENING_M
+from planners.mesh.gripper_limits import MIN_GRASP_OPENING_M as MIN_GRASP_OPENING_M
 from planners.planning.grasp import Grasp
-
-#: Widest opening of the YuMi gripper's grasps (it opens 0.05 m; the rest is margin), m.
-MAX_GRASP_OPENING_M = 0.045
-#: Narrowest opening the YuMi fingers close on (a cup's 4 mm wall), m.
-MIN_GRASP_OPENING_M = 0.003
-#: Distance from the TCP back to the gripper base face (the object must stay in front), m.
-BASE_FACE_BEHIND_TCP_M = 0.0235
 
 
 @dataclass(frozen=True)

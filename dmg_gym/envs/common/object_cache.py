@@ -20,11 +20,11 @@ from planners.dmg.graph import DexterousManipulationGraph
 from planners.dmg.graph_io import load_graph, save_graph
 from planners.dmg.params import DmgParams
 from planners.errors import GraphFileError, UnknownObjectError
+from planners.mesh.holdable import require_holdable
 from planners.mesh.io import ObjectSpec, load_object, mesh_content_digest
 from planners.mesh.objects import is_builtin
 from planners.planning.antipodal import RegraspParams, antipodal_pairs
 from planners.planning.context import PlannerContext
-from planners.planning.holdable import require_holdable
 
 #: Spacing of :attr:`EnvObject.surface_points`, m.
 SURFACE_SPACING_M = 0.002
@@ -104,7 +104,7 @@ def env_object(obj: ObjectSpec, params: DmgParams | None = None, units: str = "m
     """Load an object for an env (cached per process by ``(obj, params, units)``).
 
     The mesh comes from :func:`planners.mesh.io.load_object` (an open scan is closed there,
-    with a warning), then :func:`planners.planning.holdable.require_holdable` refuses an
+    with a warning), then :func:`planners.mesh.holdable.require_holdable` refuses an
     object the gripper cannot hold before its DMG is built.
 
     Args:

@@ -14,7 +14,7 @@ import numpy.typing as npt
 from dmg_gym.envs.common.object_cache import EnvObject
 
 # The gripper's limits live with its model, where the mesh-level holdability test of
-# planners.planning.holdable reads them too.
+# planners.mesh.holdable reads them too.
 from planners.planning.gripper_model import BASE_FACE_BEHIND_TCP_M as BASE_FACE_BEHIND_TCP_M
 from planners.planning.gripper_model import MAX_GRASP_OPENING_M as MAX_GRASP_OPENING_M
 

@@ -12,6 +12,7 @@ import trimesh
 from planners.dmg.build import build_dmg, mesh_digest
 from planners.dmg.params import DmgParams
 from planners.errors import UnknownObjectError
+from planners.mesh.holdable import hold_check
 from planners.mesh.io import load_object
 from planners.mesh.objects import BUILTIN_OBJECTS
 from planners.mesh.procedural import (
@@ -24,7 +25,6 @@ from planners.mesh.procedural import (
 )
 from planners.planning.antipodal import RegraspParams, antipodal_pairs
 from planners.planning.context import PlannerContext
-from planners.planning.holdable import hold_check
 
 NAMES = own_objects()
 

@@ -29,7 +29,7 @@ import trimesh
 
 from planners.dmg.raycast import RAY_EPS_M, make_intersector
 from planners.errors import InvalidParameterError, UnholdableObjectError
-from planners.planning.gripper_model import (
+from planners.mesh.gripper_limits import (
     BASE_FACE_BEHIND_TCP_M,
     MAX_GRASP_OPENING_M,
     MIN_GRASP_OPENING_M,

@@ -6,8 +6,8 @@ import pytest
 import trimesh
 
 from planners.errors import InvalidParameterError, UnholdableObjectError
+from planners.mesh.holdable import HoldLimits, hold_check, require_holdable
 from planners.mesh.objects import BUILTIN_OBJECTS, load_builtin
-from planners.planning.holdable import HoldLimits, hold_check, require_holdable
 
 
 def _cube(side_m: float) -> trimesh.Trimesh:
