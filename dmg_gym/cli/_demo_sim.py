@@ -26,19 +26,38 @@ def demo_seed(name: str, seed: int | None) -> int:
 
 
 def _record_frames(env: Any, frames: list[Any], max_frames: int) -> None:
-    """Wrap the env's Cartesian tracker step so that every FRAME_EVERY-th step renders."""
+    """Wrap the env's Cartesian tracker so that every FRAME_EVERY-th physics step renders.
+
+    Both ways the tracker runs the physics are wrapped: :meth:`ArmTracker.step` (one
+    control period of ``tracker.physics_steps`` steps) and :meth:`ArmTracker.hold` (a
+    wait, split where a frame falls due).
+    """
     tracker = env.unwrapped.ctl.tracker
-    inner = tracker.step
-    count = [0]
+    inner_step, inner_hold = tracker.step, tracker.hold
+    since = [0]  # physics steps since the last frame
+
+    def advanced(n: int) -> None:
+        since[0] += n
+        if since[0] >= FRAME_EVERY:
+            since[0] -= FRAME_EVERY
+            if len(frames) < max_frames:
+                frames.append(np.asarray(env.render()).copy())
 
     def step(*args: Any, **kwargs: Any) -> Any:
-        out = inner(*args, **kwargs)
-        count[0] += 1
-        if count[0] % FRAME_EVERY == 0 and len(frames) < max_frames:
-            frames.append(np.asarray(env.render()).copy())
+        out = inner_step(*args, **kwargs)
+        advanced(int(getattr(tracker, "physics_steps", 1)))
         return out
 
+    def hold(physics_steps: int) -> None:
+        left = int(physics_steps)
+        while left > 0:
+            n = min(left, FRAME_EVERY - since[0])
+            inner_hold(n)
+            advanced(n)
+            left -= n
+
     tracker.step = step
+    tracker.hold = hold
 
 
 def write_video(frames: list[Any], path: Path) -> Path:

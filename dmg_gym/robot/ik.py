@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from operator import truediv
 
 import mujoco
 import numpy as np
@@ -12,6 +13,18 @@ import numpy.typing as npt
 from planners.errors import InvalidParameterError
 
 FloatArray = npt.NDArray[np.float64]
+
+try:  # the clip ufunc np.clip calls, without np.clip's Python wrappers; same values
+    from numpy._core import umath as _umath
+
+    _clip = getattr(_umath, "clip", np.clip)
+except ImportError:  # pragma: no cover - numpy < 2
+    _clip = np.clip
+
+
+def clip_into(a: FloatArray, lo: FloatArray, hi: FloatArray, out: FloatArray) -> FloatArray:
+    """``np.clip(a, lo, hi, out=out)`` by the ufunc itself (np.clip's wrapper is slow)."""
+    return _clip(a, lo, hi, out=out)
 
 
 @dataclass(frozen=True)
@@ -214,6 +227,16 @@ class ArmIK:
         self._jacp = np.zeros((3, model.nv))
         self._jacr = np.zeros((3, model.nv))
         self._scratch = mujoco.MjData(model)  # solve()'s working state, reused
+        # velocity_into()'s buffers: J rows (linear; angular) as mj_jacSite fills them, the
+        # arm's columns as a view, and the weighted 6 x n and n x n working matrices
+        n = len(ids)
+        self._jac6 = np.zeros((6, model.nv))
+        self._jac6_p, self._jac6_r = self._jac6[:3], self._jac6[3:]
+        self._qpos_ix = as_index(self.qpos_adr)
+        dof_ix = as_index(self.dof_adr)
+        self._jac_cols = self._jac6[:, dof_ix] if isinstance(dof_ix, slice) else None
+        self._jtj, self._rhs, self._q_next = np.zeros((n, n)), np.zeros(n), np.zeros(n)
+        self._tuned: IKParams | None = None
 
     def q(self, data: mujoco.MjData) -> FloatArray:
         """(n,) current joint angles, rad."""
@@ -236,18 +259,138 @@ class ArmIK:
         return np.vstack([self._jacp[:, self.dof_adr], self._jacr[:, self.dof_adr]])
 
     def velocity(self, data: mujoco.MjData, twist: npt.ArrayLike, dt: float) -> FloatArray:
-        """(n,) joint velocities (rad/s) giving the site the world-frame ``twist``."""
-        return joint_velocity(
-            self.jacobian(data),
+        """(n,) joint velocities (rad/s) giving the site the world-frame ``twist``.
+
+        The values of :func:`joint_velocity` on :meth:`jacobian` with this arm's limits,
+        home and :attr:`params` (computed by :meth:`velocity_into`).
+        """
+        out = np.empty(len(self.lower))
+        return self.velocity_into(data, np.asarray(twist, dtype=np.float64), dt, out)
+
+    def velocity_into(
+        self,
+        data: mujoco.MjData,
+        twist: FloatArray,
+        dt: float,
+        out: FloatArray,
+        nullspace: bool = True,
+    ) -> FloatArray:
+        """:meth:`velocity` written into ``out``, on preallocated buffers.
+
+        One ``mj_jacSite`` and one n x n Cholesky solve (MuJoCo's ``mju_`` routines): with
+        the damped ``J^+ = (J^T J + l^2 I)^-1 J^T``, :func:`joint_velocity`'s
+        ``J^+ x + (I - J^+ J) z`` is ``(J^T J + l^2 I)^-1 (J^T x + l^2 z)``, the normal
+        equations of ``J`` stacked on ``l I`` for the right-hand side ``x`` stacked on
+        ``l z``. Only when a joint would leave its range within ``dt`` (or without damping)
+        does it run :func:`joint_velocity` itself, which locks that joint and re-solves.
+
+        Args:
+            data: State with positions propagated (as for :meth:`jacobian`).
+            twist: (6,) float64 site twist (v m/s, w rad/s), world frame.
+            dt: Control period, s (> 0).
+            out: (n,) float64 array the joint velocities (rad/s) are written to.
+            nullspace: Pull toward :attr:`q_home` (``params.nullspace_gain``); ``False``
+                solves as with ``nullspace_gain = 0``.
+
+        Returns:
+            ``out``.
+        """
+        if self.params is not self._tuned:
+            self._tune(self.params)
+        if not dt > 0.0:
+            raise InvalidParameterError(f"dt must be positive, got {dt}")
+        mujoco.mj_jacSite(self.model, data, self._jac6_p, self._jac6_r, self.site_id)
+        q = data.qpos[self._qpos_ix]
+        a, rhs = self._jtj, self._rhs
+        cols = self._jac6[:, self.dof_adr] if self._jac_cols is None else self._jac_cols
+        np.multiply(cols, self._w_col, out=self._jw)  # rows 0-5 of J_aug
+        np.multiply(twist, self._w_row, out=self._xw)  # entries 0-5 of x_aug
+        if nullspace and self._l2k > 0.0:  # entries 6..: l z = l k (q_home - q)
+            mujoco.mju_sub(self._xw_null, self.q_home, q)
+            mujoco.mju_scl(self._xw_null, self._xw_null, self._lk)
+        else:
+            self._xw_null.fill(0.0)
+        mujoco.mju_sqrMatTD(a, self._jaug, None)  # J^T J + l^2 I
+        mujoco.mju_mulMatTVec(rhs, self._jaug, self._xaug)  # J^T x + l^2 z
+        if self._l2 <= 0.0 or mujoco.mju_cholFactor(a, 0.0) < len(rhs):
+            return self._velocity_general(q, twist, dt, out, nullspace)
+        mujoco.mju_cholSolve(out, a, rhs)
+        ratio = max(map(truediv, map(abs, out.tolist()), self._vmax_list))
+        if ratio > 1.0:  # scaled down as a whole to the joint speed limits
+            np.divide(out, ratio, out=out)
+        # within the joints' range after dt: joint_velocity would clip nothing
+        q_next = self._q_next
+        mujoco.mju_addScl(q_next, q, out, dt)
+        tol = 1e-12 * dt
+        lows, highs = self._lower_m_list, self._upper_m_list
+        for lo, hi, qi, qn in zip(lows, highs, q.tolist(), q_next.tolist(), strict=True):
+            if qn < min(lo, qi) - tol or qn > max(hi, qi) + tol:
+                return self._lock_and_resolve(q, dt, out)
+        return out
+
+    def _lock_and_resolve(self, q: FloatArray, dt: float, out: FloatArray) -> FloatArray:
+        """:func:`joint_velocity`'s joint-limit step on the speed-limited solution ``out``.
+
+        A joint clipped at its limit is locked there and the (weighted) twist re-solved
+        with the others, on the weighted Jacobian and twist :meth:`velocity_into` left in
+        its buffers (as :func:`joint_velocity` does, without the nullspace term).
+        """
+        lo = np.minimum((self._lower_m - q) / dt, 0.0)
+        hi = np.maximum((self._upper_m - q) / dt, 0.0)
+        jw, xw = self._jw, self._xw
+        free = np.ones(len(out), dtype=bool)
+        for _ in range(3):
+            clipped = free & ((out < lo - 1e-12) | (out > hi + 1e-12))
+            if not clipped.any():
+                break
+            np.clip(out, lo, hi, out=out)
+            free &= ~clipped
+            if free.sum() < 6:
+                break
+            rest = xw - jw[:, ~free] @ out[~free]
+            out[free] = dls(jw[:, free], rest, self.params.damping)
+            ratio = float(np.max(np.abs(out) / self._vmax))
+            if ratio > 1.0:
+                np.divide(out, ratio, out=out)
+        return np.clip(out, lo, hi, out=out)
+
+    def _tune(self, p: IKParams) -> None:
+        """The constants of :meth:`velocity_into` for the tuning ``p``."""
+        n = len(self.lower)
+        w = np.array([1.0, 1.0, 1.0, p.rot_weight, p.rot_weight, p.rot_weight])
+        self._w_row, self._w_col = w, w[:, None].copy()
+        lam = p.damping
+        self._l2 = lam * lam
+        self._l2k = self._l2 * p.nullspace_gain
+        self._lk = lam * p.nullspace_gain
+        self._jaug = np.zeros((6 + n, n))  # J (weighted rows) stacked on l I
+        self._jaug[6:] = lam * np.eye(n)
+        self._jw = self._jaug[:6]
+        self._xaug = np.zeros(6 + n)
+        self._xw, self._xw_null = self._xaug[:6], self._xaug[6:]
+        self._vmax = p.speed_scale * self.max_speed
+        self._vmax_list = self._vmax.tolist()
+        self._lower_m, self._upper_m = self.lower + p.limit_margin, self.upper - p.limit_margin
+        self._lower_m_list, self._upper_m_list = self._lower_m.tolist(), self._upper_m.tolist()
+        self._no_null = replace(p, nullspace_gain=0.0)
+        self._tuned = p
+
+    def _velocity_general(
+        self, q: FloatArray, twist: FloatArray, dt: float, out: FloatArray, nullspace: bool
+    ) -> FloatArray:
+        """:func:`joint_velocity` on the Jacobian :meth:`velocity_into` just computed."""
+        out[:] = joint_velocity(
+            self._jac6[:, self.dof_adr],
             twist,
-            self.q(data),
+            q,
             q_home=self.q_home,
             lower=self.lower,
             upper=self.upper,
             max_speed=self.max_speed,
             dt=dt,
-            params=self.params,
+            params=self.params if nullspace else self._no_null,
         )
+        return out
 
     def solve(
         self,
@@ -279,37 +422,43 @@ class ArmIK:
         """
         scratch = self._scratch
         scratch.qpos[:] = data.qpos
-        tp = np.asarray(target_pos, dtype=np.float64)
-        tm = np.asarray(target_mat, dtype=np.float64).reshape(3, 3)
+        tp = np.asarray(target_pos, dtype=np.float64).reshape(3)
+        tm = np.ascontiguousarray(np.asarray(target_mat, dtype=np.float64).reshape(3, 3))
         dt = 0.05  # one pseudo-time step per iteration; speeds cap the step to ~0.15 rad
-        # the nullspace pull toward home would bias the converged pose: solve without it
-        params = replace(self.params, nullspace_gain=0.0)
         pos_err = rot_err = np.inf
         it = 0
+        twist, qdot = np.zeros(6), np.zeros(len(self.lower))
+        e_pos, e_rot = twist[:3], twist[3:]
+        rel, quat = np.zeros((3, 3)), np.zeros(4)
+        xpos, xmat = scratch.site_xpos[self.site_id], scratch.site_xmat[self.site_id]
+        xmat33 = xmat.reshape(3, 3)
+        q = scratch.qpos[self._qpos_ix]  # a view for an arm's consecutive joints
         for it in range(max_iter + 1):
             mujoco.mj_kinematics(self.model, scratch)
             mujoco.mj_comPos(self.model, scratch)
-            pos, mat = self.site_pose(scratch)
-            e_pos = tp - pos
-            e_rot = orientation_error(mat, tm)
-            pos_err, rot_err = float(np.linalg.norm(e_pos)), float(np.linalg.norm(e_rot))
+            np.subtract(tp, xpos, out=e_pos)
+            mujoco.mju_mulMatMatT(rel, tm, xmat33)  # orientation_error(mat, tm)
+            mujoco.mju_mat2Quat(quat, rel.reshape(-1))
+            mujoco.mju_quat2Vel(e_rot, quat, 1.0)
+            pos_err, rot_err = mujoco.mju_norm3(e_pos), mujoco.mju_norm3(e_rot)
             if (pos_err < pos_tol and rot_err < rot_tol) or it == max_iter:
                 break
-            twist = gain * np.concatenate([e_pos, e_rot]) / dt
-            qdot = joint_velocity(
-                self.jacobian(scratch),
-                twist,
-                self.q(scratch),
-                q_home=self.q_home,
-                lower=self.lower,
-                upper=self.upper,
-                max_speed=self.max_speed,
-                dt=dt,
-                params=params,
-            )
-            scratch.qpos[self.qpos_adr] += qdot * dt
+            twist *= gain / dt
+            # the nullspace pull toward home would bias the converged pose: solve without it
+            self.velocity_into(scratch, twist, dt, qdot, nullspace=False)
+            if isinstance(self._qpos_ix, slice):
+                mujoco.mju_addToScl(q, qdot, dt)
+            else:
+                scratch.qpos[self.qpos_adr] += qdot * dt
         q = np.array(scratch.qpos[self.qpos_adr])
         return IKResult(q, pos_err < pos_tol and rot_err < rot_tol, pos_err, rot_err, it)
+
+
+def as_index(ids: npt.NDArray[np.int64]) -> slice | npt.NDArray[np.int64]:
+    """A slice for consecutive ids (indexing gives a view, no gather), else the ids."""
+    if len(ids) and (np.diff(ids) == 1).all():
+        return slice(int(ids[0]), int(ids[-1]) + 1)
+    return ids
 
 
 def _lookup(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:

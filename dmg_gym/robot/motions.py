@@ -32,11 +32,14 @@ FINGER_FACE_OFFSET = 0.010
 class DualArmController(PushMotions, PushApproach):
     """Scripted motions of both YuMi arms, stepping the simulation until each is done.
 
-    Deterministic: no randomness, fixed step counts from the model's timestep.
+    Deterministic: no randomness, fixed step counts from the control period. A Cartesian
+    motion sends one command per control period (``tracking.control_period``, 4 ms by
+    default); a wait solves no IK: the joint targets are held while the physics runs.
 
     Attributes:
         tracker: The Cartesian :class:`ArmTracker` (grippers in ``tracker.grippers``).
         object_id: Body id of the manipulated object.
+        dt: Control period, s (one :meth:`ArmTracker.step`).
     """
 
     def __init__(
@@ -53,7 +56,7 @@ class DualArmController(PushMotions, PushApproach):
         self.params = params or MotionParams()
         self.tracker = ArmTracker(model, data, tracking or TrackingParams())
         self.object_id = int(model.body(object_body).id)
-        self.dt = float(model.opt.timestep)
+        self.dt = self.tracker.dt
 
     # --- measurements ------------------------------------------------------------------
     def object_pose(self) -> tuple[FloatArray, FloatArray]:
@@ -74,11 +77,15 @@ class DualArmController(PushMotions, PushApproach):
 
     # --- primitives --------------------------------------------------------------------
     def wait(self, duration: float) -> MotionResult:
-        """Hold every desired pose for ``duration`` seconds."""
-        n = round(duration / self.dt)
-        for _ in range(n):
-            self.tracker.step()
-        return MotionResult(True, n * self.dt)
+        """Hold every arm's joint targets for ``duration`` seconds (whole model timesteps).
+
+        The target joint path of a wait is known, so no IK runs
+        (:meth:`ArmTracker.hold`); the desired poses stay for the next motion.
+        """
+        tr = self.tracker
+        n = round(duration / tr.timestep)
+        tr.hold(n)
+        return MotionResult(True, n * tr.timestep)
 
     def move_to(
         self,

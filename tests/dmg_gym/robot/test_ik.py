@@ -97,3 +97,69 @@ def test_joint_at_its_limit_is_locked_and_the_twist_kept_by_the_others() -> None
     qdot = _qdot(jac, twist, q, lower, upper, 1e3, params)
     assert qdot[0] >= 0.0  # joint 0 does not go further past its limit
     np.testing.assert_allclose(jac @ qdot, twist, atol=1e-3 * np.linalg.norm(twist))
+
+
+@pytest.mark.parametrize("side", ["right", "left"])
+def test_velocity_into_gives_joint_velocity_values_near_and_far_from_limits(side: str) -> None:
+    """The preallocated solve (7 x 7 normal equations) against the textbook 6 x 6 DLS."""
+    model = load_yumi_model()
+    data = mujoco.MjData(model)
+    ik = _arm(model, side)
+    rng = np.random.default_rng(4)
+    out = np.zeros(7)
+    locked = 0
+    for trial in range(300):
+        q = rng.uniform(ik.lower, ik.upper)
+        if trial % 2:  # one joint at (or a little past) a limit: the locking path
+            k = int(rng.integers(7))
+            q[k] = (ik.lower[k] if trial % 4 == 1 else ik.upper[k]) + rng.uniform(-0.03, 0.03)
+        data.qpos[ik.qpos_adr] = q
+        mujoco.mj_forward(model, data)
+        ik.q_home = rng.uniform(ik.lower, ik.upper)
+        twist = rng.normal(size=6) * [0.01, 0.3, 3.0][trial % 3]
+        dt = [0.002, 0.004, 0.05][trial % 3]
+        nullspace = trial % 5 != 0
+        got = ik.velocity_into(data, twist, dt, out, nullspace=nullspace)
+        assert got is out
+        want = joint_velocity(
+            ik.jacobian(data),
+            twist,
+            ik.q(data),
+            q_home=ik.q_home,
+            lower=ik.lower,
+            upper=ik.upper,
+            max_speed=ik.max_speed,
+            dt=dt,
+            params=ik.params if nullspace else IKParams(nullspace_gain=0.0),
+        )
+        np.testing.assert_allclose(out, want, rtol=1e-9, atol=1e-11)
+        if nullspace:  # velocity() is the same solve, into a new array
+            np.testing.assert_allclose(ik.velocity(data, twist, dt), want, rtol=1e-9, atol=1e-11)
+        m = ik.params.limit_margin
+        at_lo = np.isclose(want, np.minimum((ik.lower + m - q) / dt, 0.0), rtol=1e-12, atol=0)
+        at_hi = np.isclose(want, np.maximum((ik.upper - m - q) / dt, 0.0), rtol=1e-12, atol=0)
+        locked += bool(np.any((at_lo | at_hi) & (want != 0.0)) or np.any(want == 0.0))
+    assert locked > 20  # the trials exercised the joint-limit locking
+
+
+def test_velocity_into_follows_a_change_of_params() -> None:
+    model = load_yumi_model()
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    mujoco.mj_forward(model, data)
+    ik = _arm(model, "right")
+    twist = np.array([0.02, 0.0, -0.01, 0.0, 0.2, 0.0])
+    ik.velocity(data, twist, 0.004)
+    ik.params = IKParams(damping=0.1, rot_weight=1.0, speed_scale=0.5)
+    want = joint_velocity(
+        ik.jacobian(data),
+        twist,
+        ik.q(data),
+        q_home=ik.q_home,
+        lower=ik.lower,
+        upper=ik.upper,
+        max_speed=ik.max_speed,
+        dt=0.004,
+        params=ik.params,
+    )
+    np.testing.assert_allclose(ik.velocity(data, twist, 0.004), want, rtol=1e-9, atol=1e-12)
