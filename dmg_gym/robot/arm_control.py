@@ -33,6 +33,10 @@ class TrackingParams:
         control_period: Time between two joint-target commands, s: each
             :meth:`ArmTracker.step` solves the IK once and runs the physics for this long
             (a whole number of model timesteps, checked when the tracker is built).
+        hold_tol_m: An arm holding its desired pose (no twist: a wait, or the idle arm)
+            keeps its joint targets without solving the IK while its TCP stays within
+            this distance of the pose, m (0: it always solves).
+        hold_tol_rad: The same for the TCP's rotation, rad (0: it always solves).
         ik: Damped-least-squares settings.
     """
 
@@ -40,6 +44,8 @@ class TrackingParams:
     rot_gain: float = 10.0
     max_lead: float = 0.05
     control_period: float = CONTROL_PERIOD_S
+    hold_tol_m: float = 1e-4
+    hold_tol_rad: float = 1e-3
     ik: IKParams = field(default_factory=IKParams)
 
     def __post_init__(self) -> None:
@@ -49,6 +55,11 @@ class TrackingParams:
             raise InvalidParameterError(
                 f"TrackingParams: control_period must be in (0, 0.1] s, got "
                 f"{self.control_period!r}; the YuMi's controller runs at 0.004 s"
+            )
+        if not (0.0 <= self.hold_tol_m < 0.01 and 0.0 <= self.hold_tol_rad < 0.1):
+            raise InvalidParameterError(
+                "TrackingParams: need 0 <= hold_tol_m < 0.01 m and 0 <= hold_tol_rad < 0.1 rad"
+                f", got {self.hold_tol_m!r} and {self.hold_tol_rad!r}"
             )
 
     def physics_steps(self, timestep: float) -> int:
@@ -150,6 +161,10 @@ class ArmTracker:
         self.timestep = float(model.opt.timestep)
         self.physics_steps = params.physics_steps(self.timestep)
         self.dt = self.physics_steps * self.timestep
+        # a zero tolerance holds nothing: every period solves (distance > -1, trace < inf)
+        self._hold_m = params.hold_tol_m if params.hold_tol_m > 0.0 else -1.0
+        tol_rad = params.hold_tol_rad
+        self._hold_trace = 1.0 + 2.0 * math.cos(tol_rad) if tol_rad > 0.0 else math.inf
         self._arms = tuple(_Arm(self, side) for side in SIDES)
         self.ik: dict[Side, ArmIK] = {a.side: a.ik for a in self._arms}
         self.grippers: dict[Side, Gripper] = {side: Gripper(model, side) for side in SIDES}
@@ -183,53 +198,79 @@ class ArmTracker:
         Args:
             twists: Per side a (6,) TCP twist (v m/s, w rad/s), world frame, held for the
                 control period :attr:`dt` (a zero twist holds the desired pose against
-                disturbances); a side that is absent holds its joint targets, as in
-                :meth:`hold` (no IK; its desired pose stays).
+                disturbances); a side that is absent keeps its desired pose as in
+                :meth:`hold` (its joint targets, and the IK only once it is off the pose).
         """
         twists = twists or {}
-        p, data, dt = self.params, self.data, self.dt
+        dt = self.dt
         for arm in self._arms:
             tw = twists.get(arm.side)
-            if tw is None:  # its joint path is known: the targets stay, no IK
-                data.ctrl[arm.act_ix] = arm.q_cmd
-                continue
-            x = arm.x
+            if tw is not None:
+                self._track(arm, tw, dt)
+            elif self._off_pose(arm):
+                self._track(arm, None, dt)
+            else:  # at its desired pose: the joint path is known, no IK
+                self.data.ctrl[arm.act_ix] = arm.q_cmd
+        mujoco.mj_step(self.model, self.data, self.physics_steps)
+
+    def hold(self, physics_steps: int) -> None:
+        """Keep every arm at its desired pose for ``physics_steps`` model timesteps.
+
+        A wait's target joint path is known: per control period (the last one possibly
+        shorter), an arm within ``params.hold_tol_m`` / ``params.hold_tol_rad`` of its
+        desired pose keeps its joint targets :attr:`q_cmd` (sent without the velocity
+        lead, no IK); one pushed farther off (a load taken up, a teleported arm sagging
+        under gravity) is brought back by the IK as in :meth:`step` with a zero twist.
+        """
+        left = int(physics_steps)
+        while left > 0:
+            k = min(left, self.physics_steps)
+            for arm in self._arms:
+                if self._off_pose(arm):
+                    self._track(arm, None, k * self.timestep)
+                else:
+                    self.data.ctrl[arm.act_ix] = arm.q_cmd
+            mujoco.mj_step(self.model, self.data, k)
+            left -= k
+
+    def _off_pose(self, arm: _Arm) -> bool:
+        """Whether ``arm``'s measured TCP is off its desired pose by more than the hold tolerance.
+
+        The rotation angle between the two frames exceeds ``hold_tol_rad`` when
+        ``trace(R_des^T R) = 1 + 2 cos(angle)`` falls below ``1 + 2 cos(hold_tol_rad)``.
+        """
+        if mujoco.mju_dist3(arm.pos_des, arm.xpos) > self._hold_m:
+            return True
+        return bool(np.vdot(arm.mat_des, arm.xmat) < self._hold_trace)
+
+    def _track(self, arm: _Arm, tw: FloatArray | None, dt: float) -> None:
+        """One command of ``arm``: desired pose advanced by ``tw`` (``None``: zero), IK, ctrl."""
+        p, data, x = self.params, self.data, arm.x
+        if tw is None:
+            x.fill(0.0)
+        else:
             x[:] = tw
             mujoco.mju_addToScl3(arm.pos_des, arm.x_lin, dt)
             if x[3] or x[4] or x[5]:
                 arm.rotate_desired(dt)
-            # feedback on the measured TCP pose: x += gains * (desired - measured)
-            mujoco.mju_sub3(arm.err, arm.pos_des, arm.xpos)
-            mujoco.mju_addToScl3(arm.x_lin, arm.err, p.pos_gain)
-            mujoco.mju_mulMatMatT(arm.rel, arm.mat_des, arm.xmat)  # orientation_error()
-            mujoco.mju_mat2Quat(arm.quat, arm.rel_flat)
-            mujoco.mju_quat2Vel(arm.err, arm.quat, 1.0)
-            mujoco.mju_addToScl3(arm.x_ang, arm.err, p.rot_gain)
-            ik, qdot, q_cmd = arm.ik, arm.qdot, arm.q_cmd
-            ik.velocity_into(data, x, dt, qdot)
-            q = data.qpos[arm.qpos_ix]
-            mujoco.mju_addToScl(q_cmd, qdot, dt)
-            np.add(q, arm.lead_offsets, out=arm.lead)  # rows q - max_lead, q + max_lead
-            clip_into(q_cmd, arm.lead_lo, arm.lead_hi, q_cmd)
-            clip_into(q_cmd, ik.lower, ik.upper, q_cmd)
-            np.multiply(arm.lead_time, qdot, out=arm.tmp)
-            np.add(arm.tmp, q_cmd, out=arm.tmp)
-            clip_into(arm.tmp, ik.lower, ik.upper, arm.tmp)
-            data.ctrl[arm.act_ix] = arm.tmp
-        mujoco.mj_step(self.model, data, self.physics_steps)
-
-    def hold(self, physics_steps: int) -> None:
-        """Hold every arm's joint targets (no IK) for ``physics_steps`` model timesteps.
-
-        The desired poses stay; the servos get the integrated targets :attr:`q_cmd`
-        without the velocity lead (the arms are at rest). What a wait needs: the target
-        joint path is known, so no IK is solved.
-        """
-        if physics_steps <= 0:
-            return
-        for arm in self._arms:
-            self.data.ctrl[arm.act_ix] = arm.q_cmd
-        mujoco.mj_step(self.model, self.data, physics_steps)
+        # feedback on the measured TCP pose: x += gains * (desired - measured)
+        mujoco.mju_sub3(arm.err, arm.pos_des, arm.xpos)
+        mujoco.mju_addToScl3(arm.x_lin, arm.err, p.pos_gain)
+        mujoco.mju_mulMatMatT(arm.rel, arm.mat_des, arm.xmat)  # orientation_error()
+        mujoco.mju_mat2Quat(arm.quat, arm.rel_flat)
+        mujoco.mju_quat2Vel(arm.err, arm.quat, 1.0)
+        mujoco.mju_addToScl3(arm.x_ang, arm.err, p.rot_gain)
+        ik, qdot, q_cmd = arm.ik, arm.qdot, arm.q_cmd
+        ik.velocity_into(data, x, dt, qdot)
+        q = data.qpos[arm.qpos_ix]
+        mujoco.mju_addToScl(q_cmd, qdot, dt)
+        np.add(q, arm.lead_offsets, out=arm.lead)  # rows q - max_lead, q + max_lead
+        clip_into(q_cmd, arm.lead_lo, arm.lead_hi, q_cmd)
+        clip_into(q_cmd, ik.lower, ik.upper, q_cmd)
+        np.multiply(arm.lead_time, qdot, out=arm.tmp)
+        np.add(arm.tmp, q_cmd, out=arm.tmp)
+        clip_into(arm.tmp, ik.lower, ik.upper, arm.tmp)
+        data.ctrl[arm.act_ix] = arm.tmp
 
     def tracking_error(self, side: Side) -> float:
         """Distance between desired and measured TCP position of ``side``, m."""

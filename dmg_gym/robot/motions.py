@@ -34,7 +34,8 @@ class DualArmController(PushMotions, PushApproach):
 
     Deterministic: no randomness, fixed step counts from the control period. A Cartesian
     motion sends one command per control period (``tracking.control_period``, 4 ms by
-    default); a wait solves no IK: the joint targets are held while the physics runs.
+    default); a wait holds the joint targets while the physics runs, solving the IK only
+    for an arm pushed off its pose.
 
     Attributes:
         tracker: The Cartesian :class:`ArmTracker` (grippers in ``tracker.grippers``).
@@ -77,10 +78,11 @@ class DualArmController(PushMotions, PushApproach):
 
     # --- primitives --------------------------------------------------------------------
     def wait(self, duration: float) -> MotionResult:
-        """Hold every arm's joint targets for ``duration`` seconds (whole model timesteps).
+        """Hold every arm at its desired pose for ``duration`` seconds (whole timesteps).
 
-        The target joint path of a wait is known, so no IK runs
-        (:meth:`ArmTracker.hold`); the desired poses stay for the next motion.
+        The target joint path of a wait is known: the joint targets stay, and the IK runs
+        only for an arm pushed off its pose beyond the hold tolerance
+        (:meth:`ArmTracker.hold`).
         """
         tr = self.tracker
         n = round(duration / tr.timestep)

@@ -109,20 +109,78 @@ def test_an_angular_twist_turns_the_desired_pose_by_its_integral(scene) -> None:
     np.testing.assert_allclose(tr.mat_des["left"], expected, atol=1e-12)
 
 
-def test_hold_keeps_the_joint_targets_for_whole_timesteps(scene) -> None:
+def _off(tr: ArmTracker, side: str) -> tuple[float, float]:
+    """Position (m) and rotation (rad) of ``side``'s TCP off its desired pose."""
+    pos, mat = tr.tcp_pose(side)  # type: ignore[arg-type]
+    return float(np.linalg.norm(pos - tr.pos_des[side])), float(
+        np.linalg.norm(orientation_error(mat, tr.mat_des[side]))
+    )
+
+
+def test_hold_keeps_the_desired_poses_and_skips_the_ik_on_them(scene) -> None:
     model, data = scene
     tr = ArmTracker(model, data)
-    for _ in range(20):
-        tr.step({"right": np.array([0.05, 0.0, 0.0, 0.0, 0.0, 0.0])})
-    q_cmd = {s: tr.q_cmd[s].copy() for s in tr.q_cmd}
-    pos_des = tr.pos_des["right"].copy()
+    p = tr.params
     t0 = data.time
+    tr.hold(501)  # just synced: the arms sag under gravity until the IK takes it up
+    assert data.time - t0 == pytest.approx(501 * model.opt.timestep, abs=1e-12)
+    for side in tr.q_cmd:
+        pos_off, rot_off = _off(tr, side)
+        assert pos_off <= p.hold_tol_m and rot_off <= p.hold_tol_rad, side
+    # at rest on its pose an arm keeps its joint targets: no IK, ctrl = q_cmd
+    q_cmd = {s: tr.q_cmd[s].copy() for s in tr.q_cmd}
+    pos_des = {s: tr.pos_des[s].copy() for s in tr.q_cmd}
     tr.hold(7)
-    assert data.time - t0 == pytest.approx(7 * model.opt.timestep, abs=1e-12)
     for side in tr.q_cmd:
         np.testing.assert_array_equal(tr.q_cmd[side], q_cmd[side])
         np.testing.assert_array_equal(data.ctrl[tr.act_ids[side]], q_cmd[side])
-    np.testing.assert_array_equal(tr.pos_des["right"], pos_des)
+        np.testing.assert_array_equal(tr.pos_des[side], pos_des[side])
+
+
+def _count_solves(tr: ArmTracker) -> list[int]:
+    calls = [0]
+    for ik in tr.ik.values():
+        inner = ik.velocity_into
+
+        def counted(*args: object, _inner=inner, **kwargs: object) -> np.ndarray:
+            calls[0] += 1
+            return _inner(*args, **kwargs)
+
+        ik.velocity_into = counted  # type: ignore[method-assign]
+    return calls
+
+
+def test_without_a_hold_tolerance_every_period_solves_the_ik(scene) -> None:
+    model, data = scene
+    keyframe = np.array(data.qpos)
+    solves = {}
+    for tol in (0.0, 1e-4):
+        data.qpos[:] = keyframe
+        data.qvel[:] = 0.0
+        tr = ArmTracker(model, data, TrackingParams(hold_tol_m=tol, hold_tol_rad=10 * tol))
+        calls = _count_solves(tr)
+        tr.hold(501)  # 250 full periods and one of a single timestep
+        solves[tol] = calls[0]
+    assert solves[0.0] == 2 * 251
+    assert solves[1e-4] < solves[0.0] / 2
+
+
+def test_an_idle_arm_stays_at_its_pose_while_the_other_moves(scene) -> None:
+    model, data = scene
+    tr = ArmTracker(model, data)
+    tr.hold(250)
+    for _ in range(250):  # 1 s at 5 cm/s
+        tr.step({"right": np.array([0.0, 0.05, 0.0, 0.0, 0.0, 0.0])})
+    pos_off, rot_off = _off(tr, "left")
+    assert pos_off <= tr.params.hold_tol_m and rot_off <= tr.params.hold_tol_rad
+
+
+@pytest.mark.parametrize(
+    "kwargs", [{"hold_tol_m": -1e-4}, {"hold_tol_rad": math.nan}, {"hold_tol_m": 0.05}]
+)
+def test_hold_tolerances_are_small_non_negative(kwargs: dict[str, float]) -> None:
+    with pytest.raises(InvalidParameterError, match="hold_tol"):
+        TrackingParams(**kwargs)
 
 
 def test_a_wait_lasts_its_duration_to_the_timestep_not_the_control_period(scene) -> None:
