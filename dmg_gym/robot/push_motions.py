@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import mujoco
@@ -148,7 +149,7 @@ class PushMotions:
                 checkpoint = (t + p.stall_time, done_angle)
             w = min(omega_max, p.push_gain * remaining + 0.01)
             lever = self.tracker.pos_des[pusher] - centre
-            rel = np.concatenate([np.cross(w * axis, lever), w * axis])
+            rel = np.concatenate([cross3(w * axis, lever), w * axis])
             x1, x2 = ects_split(np.zeros(6), rel, alpha)
             self.tracker.step({holder: x1, pusher: x2})
             turned += w * self.dt
@@ -192,7 +193,7 @@ class PushMotions:
         Raises:
             InvalidParameterError: ``safety`` is not a finite number > 0.
         """
-        if not (np.isfinite(safety) and safety > 0.0):
+        if not (math.isfinite(safety) and safety > 0.0):
             raise InvalidParameterError(f"safety must be a finite number > 0, got {safety!r}")
         m, d, p = self.model, self.data, self.params
         centre, mat = self.tracker.tcp_pose(holder)
@@ -203,11 +204,11 @@ class PushMotions:
             lever = lever - axis * float(lever @ axis)
             torque = float(np.linalg.norm(weight)) * float(np.linalg.norm(lever))
         else:
-            torque = abs(float(np.cross(lever, weight) @ axis))
+            torque = abs(float(cross3(lever, weight) @ axis))
         tips = self.tracker.grippers[holder].tip_geom_ids
         mu = float(min(m.geom_friction[g, 1] for g in tips))
         force = safety * torque / max(2.0 * mu, 1e-9)
-        return float(np.clip(force, floor, p.hold_force))
+        return float(min(max(force, floor), p.hold_force))  # np.clip's value, finite force
 
     def contact_shift_in_tcp(
         self, holder: Side, c0_in_object: FloatArray, obj_in_tcp0: FloatArray
@@ -337,7 +338,7 @@ class PushMotions:
                 # a slide leaves no torsional friction: turn the pusher about the grasp
                 # axis against the object's own rotation (a face push can hold it)
                 w = -p.tilt_gain * self._rotation_about_x(holder, r0) * hold_mat[:, 0]
-                v = v + np.cross(w, self.tracker.pos_des[pusher] - centre)
+                v = v + cross3(w, self.tracker.pos_des[pusher] - centre)
             x1, x2 = ects_split(np.zeros(6), np.concatenate([v, w]), alpha)
             self.tracker.step({holder: x1, pusher: x2})
             travelled += m * self.dt
@@ -356,6 +357,17 @@ class PushMotions:
             err,
             (float(shift[0]), float(shift[1]), float(shift[2])),
         )
+
+
+def cross3(a: FloatArray, b: FloatArray) -> FloatArray:
+    """``np.cross(a, b)`` of two (3,) vectors: the same products and differences, in floats.
+
+    ``np.cross`` spends tens of microseconds in its axis handling; the push loops take a
+    cross product every control period.
+    """
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def unit_vector(v: npt.ArrayLike) -> FloatArray:
