@@ -247,6 +247,11 @@ def run_cell(obj: str, task: str, episodes: int, seed: int, timer: StepTimer, pr
             prof.disable()
         cell.episodes += 1
         cell.solved += int(bool(info.get("is_success", False)))
+        print(
+            f"{obj} {task} episode {i} (seed {seed + i}): "
+            f"{time.perf_counter() - t_ep:.1f} s wall, {len(snaps) - 1} primitives",
+            file=sys.stderr,
+        )
         _replay(m, snaps, cell, timer.inner)
     env.close()
     return cell

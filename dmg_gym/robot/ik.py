@@ -281,8 +281,9 @@ class ArmIK:
         the damped ``J^+ = (J^T J + l^2 I)^-1 J^T``, :func:`joint_velocity`'s
         ``J^+ x + (I - J^+ J) z`` is ``(J^T J + l^2 I)^-1 (J^T x + l^2 z)``, the normal
         equations of ``J`` stacked on ``l I`` for the right-hand side ``x`` stacked on
-        ``l z``. Only when a joint would leave its range within ``dt`` (or without damping)
-        does it run :func:`joint_velocity` itself, which locks that joint and re-solves.
+        ``l z``. A joint that would leave its range within ``dt`` is locked at its limit
+        and the twist re-solved with the others, as :func:`joint_velocity` does; without
+        damping (a singular ``J^T J``) :func:`joint_velocity` itself runs.
 
         Args:
             data: State with positions propagated (as for :meth:`jacobian`).
