@@ -335,10 +335,10 @@ def run_drag(
 
     ctl, h, p = ex.ctl, ex.holder, ex.pusher
     start_grasp = ex.grasp_pose(h)
-    ex._approach_clear(p, ex._taken_at(plan.pinch_in_object))
-    take = ex._taken_at(plan.pinch_in_object)
+    ex.handover._approach_clear(p, ex.handover._taken_at(plan.pinch_in_object))
+    take = ex.handover._taken_at(plan.pinch_in_object)
     ctl.move_to(p, take[0] - 0.5 * STANDOFF_M * take[1][:, 2], take[1])
-    take = ex._taken_at(plan.pinch_in_object)
+    take = ex.handover._taken_at(plan.pinch_in_object)
     got = (
         approach_and_grasp(
             ctl,
