@@ -50,7 +50,7 @@ DRAG_TURN_STEP_RAD = float(np.radians(10.0))
 #: holder's first (a two-finger grip turns easily about its own closing axis, and the
 #: holder's friction and a turn load it about the holder's), then nearest to
 #: :data:`PREFERRED_GAP_M` from the holder.
-MAX_PINCH_TRIES = 16
+MAX_PINCH_TRIES = 48
 #: Preferred distance of the second gripper's TCP from the holder's, m: close enough for a
 #: short arc in a turn, far enough for the two finger pairs.
 PREFERRED_GAP_M = 0.05
@@ -221,9 +221,10 @@ def plan_drag(
             gripper_volumes_meet(p, float(openings[c]), hold, opening_m) for p in moving
         ) or gripper_volumes_meet(standoff, width, hold, opening_m):
             continue
-        start = ex._scratch
-        start.qpos[:] = ex.ctl.data.qpos
-        if _ik_chain(ex, start, [standoff, *moving]):
+        chain = [standoff, *moving]
+        if _ik_chain_from(ex, ex.ctl.data.qpos, chain) or (
+            ex.home_qpos is not None and _ik_chain_from(ex, ex.home_qpos, chain)
+        ):
             return DragPlan(cand.copy(), float(openings[c]), float(width), end_force)
     return None
 
@@ -259,6 +260,17 @@ def arm_collides(
     g2 = data.contact.geom2[:n]
     hit = (np.isin(g1, geoms) & ~np.isin(g2, ignore)) | (np.isin(g2, geoms) & ~np.isin(g1, ignore))
     return bool((hit & (data.contact.dist[:n] < 0.0)).any())
+
+
+def _ik_chain_from(ex: PrimitiveExecutor, qpos: FloatArray, poses: list[Pose]) -> bool:
+    """:func:`_ik_chain` with the IK started at ``qpos``.
+
+    The IK is local: the arm where it is now and at its home state may lie in different
+    basins, so a plan tries both.
+    """
+    start = ex._scratch
+    start.qpos[:] = qpos
+    return _ik_chain(ex, start, poses)
 
 
 def _ik_chain(ex: PrimitiveExecutor, start: mujoco.MjData, poses: list[Pose]) -> bool:
