@@ -32,18 +32,18 @@ class MotionParams:
             larger per metre of lever) keeps the grasp in place against the push.
         stall_time: A slide ends once its contact has progressed less than
             ``stall_progress`` along the translation over this long, s (a stalled push
-            only twists the object in the relaxed grip: the pusher slipped past the face, or the
-            object is blocked).
+            only twists the object in the relaxed grip: the pusher has slipped past the face,
+            or the object is blocked; see docs/tuning.md#stall-progress).
         stall_progress: See ``stall_time``, m (the P-controlled push makes at least
             ``0.001 m/s * stall_time``).
         stall_angle: An arc push ends once the object has turned less than this over
             ``stall_time``, rad (the P-controlled turn makes at least
-            ``0.01 rad/s * stall_time``): the pusher lost the object and would sweep on
-            along its arc into the object or the holder.
+            ``0.01 rad/s * stall_time``): the pusher has lost the object and would sweep
+            on along its arc into the object or the holder (docs/tuning.md#stall-angle).
         close_speed: Speed at which a handover grasp's commanded opening comes down until
             both fingertips touch, m/s (:func:`~dmg_gym.robot.handover.close_gently`;
-            an instant close met the mug's handle at 530 N and turned the cup 12 deg in
-            the other gripper's grip).
+            an instant close meets the object with a force spike that turns it in the
+            other gripper's grip; see docs/tuning.md#close-speed).
     """
 
     speed: float = 0.1

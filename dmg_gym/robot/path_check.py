@@ -32,10 +32,9 @@ class PathParams:
     """Resolution and acceptance of :func:`predict_path`.
 
     The tracking error left after a prediction step grows with the step (the DLS step
-    falls short of its target by a share of it, and the next step makes that up): on a
-    stairs carry it was 4.8, 2.2, 0.9 and 0.5 mm at steps of 5, 2.5, 1 and 0.5 mm (0.05,
-    0.025, 0.01, 0.005 rad), 1.0 mm in simulation, with the same joint margins (0.46 rad).
-    The default steps keep that artefact well inside ``max_pos_error_m``.
+    falls short of its target by a share of it, and the next step makes that up), and at
+    coarse steps it exceeds the arm's own tracking error in simulation. The default steps
+    keep that artefact well inside ``max_pos_error_m`` (see docs/tuning.md#path-steps).
 
     Attributes:
         step_m: Longest TCP advance per prediction step, m.

@@ -108,9 +108,9 @@ class PushMotions:
         pusher's contact on the object does not change), ``|w|`` P-controlled on the remaining
         angle (measured, or commanded if not ``feedback``). With ``feedback`` the push ends
         early, unfinished, once the object has turned less than ``stall_angle`` over
-        ``stall_time`` (:class:`MotionParams`): the pusher has lost the object (stairs
-        regrasp 24: it slid off at 5.7 deg of 19.6, swept on along its arc for 2 s and
-        knocked the slab out of the grasp with its base).
+        ``stall_time`` (:class:`MotionParams`): the pusher has lost the object, and sweeping
+        on along its arc it would knock the object out of the grasp with its base (see
+        docs/tuning.md#stall-angle).
 
         Args:
             holder: Arm holding the object.
@@ -178,9 +178,10 @@ class PushMotions:
         ``safety`` times the force whose torsional friction (``2 mu_torsion F``) balances
         the weight's torque about the grasp axis now, clipped to ``[push_force,
         hold_force]``, N. A light object or one whose centre of mass lies near the grasp
-        axis or below the contact slides at ``push_force``; a mug held by its handle, its
-        cup 35-70 mm beyond the fingertips, needs 7-8 N: at 3 N it swung 30-110 deg in the
-        grasp (and fell out) as soon as the grip was relaxed.
+        axis or below the contact slides at ``push_force``; one whose weight acts far
+        beyond the fingertips (a mug held by its handle) needs several times that, or it
+        swings in the grasp and falls out as soon as the grip is relaxed (see
+        docs/tuning.md#slide-grip-force).
         """
         return self._torsion_grip_force(holder, safety, self.params.push_force, worst=False)
 
@@ -267,7 +268,7 @@ class PushMotions:
         twists it in the grasp) during the push and tightened to ``hold_force`` after.
         The slide ends early, unfinished, once the contact, more than 1 mm short, has
         progressed less than ``stall_progress`` over ``stall_time`` (:class:`MotionParams`;
-        the pusher slipped past the face, or the object is blocked): pushing on would only
+        the pusher has slipped past the face, or the object is blocked): pushing on would only
         twist the object in the relaxed grip until the timeout.
 
         Args:

@@ -65,8 +65,8 @@ def nearest_node_grasps(env: InHandEnvLike, goal6: np.ndarray) -> list[np.ndarra
     Nearest principal contact first, whatever the finger direction, the candidate
     nearest to the goal contact (the goal's own) left out; up to :data:`NEAR_GOAL_TRIES`.
     The fallback landings of :func:`regrasp_alternative`: from one of them the next plan
-    may regrasp on to the goal (stairs regrasp 1: no gripper reaches the goal from the
-    start, but from a landing 7 mm / 31 deg off it one does).
+    may regrasp on to the goal where no gripper reaches it from the start (see
+    docs/tuning.md#nearest-node-grasps).
     """
     c = env.candidates
     grasps = c.grasps6()

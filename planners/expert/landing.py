@@ -25,9 +25,9 @@ def inhand_start_check(
     A regrasp that cannot go straight to the goal lands the object at a grasp near it,
     and the next plan slides and turns in hand from there. Near the stairs' steps many
     such grasps have no executable first primitive (no arc push point turns the slab
-    that way, or the slide's push point is out of reach), and the episode ends there
-    (stairs regrasp 24 and 47: a landing 129 deg and 55 deg off the goal, its turn
-    refused). The check plans in hand from the grasp to the goal (the expert's planner
+    that way, or the slide's push point is out of reach), and the episode ends there far
+    off the goal (see docs/tuning.md#near-goal-landings). The check plans in hand from the
+    grasp to the goal (the expert's planner
     and cost) and asks the env, as if the holding gripper held the object there
     (``env.grasp_assumed``), whether that plan's first step, or one of its
     :func:`~planners.expert.feasible.alternatives`, is executable. No simulation.

@@ -16,9 +16,8 @@ from planners.expert.steps import REGRASP, ROTATE, Step
 #: Decisions the lookahead follows after the step in question (a longer way is not judged).
 LOOKAHEAD_STEPS = 16
 #: Fraction of a turn by which the lookahead also assumes it ends short or over: arc pushes
-#: end a few degrees off (30 deg turns made 30.2-32.8 deg in the accuracy bench; mug in-hand
-#: seed 24: a 25.0 deg turn made 27.2 deg, after which the next turn, accepted at the
-#: planned grasp and 1.25 deg beyond it, was refused and the expert gave up 47 deg off).
+#: end a few degrees off, and a next step accepted only at the planned grasp may be refused
+#: where the turn really ends (see docs/tuning.md#turn-error-fraction).
 TURN_ERROR_FRACTION = 0.1
 
 #: ``act(episode, observation (17,), achieved_goal (8,)) -> action``: the expert's own

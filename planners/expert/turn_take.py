@@ -34,9 +34,9 @@ def turn_for_handover(
     MAX_ROTATION_RAD`) the env accepts now, and after which, as if the object were held
     there (``env.grasp_assumed``), a regrasp to the goal grasp of the (8,) ``desired``
     vector, or to one of its stand-ins, is executable (second grasps in ``failed``
-    skipped). No simulation: the expert turns, and its next action is that regrasp
-    (mug in-hand 0: the cup hangs mouth down after the plan's turns, so neither the rim
-    nor the handle can be taken; turned half a turn the rim can).
+    skipped). No simulation: the expert turns, and its next action is that regrasp (an
+    object the plan's turns leave with no take a gripper can reach, such as a cup hanging
+    mouth down, may offer one turned further; see docs/tuning.md#turn-take).
 
     Args:
         env: The unwrapped YumiInHand-v0 env.

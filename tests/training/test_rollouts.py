@@ -199,7 +199,7 @@ def test_an_episode_declared_infeasible_is_not_solved_among_the_feasible() -> No
 def test_no_lookahead_runs_the_expert_without_its_dry_runs(datasets, capsys) -> None:
     # mug in-hand seed 23: every first step the env accepts ends in a refused one. With
     # the lookahead the expert declares it infeasible before any motion; without it, it
-    # turns the cup and gives up there (an execution slip), as before the lookahead.
+    # turns the cup and gives up there (an execution slip).
     argv = ["rollouts", "--object", "mug", "--task", "in-hand", "--seed", "23"]
     reports = {}
     for name, extra in (("seeing", []), ("blind", ["--no-lookahead"])):

@@ -18,8 +18,8 @@ FloatArray = npt.NDArray[np.float64]
 
 #: Least depth of a wall grasp's TCP below the wall's edge, along the approach, m. The
 #: fingertip face then overlaps the wall by 15.5 mm (it reaches 5.5 mm past the contact);
-#: mug rim takes 2.8 mm below the rim (8.3 mm overlap) let the cup slip out and fall when
-#: the holder let go (accuracy bench, seeds 3 and 14), takes 10.8 mm below held it.
+#: with a smaller overlap a thin rim slips out of the taker's grip when the holder lets go
+#: (see docs/tuning.md#min-wall-depth).
 MIN_WALL_DEPTH_M = 0.01
 
 
@@ -216,7 +216,7 @@ def closed_fingers_clear(
     holder_finger_points`, 0.5 mm inside their faces) must lie outside the object at the
     grasp's opening: where they do not (the mug's handle widening towards the cup, a step
     of the stairs beside a finger), the fingers press the object with their sides, and it
-    turns on them (the mug jumped 12 deg when the grip tightened after a turn).
+    turns on them when the grip tightens (see docs/tuning.md#fingertips-only).
 
     Args:
         obj: The env object.

@@ -36,9 +36,9 @@ PUSHER_FINGER_POINTS = np.stack(
 ARC_PUSHER_SIDE_MARGIN_M = 0.0015
 #: :data:`PUSHER_FINGER_POINTS` plus a shell :data:`ARC_PUSHER_SIDE_MARGIN_M` outside the
 #: fingers' sides, for arc pushes: it keeps their push points out of notches whose walls
-#: touch the finger sides (stairs -30 deg seed 48: the wedged fingers turned the slab
-#: -29.95 deg, then, leaving, dragged it back 23 deg and out of the grasp). Slides keep
-#: the bare points (the mug's one 20 mm slide pushes the handle between such walls).
+#: touch the finger sides, where the wedged fingers turn the object with them and, leaving,
+#: drag it back and out of the grasp. Slides keep the bare points, so that a slide may push
+#: a handle between such walls (see docs/tuning.md#arc-pusher-side-margin).
 ARC_PUSHER_FINGER_POINTS = np.concatenate(
     [
         PUSHER_FINGER_POINTS,
@@ -177,8 +177,8 @@ def fingers_meet_base(fingers: Pose, opening_m: float, base: Pose, retreat_m: fl
     ``fingers``: TCP pose (world) of the gripper whose fingers are closed to ``opening_m``;
     ``base``: TCP pose of the other gripper, whose base box is also tested backed off along
     its approach axis by up to ``retreat_m`` (its retreat). A handover's taker whose finger
-    touches the holder's base is dragged off its grasp when the holder backs off (stairs
-    in-hand seed 2: the object fell).
+    touches the holder's base is dragged off its grasp when the holder backs off, and the
+    object falls (see docs/tuning.md#fingers-meet-base).
     """
     c, h = _holder_boxes(opening_m)
     back = -base[1][:, 2]

@@ -80,7 +80,7 @@ class YumiInHandEnv(YumiSceneEnv):
     (3, m), finger angle ``(sin, cos)`` in the DMG component frame of the contact.
     Success: principal contact within 5 mm and angle within 10 deg, object held.
 
-    Layout and execution (issue 5): the first gripper holds the object in the side layout
+    Layout and execution: the first gripper holds the object in the side layout
     of :mod:`dmg_gym.sim.held_scene` (approach axis horizontal toward the other arm, grasp
     plane vertical, base behind the contacts); the primitives run the measured robot-side
     procedures (:func:`~dmg_gym.robot.primitive_execution.execute_translation` /
@@ -120,8 +120,8 @@ class YumiInHandEnv(YumiSceneEnv):
     (:func:`~dmg_gym.envs.common.candidates.grasp_candidates` ``wall_pairs``), down to
     :data:`MIN_THIN_OPENING_M`. Off by default: on the mug the rim grasps all approach
     along the cup's axis, so no handover between two of them passes the taker's checks and
-    their push points lie 90 mm away or on the curved wall (measured in docs/expert.md on
-    the mug's earlier torus handle).
+    their push points lie 90 mm away or on the curved wall (see
+    docs/tuning.md#wall-grasps).
 
     ``handover_wall_grasps`` (on by default; no effect with ``wall_grasps``): the second
     gripper of a regrasp may also take such a wall grasp, while starts, goals and the

@@ -56,12 +56,12 @@ REAR_CLEARANCE_M = GRIPPER_REAR_CLEARANCE_M
 MAX_PUSH_OBLIQUITY_RAD = float(np.radians(30.0))
 #: Largest obliquity of a push made as one (rad): an obliquer one is made as two pushes,
 #: along the face's normal and across it, where those are feasible. Friction carries the
-#: pusher's motion along the face only partly: a 30 deg oblique 20 mm push on the box ended
-#: 5.4 mm off its planned vector (4.8 mm short across the face), the pusher sliding 17 mm
-#: on the face.
+#: pusher's motion along the face only partly, so an oblique push ends short across the
+#: face while the pusher slides on it (see docs/tuning.md#split-obliquity).
 SPLIT_OBLIQUITY_RAD = float(np.radians(15.0))
 #: Half size of the flat patch a translation push point needs, m (the pusher's flat end
-#: faces on a 4 mm rim or an edge touch at one point and slip off it: the mug's rim).
+#: faces on a thin rim or an edge touch at one point and slip off it; see
+#: docs/tuning.md#push-patch).
 PUSH_PATCH_HALF_M = 0.003
 #: Clearance of the parked pusher's TCP beyond the object's swept sphere, m (its closed
 #: fingers and base box reach 30 mm around the TCP across the push direction).
@@ -296,7 +296,8 @@ class PushFeasibility:
         centre on a face whose normal is within :data:`MAX_PUSH_OBLIQUITY_RAD` of ``t`` (a
         flat pusher on an oblique face slips sideways), flat over
         :data:`PUSH_PATCH_HALF_M` around it (:func:`~dmg_gym.envs.common.push_geometry.
-        flat_patch`: on the mug's 4 mm rim the pusher slipped off after 6 mm), the
+        flat_patch`: a flat pusher end touches a thin rim or an edge at one point and slips
+        off, see docs/tuning.md#push-patch), the
         pusher must come in clear of the object (:meth:`approach_clear`) and reach its
         poses clear of the holding gripper, and the grasp must stay on its faces and clear
         of the gripper base (:func:`slide_keeps_grasp`).

@@ -4,9 +4,10 @@ The taker of a regrasp (:mod:`dmg_gym.envs.inhand.regrasp`) comes in round the o
 bounding sphere to its stand-off and grasp (approach), carries the object to the pose at
 which the first gripper takes it back (carry), and backs off after letting go (retreat):
 straight ``move_to`` motions, each tracked by the velocity IK. IK solutions at the take and
-give poses do not tell whether the redundant arm gets from one to the other: on two-posts a
-carry turning the object half a turn drove the taker's shoulder into its limit half-way
-and the object fell. These helpers list the motions exactly as the regrasp runs them and
+give poses do not tell whether the redundant arm gets from one to the other: a carry that
+turns the object far may drive a joint of the taker into its limit half-way, and the object
+falls (see docs/tuning.md#handover-path). These helpers list the motions exactly as the
+regrasp runs them and
 follow them with :func:`~dmg_gym.robot.path_check.predict_path`.
 """
 
@@ -28,11 +29,10 @@ from dmg_gym.robot.primitive_execution import bounding_sphere
 
 #: Acceptance of a handover's taker path: TCP within 25 mm and 0.05 rad of its line, joints
 #: inside the IK's own clamp (``IKParams.limit_margin``, 0.02 rad: a joint at the clamp
-#: is tracked if the TCP stays on its line). Set on traced handovers (worst take / carry
-#: errors): stairs regrasp seeds 4, 20, 41 succeed with 13.9 mm / 0.036 rad, a joint at
-#: the clamp with 0.2 mm, and 16.9 mm / 0.044 rad; two-posts seeds 31, 39 and 18 drop the
-#: object with 13.6 mm / 0.055 rad, 38.7 mm / 0.149 rad and 132 mm / 1.34 rad (the old
-#: 2 mm / 0.02 rad / 0.05 rad margin refused all six; 0.08 rad let seed 31 drop).
+#: is tracked if the TCP stays on its line). IK solutions at the take and give poses do not
+#: tell whether the redundant arm gets from one to the other; the bounds accept the worst
+#: predicted errors of traced handovers that succeed and refuse those of handovers that
+#: drop the object (see docs/tuning.md#handover-path).
 HANDOVER_PATH = PathParams(limit_margin_rad=0.01, max_pos_error_m=0.025, max_rot_error_rad=0.05)
 
 
@@ -70,10 +70,9 @@ def approach_segments(
 
 #: Carries turning the object more than this go through a half-way pose, both ways round,
 #: rad. Near a half turn the rotation's direction is not fixed by the end poses (its
-#: axis-angle flips sign with a small change of the start): stairs regrasp seed 0's carry
-#: turns 179.99 deg, the prediction went one way and ``move_to`` the other, which pinned
-#: joints 1 and 6 at their limits 152 mm short. 5 deg from a half turn, the re-aimed take
-#: (about 1 deg) cannot flip it.
+#: axis-angle flips sign with a small change of the start), so the prediction may go one
+#: way round and ``move_to`` the other, into the arm's joint limits. 5 deg from a half
+#: turn, the re-aimed take (about 1 deg) cannot flip it (see docs/tuning.md#carry-split).
 CARRY_SPLIT_RAD = math.radians(175.0)
 
 

@@ -52,10 +52,10 @@ NARROW_CLEARANCE_M = 0.006
 #: Tries of the first gripper's grasp at the end of a regrasp.
 REGRASP_ATTEMPTS = 2
 #: Grip force of the second gripper's take across a thin wall, N (the Smart gripper's
-#: maximum): at the hold force (15 N) the mug taken by its 4 mm rim rocked in the grip (one
-#: tip at 0 N at times) and fell out while the first gripper came in (accuracy bench seed
-#: 31). Thicker takes close with the hold force: a 20 N instant close on the stairs' 10 mm
-#: wall knocked the slab out of the holder's grasp (expert stairs in-hand seed 22).
+#: maximum): at the hold force a thin rim rocks in the grip (one tip unloaded at times) and
+#: falls out while the first gripper comes in. Thicker takes close with the hold force: an
+#: instant close at the maximum on a thicker wall knocks the object out of the holder's
+#: grasp (see docs/tuning.md#take-force).
 TAKE_FORCE_N = MAX_GRIP_FORCE
 #: Takes narrower than this (the second grasp's opening, m) are across a thin wall.
 THIN_WALL_M = 0.008
@@ -101,9 +101,9 @@ class Handover:
 
         Its opening fingers must not land on a neighbouring face, nor drag the object along
         as it backs off: the approach to its grasp run in reverse (:func:`approach_width`
-        of its current grasp and finger gap; stairs regrasp 30: a holder at a 10 mm
-        step opened to 50 mm, its finger side met the step and pulled the slab out of the
-        taker's grasp as it backed off). ``None`` if even narrowed its fingers touch.
+        of its current grasp and finger gap): a holder opened wide beside a step lands its
+        finger side on the step and pulls the object out of the taker's grasp as it backs
+        off (see docs/tuning.md#release-width). ``None`` if even narrowed its fingers touch.
         """
         ex = self.ex
         gap = ex.ctl.tracker.grippers[ex.holder].width(ex.ctl.data)
@@ -261,7 +261,8 @@ class Handover:
         release = self.release_width() or OPEN_WIDTH_M  # not None: checked by the plan
         self._approach_clear(p, take)
         # re-aimed on the way in: the object may have sagged in the holder's grip while the
-        # taker came round (mug, rim take: 3 deg about the handle, the rim 6 mm away)
+        # taker came round, moving a thin rim by more than its width
+        # (docs/tuning.md#min-wall-depth)
         take = self._taken_at(second_in_object)
         ctl.move_to(p, take[0] - 0.5 * STANDOFF_M * take[1][:, 2], take[1])
         take = self._taken_at(second_in_object)
@@ -275,7 +276,7 @@ class Handover:
                 force=take_force(s2.opening_m),
             ).success
             # the taker's own two tips decide: its closing may unload one of the
-            # holder's (stairs seed 6: 0 N), which lets go next anyway
+            # holder's to 0 N, which lets go next anyway (docs/tuning.md#taker-tips)
             and min(grasp_state(ctl, p).tip_forces) > 0.5
         ):
             # the second gripper did not get the object: the first keeps it
@@ -344,13 +345,13 @@ class Handover:
             ex.set_flip(flipped, park=False)
             hold = ex.hold_pose()
             # placed again at half stand-off: the object sags in the carrier's grip while
-            # the first gripper comes round (mug by its rim: 3 mm, the give 5 mm off)
+            # the first gripper comes round (docs/tuning.md#place-object)
             ctl.tracker.grippers[h].open(ctl.data, width_m)
             ctl.move_to(h, hold[0] - STANDOFF_M * hold[1][:, 2], hold[1])
             ctl.move_to(h, hold[0] - 0.5 * STANDOFF_M * hold[1][:, 2])
             place_object(ctl, p, p_wo, r_wo)
-            # closed gently: the other gripper's grip gives (an instant close met the mug's
-            # handle at 530 N and turned the cup 12 deg in the rim grip, 5.4 mm off)
+            # closed gently: the other gripper's grip gives, and an instant close's force
+            # spike turns the object in it (docs/tuning.md#close-speed)
             if approach_and_grasp(
                 ctl, h, *hold, approach_distance=0.5 * STANDOFF_M, width=width_m, gentle=True
             ).success:

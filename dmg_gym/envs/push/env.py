@@ -38,7 +38,8 @@ FloatArray = npt.NDArray[np.float64]
 
 __all__ = ["LAYOUTS", "LAYOUT_TIMESTEP_S", "OBS_DIM", "STEP_S", "YumiPushEnv", "push_physics"]
 
-#: Task samples tried per reset (64 were exhausted once in a 413k-step training run).
+#: Task samples tried per reset: enough that a long training run never exhausts them
+#: (see docs/tuning.md#max-tries).
 _MAX_TRIES = 512
 #: Holding layouts: ``"flat"`` (closing axis down, grasp plane horizontal) and ``"side"``
 #: (YumiInHand-v0's: :func:`dmg_gym.sim.held_scene.hold_tcp_pose`, grasp plane vertical).
@@ -90,7 +91,8 @@ class YumiPushEnv(PushObservation):
     Physics (:func:`push_physics`): one env step is 40 ms. The flat layout steps 4 ms x 10,
     where the scripted push succeeds as often as at 2 ms for half the ``mj_step`` calls; the
     side layout, which mirrors YumiInHand-v0 for policies that transfer to it, keeps that
-    env's 2 ms x 20 (at 4 ms its scripted push lost 4 of 50 seeded goals).
+    env's 2 ms x 20, where its scripted push succeeds more often than at 4 ms (see
+    docs/tuning.md#layout-timestep).
     ``bench/bench_envs.py`` measures both. ``timestep_s`` / ``frame_skip`` override.
 
     Observation ``Dict``: ``observation`` (30,) float64 in ``H``: object position (0:3, m)

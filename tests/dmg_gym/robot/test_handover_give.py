@@ -14,8 +14,8 @@ from planners.expert.steps import REGRASP
 @pytest.mark.sim
 def test_mug_rim_handover_gives_back_at_the_planned_grasp() -> None:
     # mug regrasp seed 28: a take by the rim, the give straight to the goal on the handle.
-    # The cup sags in the rim grip while the first gripper comes round; a give aimed at the
-    # carry's first placing landed 5.4 mm from the goal (observed at 4033f37).
+    # The cup sags in the rim grip while the first gripper comes round, so a give aimed at
+    # the carry's first placing lands millimetres from the goal (docs/tuning.md#place-object).
     env = gym.make("dmg_gym/YumiInHand-v0", object="mug", task="regrasp")
     try:
         expert = DmgExpertPolicy(env)
@@ -45,8 +45,8 @@ def test_a_take_grips_a_thin_wall_firmer_than_a_thick_one() -> None:
 @pytest.mark.sim
 def test_a_thick_take_does_not_knock_the_slab_out_of_the_holders_grasp(monkeypatch) -> None:
     # stairs in-hand seed 22: the regrasp to the goal, offered for a refused turn, takes
-    # the slab; closing at once with 20 N knocked it out of the holder's grasp (bf7b4d0:
-    # a drop). With the hold force the episode is solved.
+    # the slab; closing at once with 20 N knocks it out of the holder's grasp (a drop,
+    # docs/tuning.md#take-force). With the hold force the episode is solved.
     import dmg_gym.envs.inhand.regrasp as regrasp
 
     openings: list[float] = []

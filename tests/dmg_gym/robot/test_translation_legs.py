@@ -17,7 +17,7 @@ pytestmark = pytest.mark.sim
 
 def test_a_push_20_deg_oblique_to_its_face_is_split_into_normal_and_across() -> None:
     """Stairs seed 110: the 20 mm slide at 30 deg in the grasp plane meets its face 20 deg
-    off the normal. One push there ended 5.5 mm off the planned vector, the two 1.9 mm
+    off the normal. One push there ends 5.5 mm off the planned vector, the two 1.9 mm
     (``bench_inhand_accuracy.py --primitives translation``, off_planned_vector_mm)."""
     env = gym.make("dmg_gym/YumiInHand-v0", object="stairs")
     u: Any = env.unwrapped

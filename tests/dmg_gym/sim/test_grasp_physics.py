@@ -188,9 +188,9 @@ def test_arc_push_turns_the_object_about_a_fixed_contact() -> None:
 def test_arc_push_ends_soon_after_it_stops_turning_the_object() -> None:
     """An arc push that turns nothing stops after ``stall_time``, unfinished, not at timeout.
 
-    The pusher never came in to the box, so its arc sweeps air and the box does not turn
-    (stairs regrasp 24: a pusher that slid off at 5.7 deg of 19.6 swept on along its arc
-    and knocked the slab out of the grasp with its base). With a stall time longer than
+    The pusher never comes in to the box, so its arc sweeps air and the box does not turn
+    (a pusher that has lost the object and sweeps on knocks it out of the grasp with its
+    base, docs/tuning.md#stall-angle). With a stall time longer than
     the timeout the same push runs to its 6 s timeout.
     """
     runs = []

@@ -143,7 +143,7 @@ def test_expert_solves_seeded_tasks_within_tolerance(task: str) -> None:
         info, status = _solve(e, ex, seed)
         assert status == REACHED, (seed, ex.episode_summary())
         assert info["is_success"] and info["held"]
-        # the issue's tolerances (the expert stops within 2.5 mm and 4 deg)
+        # the task's tolerances (the expert stops within 2.5 mm and 4 deg)
         assert info["contact_error_m"] <= 0.003
         assert info["angle_error_rad"] <= math.radians(5.0)
     e.close()
@@ -407,9 +407,9 @@ def test_executable_regrasps_try_all_candidates_after_the_spread() -> None:
 def test_regrasp_refused_when_the_taker_base_meets_the_holder(
     env: gym.Env, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """Stairs seed 7: the taker's base ran into the holder's and closed on nothing.
+    """Stairs seed 7: a taker whose base runs into the holder's closes on nothing.
 
-    The handover of the original report (second grasp 10 deg off the stairs' -z axis) also
+    The handover in question (second grasp 10 deg off the stairs' -z axis) also
     takes the taker's j6 to the IK's 0.02 rad clamp on the approach (predicted and
     simulated, with the volume checks off), which the path check does not refuse since
     the TCP stays on its line; the control is the same second contact with the axis along
@@ -444,10 +444,10 @@ def test_regrasp_refused_when_the_taker_base_meets_the_holder(
 
 @pytest.mark.sim
 def test_expert_does_not_turn_the_slab_corner_into_the_base() -> None:
-    """Two-posts in-hand seed 10 (dropped before the env checked the holder's base on a turn).
+    """Two-posts in-hand seed 10: a turn that brings the slab's corner into the base drops it.
 
-    The plan turned the finger 64 deg near the slab's corner; the env now refuses that turn
-    and the expert reaches the goal another way (a handover) with the object held.
+    The plan turns the finger 64 deg near the slab's corner; the env refuses that turn and
+    the expert reaches the goal another way (a handover) with the object held.
     """
     e = gym.make(ENV_ID, object="two-posts", task="in-hand")
     ex = DmgExpertPolicy(e)
@@ -459,12 +459,12 @@ def test_expert_does_not_turn_the_slab_corner_into_the_base() -> None:
 
 @pytest.mark.sim
 def test_goal_no_gripper_can_come_in_to_is_met_by_a_stand_in() -> None:
-    """Stairs regrasp seed 33 as drawn before starts and goals were fingertips-only: the
-    goal's finger box sits in the wall (1.8 mm), so every regrasp straight to it was
-    refused and the expert went to a candidate 15 deg off, from where no turn was
-    executable; a grasp 2 mm back is approachable and meets the goal. The env no longer
-    draws such goals; the state is drawn with every candidate allowed, then the env's
-    own rule is restored for the expert."""
+    """Stairs regrasp seed 33 drawn with every candidate allowed: the goal's finger box
+    sits in the wall (1.8 mm), so every regrasp straight to it is refused, and without a
+    stand-in the expert goes to a candidate 15 deg off, from where no turn is executable;
+    a grasp 2 mm back is approachable and meets the goal. The env's own rule
+    (fingertips-only) does not draw such goals, so it is restored for the expert only after
+    the draw."""
     import planners.expert.feasible as feasible
     import planners.expert.goal_grasps as goal_grasps
     from planners.planning.goal_grasp import vector_grasp
@@ -503,9 +503,9 @@ def test_goal_no_gripper_can_come_in_to_is_met_by_a_stand_in() -> None:
 
 @pytest.mark.sim
 def test_handover_taker_not_dragged_off_by_the_holder_backing_off() -> None:
-    """Stairs in-hand seed 2: the taker's finger touched the holder's base, which dragged
-    the object out of the taker's grasp as the holder backed off (a drop); such handovers
-    are refused now, and another one reaches the goal."""
+    """Stairs in-hand seed 2: a taker's finger touching the holder's base drags the
+    object out of the taker's grasp as the holder backs off (a drop); the env refuses such
+    handovers, and another one reaches the goal."""
     e = gym.make(ENV_ID, object="stairs", task="in-hand")
     ex = DmgExpertPolicy(e)
     info, status = _solve(e, ex, 2)
@@ -517,8 +517,8 @@ def test_handover_taker_not_dragged_off_by_the_holder_backing_off() -> None:
 
 @pytest.mark.sim
 def test_handover_whose_take_turns_off_its_line_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Two-posts regrasp seed 31: a take predicted 13.6 mm / 0.055 rad off its line dropped
-    the slab (accepted while the bound was 0.08 rad); the 0.05 rad bound refuses it."""
+    """Two-posts regrasp seed 31: a take predicted 13.6 mm / 0.055 rad off its line drops
+    the slab (a 0.08 rad bound accepts it); the 0.05 rad bound refuses it."""
     import dmg_gym.envs.inhand.handover_path as handover_path
     from dmg_gym.robot.path_check import PathParams
 

@@ -45,7 +45,7 @@ def _check(
 @pytest.mark.parametrize(
     ("seed", "old_landing"),
     [
-        # where the expert used to land (nearest contact only): the next turn was refused
+        # where the nearest contact alone would land: the next turn there is refused
         (24, [0.0046, 0.05, 0.0163, 0.0, 0.0, -1.0]),  # 129 deg off the goal
         (47, [0.03, 0.0236, 0.0361, 0.0, 0.6428, 0.766]),  # 10 mm and 55 deg off
     ],
@@ -73,8 +73,8 @@ def test_the_expert_lands_where_it_can_turn_on_to_the_goal(
 ) -> None:
     """Stairs regrasp 24: no gripper comes in to the goal; the regrasp lands near it.
 
-    Before, the landing was the nearest contact at another node, 129 deg off the goal,
-    where no turn was executable (the episode gave up). Now it is a grasp on the goal's
+    The nearest contact at another node lies 129 deg off the goal, where no turn is
+    executable (landing there, the episode gives up); the landing is a grasp on the goal's
     node whose in-hand plan (one turn) the env accepts.
     """
     obs, _ = env.reset(seed=24)

@@ -34,7 +34,7 @@ def test_at_least_30_named_objects_in_every_family() -> None:
     assert not set(NAMES) & set(BUILTIN_OBJECTS)
     for family in FAMILIES:
         assert sum(name.rpartition("-")[0] == family for name in NAMES) >= 3
-    # the families the issue asks for
+    # the families the object suite needs (holes, notches, extrusions)
     assert {"holed-box", "notched-box", "l-extrusion", "t-extrusion", "u-extrusion"} <= set(
         FAMILIES
     )

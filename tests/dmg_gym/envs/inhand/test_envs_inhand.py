@@ -116,12 +116,11 @@ def test_translation_primitive_moves_contact_20mm(obj: str) -> None:
 
 
 def test_a_slide_that_tilts_the_object_moves_the_principal_contact_20mm() -> None:
-    # stairs seed 116 as drawn before goals were fingertips-only (its goal, unused here,
-    # put a finger side in a step and is drawn again now): the object tilts on the
+    # stairs seed 116 drawn with every candidate allowed (its goal, unused here, puts a
+    # finger side in a step, which the env's own rule refuses): the object tilts on the
     # spherical tips about an axis across the grasp, so the grasp centre and the two
-    # contacts move by different amounts. The slide was P-controlled on the grasp centre
-    # (19.98 mm) and the principal contact, by which the env measures the grasp, moved
-    # 17.2 mm; it is now controlled on that contact
+    # contacts move by different amounts. The slide is P-controlled on the principal
+    # contact, by which the env measures the grasp (docs/tuning.md#slide-control)
     e = gym.make(ENV_ID, object="stairs")
     u: Any = e.unwrapped
     own = u.candidates
@@ -183,16 +182,15 @@ def _encode(u, i: int) -> np.ndarray:
     "obj",
     [
         "box",
-        # the first feasible state (seed 0) carries the slab a half turn (179.99 deg): the
-        # prediction turned one way, move_to the other, and the carry ended 152 mm short
-        # with joints 1 and 6 at their limits; carries near a half turn now go through a
-        # planned half-way pose (inhand_handover_path.carry_vias)
+        # the first feasible state (seed 0) carries the slab a half turn (179.99 deg),
+        # whose direction the end poses do not fix: it goes through a planned half-way
+        # pose (handover_path.carry_vias, docs/tuning.md#carry-split)
         "stairs",
         "two-posts",
         "cylinder",
-        # the first feasible state's farthest second grasp is on the rim now (a handover-
-        # only grasp): it ends 4.28 mm from the planned grasp (5.07 mm at 4b33181, when
-        # the handle alone was taken; bench_inhand_accuracy: 9 of 10 within 5 mm)
+        # the first feasible state's farthest second grasp is on the rim (a handover-only
+        # grasp): it ends 4.28 mm from the planned grasp (bench_inhand_accuracy: 9 of 10
+        # within 5 mm)
         "mug",
     ],
 )
@@ -222,10 +220,10 @@ def test_regrasp_ends_held_by_first_gripper_at_planned_grasp(obj: str) -> None:
 
 def test_a_take_that_unloads_the_holders_principal_tip_goes_on() -> None:
     # stairs seed 6, the far second grasp first and the goal as the first gripper's new
-    # grasp (bench_inhand_accuracy's regrasp): when the taker closed (19.5 / 9.7 N on its
-    # tips) the holder's principal tip came off the object (0 N, 12.2 N on the other), and
-    # the take was refused although the taker held: the object stayed 31.5 mm from the
-    # planned grasp (failure 'execution'). Only the taker's own two tips are asked now
+    # grasp (bench_inhand_accuracy's regrasp): when the taker closes (19.5 / 9.7 N on its
+    # tips) the holder's principal tip comes off the object (0 N, 12.2 N on the other);
+    # asked, it would refuse a take the taker holds, and the object would stay 31.5 mm
+    # from the planned grasp (failure 'execution'). Only the taker's own two tips are asked
     e = gym.make(ENV_ID, object="stairs")
     e.reset(seed=6)
     u: Any = e.unwrapped
@@ -248,10 +246,10 @@ def test_a_take_that_unloads_the_holders_principal_tip_goes_on() -> None:
 def test_a_holder_next_to_a_step_lets_go_narrowed() -> None:
     """Stairs regrasp 30: the holder grips a 10 mm step, fully opened its finger meets it.
 
-    Before, the holder opened to 50 mm after the take; its finger side pressed the step
-    (3-4 N) and, backing off, pulled the slab out of the taker's grasp (a drop). It now
-    opens only as wide as its approach would have come in (``release_width``), and the
-    handover to the goal ends held at the goal grasp.
+    Opened to 50 mm after the take, its finger side presses the step (3-4 N) and, backing
+    off, pulls the slab out of the taker's grasp (a drop). It opens only as wide as its
+    approach would have come in (``release_width``), and the handover to the goal ends
+    held at the goal grasp.
     """
     from dmg_gym.envs.common.push_geometry import fingers_clear
     from dmg_gym.envs.inhand.regrasp import OPEN_WIDTH_M
@@ -273,7 +271,7 @@ def test_a_holder_next_to_a_step_lets_go_narrowed() -> None:
     e.close()
 
 
-@pytest.mark.slow  # 226 s (fa094f2 and now); bench/bench_expert.py sends the same actions
+@pytest.mark.slow  # 226 s; bench/bench_expert.py sends the same actions
 def test_plan_primitives_change_achieved_goal_by_the_primitive() -> None:
     """A DMG plan's translation / rotation, as the expert sends them, move achieved_goal so.
 
@@ -282,7 +280,7 @@ def test_plan_primitives_change_achieved_goal_by_the_primitive() -> None:
     across, and the angle by the plan's gamma (within 3 deg). The expert sends
     ``rotation_rad = gamma`` and ``translation_m = R_TCP_O t``. Only friction carries the
     object across the pushed face: the first slide tried (seed 10, 25 deg oblique to the
-    face) ends 2.1 mm across its 20 mm, 2.7 mm at 1992cbb.
+    face) ends 2.1 mm across its 20 mm.
     """
     from planners.expert.policy import DmgExpertPolicy
     from planners.expert.steps import ROTATE, TRANSLATE
@@ -359,8 +357,8 @@ def test_turn_into_the_holders_base_is_refused(monkeypatch: pytest.MonkeyPatch) 
 
     The grasp is 15 mm from the slab's corner; the DMG (40 mm fingers, 20 mm wide) lets the
     finger turn, but the real base box (50 mm wide, 23.5 mm behind the TCP) meets the slab
-    and pushed it out of the grasp (the expert's second 32 deg turn dropped it). The env
-    refuses the turn before any motion, for the base only.
+    and pushes it out of the grasp (a second 32 deg turn drops it). The env refuses the
+    turn before any motion, for the base only.
     """
     import dmg_gym.envs.inhand.feasibility as feasibility
 

@@ -165,8 +165,8 @@ def test_rim_grasps_hold_the_wall_at_least_10mm_below_the_rim(
 def test_a_handover_by_the_rim_lands_the_handle_at_its_goal() -> None:
     """Mug seed 3: the second gripper takes the rim, the first comes back at its goal.
 
-    Before the rim grasps kept 10 mm below the rim, the farthest one (2.8 mm below)
-    closed on one tip and the regrasp ended 34 mm off (accuracy bench).
+    The rim grasps keep 10 mm below the rim: the farthest one, 2.8 mm below, closes on
+    one tip and the regrasp ends 34 mm off (docs/tuning.md#min-wall-depth).
     """
     from planners.expert.feasible import candidate_grasp6
 

@@ -24,7 +24,8 @@ def mug_env():
 
 @pytest.mark.sim
 def test_every_reset_starts_with_the_object_held(mug_env: gym.Env) -> None:
-    # the mug's handle grasps: seeds 3, 5, 7 used to start with the mug on the table
+    # the mug's handle grasps: some (seeds 3, 5, 7) do not survive the settling and are
+    # drawn again (docs/tuning.md#reset-tries)
     for seed in range(12):
         obs, _ = mug_env.reset(seed=seed)
         assert obs["observation"][13] > 0.0 and obs["observation"][14] > 0.0, seed
@@ -181,9 +182,9 @@ def test_an_object_without_fingertip_only_grasps_is_refused_at_construction(
 
 
 def test_a_contact_at_the_edge_of_the_handle_face_reads_on_that_face() -> None:
-    """Mug regrasp seed 3: a grasp 6 deg off its goal measured 101 deg.
+    """Mug regrasp seed 3: a grasp 6 deg off its goal, read on the wrong face, measures 101 deg.
 
-    Its principal contact lay 0.4 mm past the bar's inner edge (x = 51.9 mm, on the
+    Its principal contact lies 0.4 mm past the bar's inner edge (x = 51.9 mm, on the
     side face y = +7 mm), as near to the bar's inner face (normal -x) as to the side
     face (normal +y). The grasp's closing line (secondary at y = -7 mm) says which: the
     goal vector's angle, the DMG state and the decoded finger direction are all read on

@@ -48,8 +48,8 @@ def _first_with_s2(env, motions) -> tuple[np.ndarray, tuple[np.ndarray, float]]:
 @pytest.mark.parametrize(
     ("motions", "slide_m", "turn_deg"),
     [
-        # the first box state's regrasp ended 10.5 mm / 7.6 deg off the planned grasp on
-        # this machine until the taker re-aimed its take on the way in (4033f37)
+        # the first box state's regrasp ends far off the planned grasp unless the taker
+        # re-aims its take on the way in (docs/tuning.md#min-wall-depth)
         ([(t, 0.0) for t in SLIDES], 0.010, None),
         ([(np.zeros(3), g) for g in np.radians([20.0, -20.0])], None, 20.0),
     ],

@@ -139,9 +139,9 @@ def test_base_clear_over_turn_edge_inputs() -> None:
 def test_turn_refused_where_it_brings_the_object_into_the_holders_base() -> None:
     """A grasp 10 mm from the box's end turns 15 deg clear, not 45 (the corner meets the base).
 
-    Two-posts in-hand seeds 10 and 36 turned a slab grasped near its corner by 32 deg and
-    then 32 more: the corner ran into the 50 mm wide base 23.5 mm behind the TCP (the DMG's
-    finger model is 40 mm long, 20 mm wide) and pushed the slab out of the grasp.
+    A slab grasped near its corner and turned far runs its corner into the 50 mm wide base
+    23.5 mm behind the TCP (the DMG's finger model is 40 mm long, 20 mm wide), which pushes
+    the slab out of the grasp (docs/tuning.md#gripper-margin).
     """
     box = env_object("box")  # 60 x 40 x 30 mm
     pts = box.surface_points
@@ -196,7 +196,8 @@ def test_push_approach_refused_where_the_fingers_land_on_a_higher_step() -> None
     assert not clear(0.036)  # the 19 mm wide fingers reach over the wall
     assert clear(0.045)
     # for an arc push a finger side 1 mm from the wall (x = 30 + 9.5 + 1 mm) is refused
-    # too: wedged fingers drag the object as the pusher leaves (stairs -30 deg seed 48)
+    # too: wedged fingers drag the object as the pusher leaves
+    # (docs/tuning.md#arc-pusher-side-margin)
     assert clear(0.0405) and not clear(0.0405, ARC_PUSHER_FINGER_POINTS)
     assert clear(0.0425, ARC_PUSHER_FINGER_POINTS)
 
@@ -205,10 +206,10 @@ def test_push_approach_refused_where_the_fingers_land_on_a_higher_step() -> None
 def test_the_turn_whose_pusher_fingers_sit_in_a_notch_is_refused(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    """Stairs seed 48, -30 deg: the only arc push point had the finger sides on a step.
+    """Stairs seed 48, -30 deg: the only arc push point has the finger sides on a step.
 
-    Without the side shell (the slides' finger points) the turn was accepted, and made
-    -29.95 deg before the pusher, leaving, dragged the slab out of the grasp.
+    Without the side shell (the slides' finger points) the turn is accepted, and makes
+    -29.95 deg before the pusher, leaving, drags the slab out of the grasp.
     """
     import math
 
@@ -307,8 +308,8 @@ def test_translation_push_points_need_a_flat_patch_the_pusher_can_hold() -> None
     4 mm, its rim at z = 104.8 mm; the handle's top face at z = 90 mm is 14 mm across
     (y = +-7 mm) over its arm, x = 43.9 .. 57 mm before the outer corner. On the rim a
     patch 3 mm around the point reaches into the cavity (and off the outer wall), so
-    ``translation_feasible`` refuses a slide pushed there (mug seed 95: the pusher slipped
-    off the rim after 6 mm of 20).
+    ``translation_feasible`` refuses a slide pushed there (a pusher there slips off the
+    rim, docs/tuning.md#push-patch).
     """
     from dmg_gym.envs.inhand.feasibility import PUSH_PATCH_HALF_M
 
