@@ -36,6 +36,8 @@ class RolloutConfig:
             choice without dry runs).
         units: Length unit of a mesh file's coordinates (m, cm, mm; the env's
             ``object_units``); built-in objects ignore it.
+        drags: The env makes what no push can as drags (the env's ``drags``); ``False``
+            keeps to pushes.
     """
 
     env_id: str = "dmg_gym/YumiInHand-v0"
@@ -46,8 +48,11 @@ class RolloutConfig:
     push_policy: str | None = None
     lookahead: bool = True
     units: str = "m"
+    drags: bool = True
 
     def __post_init__(self) -> None:
+        if not isinstance(self.drags, bool):
+            raise InvalidParameterError(f"drags must be True or False, got {self.drags!r}")
         if self.units not in UNITS_M:
             raise InvalidParameterError(
                 f"--units must be one of {', '.join(UNITS_M)}, got {self.units!r}"
@@ -77,6 +82,8 @@ class RolloutConfig:
             del out["lookahead"]
         if out["units"] == "m":
             del out["units"]
+        if out["drags"]:
+            del out["drags"]
         return out
 
     def env_kwargs(self) -> dict[str, Any]:
@@ -84,6 +91,8 @@ class RolloutConfig:
         out: dict[str, Any] = {"object": self.object, "task": self.task}
         if self.units != "m":
             out["object_units"] = self.units
+        if not self.drags:
+            out["drags"] = False
         if self.push_policy is not None:
             out["push_policy"] = self.push_policy
         return out
@@ -97,6 +106,7 @@ def _env_and_expert(
     push_policy: str | None = None,
     lookahead: bool = True,
     units: str = "m",
+    drags: bool = True,
 ) -> tuple[Any, Any]:
     """One env and expert per (process, config), reused across that process's episodes."""
     import gymnasium as gym
@@ -107,6 +117,8 @@ def _env_and_expert(
     extra: dict[str, Any] = {} if push_policy is None else {"push_policy": push_policy}
     if units != "m":
         extra["object_units"] = units
+    if not drags:
+        extra["drags"] = False
     env = gym.make(env_id, object=obj, task=task, **extra)
     return env, DmgExpertPolicy(env, lookahead=lookahead)
 
@@ -120,6 +132,7 @@ def run_one(config: RolloutConfig, index: int) -> EpisodeRecord:
         config.push_policy,
         config.lookahead,
         config.units,
+        config.drags,
     )
     try:
         return run_episode(env, expert, index, config.seed + index)

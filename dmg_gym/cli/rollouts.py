@@ -57,6 +57,11 @@ def register(subparsers: Any) -> None:
         action="store_true",
         help="the expert sends steps without dry runs of its next decisions",
     )
+    p.add_argument(
+        "--no-drags",
+        action="store_true",
+        help="pushes only: the env refuses what no push can make instead of dragging it",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.set_defaults(func=run)
@@ -85,6 +90,7 @@ def run(args: argparse.Namespace) -> int:
         args.push_policy,
         lookahead=not args.no_lookahead,
         units=args.units,
+        drags=not args.no_drags,
     )
     dataset_id = args.dataset_id or default_dataset_id(args.object, args.task)
     check_free(dataset_id, args.overwrite)

@@ -197,10 +197,10 @@ def test_an_episode_declared_infeasible_is_not_solved_among_the_feasible() -> No
 
 @pytest.mark.sim
 def test_no_lookahead_runs_the_expert_without_its_dry_runs(datasets, capsys) -> None:
-    # mug in-hand seed 23: every first step the env accepts ends in a refused one. With
+    # mug in-hand seed 23, pushes only: every first step the env accepts ends in a refused one. With
     # the lookahead the expert declares it infeasible before any motion; without it, it
     # turns the cup and gives up there (an execution slip).
-    argv = ["rollouts", "--object", "mug", "--task", "in-hand", "--seed", "23"]
+    argv = ["rollouts", "--object", "mug", "--task", "in-hand", "--seed", "23", "--no-drags"]
     reports = {}
     for name, extra in (("seeing", []), ("blind", ["--no-lookahead"])):
         code = main(

@@ -57,7 +57,8 @@ def test_a_thick_take_does_not_knock_the_slab_out_of_the_holders_grasp(monkeypat
 
     take_force = regrasp.take_force
     monkeypatch.setattr(regrasp, "take_force", recorded)
-    env = gym.make("dmg_gym/YumiInHand-v0", object="stairs", task="in-hand")
+    # pushes only: with drags the expert needs no handover in this task
+    env = gym.make("dmg_gym/YumiInHand-v0", object="stairs", task="in-hand", drags=False)
     try:
         expert = DmgExpertPolicy(env)
         obs, _ = env.reset(seed=22)

@@ -21,7 +21,7 @@ pytestmark = pytest.mark.sim
 
 @pytest.fixture(scope="module")
 def env() -> gym.Env:
-    e = gym.make("dmg_gym/YumiInHand-v0", object="stairs", task="regrasp")
+    e = gym.make("dmg_gym/YumiInHand-v0", object="stairs", task="regrasp", drags=False)
     yield e
     e.close()
 

@@ -149,7 +149,7 @@ def test_a_turn_must_lead_to_the_goal_also_ended_short_and_over() -> None:
 
 @pytest.fixture(scope="module")
 def mug() -> gym.Env:
-    e = gym.make(ENV_ID, object="mug", task="in-hand")
+    e = gym.make(ENV_ID, object="mug", task="in-hand", drags=False)  # pushes only
     yield e
     e.close()
 

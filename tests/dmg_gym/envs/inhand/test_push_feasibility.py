@@ -218,7 +218,7 @@ def test_the_turn_whose_pusher_fingers_sit_in_a_notch_is_refused(
     import dmg_gym  # noqa: F401
     import dmg_gym.envs.inhand.feasibility as feasibility
 
-    e = gym.make("dmg_gym/YumiInHand-v0", object="stairs")
+    e = gym.make("dmg_gym/YumiInHand-v0", object="stairs", drags=False)  # arc pushes only
     e.reset(seed=48)
     u = e.unwrapped
     assert not u.rotation_feasible(math.radians(-30.0))
