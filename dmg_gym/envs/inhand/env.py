@@ -21,6 +21,7 @@ from dmg_gym.envs.common.object_cache import env_object
 from dmg_gym.envs.common.poses import arm_ik, other_side, solve_tcp
 from dmg_gym.envs.common.randomization import DomainRandomization, ModelRandomizer
 from dmg_gym.envs.inhand.goals import FAMILIES, GRASP_GOAL_DIM, candidate_vector, sample_start_goal
+from dmg_gym.envs.inhand.inputs import check_kwargs, parse_action
 from dmg_gym.envs.inhand.observation import OBS_DIM, InHandObserver, sparse_reward
 from dmg_gym.envs.inhand.primitives import REAR_CLEARANCE_M, PrimitiveExecutor
 from dmg_gym.envs.inhand.queries import FeasibilityQueries
@@ -70,7 +71,14 @@ class YumiInHandEnv(YumiSceneEnv):
     in the second gripper (``S2``, paper VI-D) between the first gripper's release and its
     regrasp: a slide (3, m, the second TCP frame; its ``y, z`` part) and a turn (1, rad,
     the ``rotation_rad`` convention), zeros for none (a 12-value regrasp is accepted as
-    one without ``S2``). Only the field of ``type`` is used.
+    one without ``S2``). Only the field of ``type`` is used, but every field is checked
+    (:func:`~dmg_gym.envs.inhand.inputs.parse_action`): exactly these four keys, ``type``
+    an integer 0-2 (a numpy integer or one-element integer array too, no float), each
+    ``Box`` field a real array of exactly its shape with finite values; anything else
+    raises a ``ValueError`` naming the field and the expected shape. The constructor
+    arguments are checked likewise (``frame_skip >= 1``, ``settle_steps >= 0``,
+    ``width, height >= 1``, ``holding_side`` left or right, booleans for the switches)
+    and raise :class:`~planners.errors.InvalidParameterError`.
 
     Observation ``Dict``: ``observation`` (17,) float64: object position (3, m) and rotation
     columns x, y (6) in the holding TCP frame, holding side one-hot (left, right) (2),
@@ -180,6 +188,26 @@ class YumiInHandEnv(YumiSceneEnv):
     ) -> None:
         if task not in FAMILIES:
             raise InvalidParameterError(f"task must be one of {FAMILIES}, got {task!r}")
+        if dmg_params is not None and not isinstance(dmg_params, DmgParams):
+            raise InvalidParameterError(
+                f"dmg_params must be None or a DmgParams, got {type(dmg_params).__name__}"
+            )
+        check_kwargs(
+            holding_side=holding_side,
+            frame_skip=frame_skip,
+            settle_steps=settle_steps,
+            width=width,
+            height=height,
+            camera_name=camera_name,
+            render_mode=render_mode,
+            render_modes=self.metadata["render_modes"],
+            push_policy=push_policy,
+            flags={
+                "wall_grasps": wall_grasps,
+                "handover_wall_grasps": handover_wall_grasps,
+                "drags": drags,
+            },
+        )
         self.task = task
         self.first: Side = holding_side
         self.settle_steps = settle_steps
@@ -327,20 +355,13 @@ class YumiInHandEnv(YumiSceneEnv):
     def step(  # type: ignore[override]
         self, action: dict[str, Any]
     ) -> tuple[dict[str, FloatArray], float, bool, bool, dict[str, Any]]:
-        """Execute one primitive (many physics steps) with the scripted controller."""
-        if not isinstance(action, dict) or set(action) != set(self._fields):
-            raise ValueError(f"YumiInHand-v0 actions are dicts with keys {sorted(self._fields)}")
-        kind = int(np.asarray(action["type"]).reshape(-1)[0])
-        fields = {
-            k: np.asarray(action[k], dtype=np.float64).reshape(-1)
-            for k in ("translation_m", "rotation_rad", "regrasp")
-        }
-        if fields["regrasp"].shape[0] == 12:  # no S2 (the action before S2 was added)
-            fields["regrasp"] = np.concatenate([fields["regrasp"], np.zeros(4)])
-        if fields["regrasp"].shape[0] != REGRASP_DIM:
-            raise ValueError(f"action['regrasp'] has 12 or {REGRASP_DIM} values")
-        if kind not in (0, 1, 2) or not all(np.isfinite(v).all() for v in fields.values()):
-            raise ValueError("action type must be 0, 1 or 2 and every field finite (no NaN/inf)")
+        """Execute one primitive (many physics steps) with the scripted controller.
+
+        Raises:
+            ValueError: The action is malformed (see
+                :func:`~dmg_gym.envs.inhand.inputs.parse_action`).
+        """
+        kind, fields = parse_action(action)
         for k, v in fields.items():
             sp = cast(spaces.Box, self._fields[k])  # the Box fields
             np.clip(v, sp.low, sp.high, out=v)
