@@ -74,12 +74,19 @@ def resolve(
     command: str = "",
     n_envs: int | None = None,
     path: Path | None = None,
+    env_overrides: dict[str, Any] | None = None,
 ) -> RunConfig:
-    """Merge the YAML entry with the command-line values into a :class:`RunConfig`."""
+    """Merge the YAML entry with the command-line values into a :class:`RunConfig`.
+
+    ``env_overrides`` (e.g. ``object`` and ``task`` from the command line) replace the
+    entry's ``env_kwargs`` of the same name.
+    """
     entry = load_hyperparams(algo, env_id, path)
     run = {k: entry.pop(k) for k in RUN_KEYS if k in entry}
     if n_envs is not None:
         run["n_envs"] = n_envs
+    if env_overrides:
+        run["env_kwargs"] = {**(run.get("env_kwargs") or {}), **env_overrides}
     return RunConfig(
         env_id=env_id,
         algo=algo,

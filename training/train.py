@@ -100,6 +100,26 @@ def save_model_atomic(model: Any, path: Path) -> None:
         model.save(tmp)
 
 
+def make_run_folder(out: Path) -> None:
+    """Create the run folder ``out`` and its missing parents.
+
+    Raises:
+        InvalidParameterError: ``out`` or one of its parents is a file, or the folder
+            cannot be created (permissions).
+    """
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError) as exc:
+        raise InvalidParameterError(
+            f"--out {str(out)!r} cannot be a folder: {str(exc.filename)!r} is a file; "
+            "choose another --out"
+        ) from exc
+    except OSError as exc:
+        raise InvalidParameterError(
+            f"cannot create the --out folder {str(out)!r}: {exc.strerror}"
+        ) from exc
+
+
 def train(
     cfg: RunConfig,
     out: Path,
@@ -115,7 +135,7 @@ def train(
 
     Args:
         cfg: The run.
-        out: Run folder (created; its parent must exist).
+        out: Run folder (created with its parents as needed).
         progress_bar: Show SB3's tqdm/rich progress bar.
         verbose: SB3 verbosity.
         max_minutes: Wall-clock budget of ``learn``; when it runs out, training stops early
@@ -124,14 +144,12 @@ def train(
     Returns:
         Path of the saved model.
     """
-    if not out.parent.is_dir():
-        raise InvalidParameterError(f"folder {str(out.parent)!r} of --out does not exist")
     utils = require("stable_baselines3.common.utils")
     callbacks = require("stable_baselines3.common.callbacks")
     if max_minutes is not None and not max_minutes > 0:
         raise InvalidParameterError(f"--max-minutes must be positive, got {max_minutes}")
     kwargs = algo_kwargs(cfg)  # validates names before creating folders and envs
-    out.mkdir(exist_ok=True)
+    make_run_folder(out)
     write_yaml(cfg.to_dict(), out / CONFIG_NAME)
     utils.set_random_seed(cfg.seed)
     require("torch").set_num_threads(1)

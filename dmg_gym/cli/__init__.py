@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 from collections.abc import Sequence
+from importlib import metadata
+from pathlib import Path
 
 from planners.errors import DmgError
 
@@ -19,7 +22,30 @@ SUBCOMMAND_MODULES: tuple[str, ...] = (
     "dmg_gym.cli.train",
     "dmg_gym.cli.evaluate_push",
     "dmg_gym.cli.rollouts",
+    "dmg_gym.cli.objects",
 )
+
+
+#: The distribution name of this project (``pip show dmg-gym``).
+DISTRIBUTION = "dmg-gym"
+
+
+def package_version() -> str:
+    """The installed distribution's version, else the ``version`` of ``pyproject.toml``.
+
+    The fallback serves a source tree run without installing (``PYTHONPATH=.``).
+    """
+    try:
+        return metadata.version(DISTRIBUTION)
+    except metadata.PackageNotFoundError:
+        pass
+    pyproject = Path(__file__).resolve().parents[2] / "pyproject.toml"
+    try:
+        text = pyproject.read_text(encoding="utf-8")
+    except OSError:
+        return "unknown"
+    found = re.search(r'^version\s*=\s*"([^"]+)"', text, flags=re.MULTILINE)
+    return found.group(1) if found else "unknown"
 
 
 class _Parser(argparse.ArgumentParser):
@@ -36,6 +62,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="dmg-gym",
         description="Dexterous Manipulation Graphs for the dual-arm YuMi in MuJoCo.",
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {package_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for name in SUBCOMMAND_MODULES:

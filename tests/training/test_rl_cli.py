@@ -105,7 +105,7 @@ def test_evaluate_text_table(runs: dict[str, Path], capsys: pytest.CaptureFixtur
     [
         (["evaluate-push", "--model", "missing/model.zip"], "does not exist"),
         (["train", "--algo", "dqn", "--timesteps", "10", "--out", "x"], "invalid choice"),
-        (["train", "--timesteps", "10", "--out", "no/such/dir/run"], "does not exist"),
+        (["train", "--timesteps", "10", "--out", "x", "--task", "juggle"], "--task must be"),
         (["train", "--env", "dmg_gym/Nope-v0", "--timesteps", "10", "--out", "x"], "no hyperp"),
         (["train", "--timesteps", "0", "--out", "x"], "timesteps must be"),
         (["evaluate-push", "--model", "MODEL", "--episodes", "0"], "--episodes"),
