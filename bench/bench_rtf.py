@@ -224,7 +224,7 @@ def run_cell(obj: str, task: str, episodes: int, seed: int, timer: StepTimer, pr
             action, status = expert.predict(obs)
             cell.predict_s.append(time.perf_counter() - t0)
             cell.predict_cpu_s += time.process_time() - c0
-            if int(status[0]) != RUNNING:
+            if int(status) != RUNNING:
                 break
             kind = PRIMITIVES[int(np.asarray(action["type"]).reshape(-1)[0])]
             snap = _snapshot(m, d, kind)

@@ -137,7 +137,7 @@ def run_episode(env: Any, expert: DmgExpertPolicy, index: int, seed: int) -> Epi
 
     while True:
         action, st = expert.predict(obs)
-        status = int(st[0])
+        status = int(st)
         if status != RUNNING:
             break
         obs, term, trunc, info = record(action)

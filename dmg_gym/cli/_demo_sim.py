@@ -106,7 +106,7 @@ def simulate(name: str, out_dir: Path, seed: int | None, max_frames: int = 900) 
         steps, ended = 0, ""
         while True:
             action, status = expert.predict(obs)
-            if status[0] != RUNNING:
+            if int(status) != RUNNING:
                 break
             obs, _, term, trunc, info = env.step(action)
             steps += 1

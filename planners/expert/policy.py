@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any, cast
 
@@ -54,6 +54,33 @@ def _unmoved(before: Any, after: Any) -> bool:
     return pos < 2e-4 and ang < math.radians(0.2)
 
 
+class StackedActions(dict[str, Any]):
+    """A batch of actions as one dict of stacked arrays, also indexable by env row.
+
+    ``batch["translation_m"]`` is the (B, 3) array Gymnasium's vector envs take;
+    ``batch[i]`` is row ``i`` as one env's action dict, the way stable-baselines3's
+    ``DummyVecEnv`` hands a batch to its envs (``actions[env_idx]``).
+    """
+
+    def __getitem__(self, key: Any) -> Any:
+        if isinstance(key, int | np.integer) and not isinstance(key, bool):
+            return {k: v[key] for k, v in self.items()}
+        return super().__getitem__(key)
+
+
+def stack_actions(actions: list[dict[str, Any]]) -> StackedActions:
+    """One :class:`StackedActions` from B action dicts (a vector env's batch).
+
+    ``type`` becomes a (B,) int64 array, every other field a (B, n) float64 array.
+    """
+    out = StackedActions(
+        type=np.array([int(np.asarray(a["type"]).reshape(-1)[0]) for a in actions], np.int64)
+    )
+    for key in ("translation_m", "rotation_rad", "regrasp"):
+        out[key] = np.stack([np.asarray(a[key], dtype=np.float64) for a in actions])
+    return out
+
+
 class DmgExpertPolicy:
     """The DMG planner as a stable-baselines3-style policy for ``dmg_gym/YumiInHand-v0``.
 
@@ -76,9 +103,15 @@ class DmgExpertPolicy:
     without any motion). The rollout loop (:mod:`training.rollouts`) ends the episode when
     the status is not :data:`RUNNING`; SB3's ``evaluate_policy`` runs the no-ops.
 
+    Batches (a vector env's observations, leading axis B): row ``i`` is an episode of its
+    own, and its feasibility checks are asked of the ``i``-th env when ``env`` is a
+    sequence of envs or a ``SyncVectorEnv`` (``venv.envs``); with a single env, that env
+    answers for every row (right only for a batch of one).
+
     Args:
         env: A YumiInHand-v0 env (``env.unwrapped.env_object`` gives mesh, graph, params;
-            its feasibility checks are used when present).
+            its feasibility checks are used when present), or a sequence of them / a
+            ``SyncVectorEnv`` of them, all of the same object (the first gives the graph).
         angles: Planner angle strategy.
         contact_tol_m: Goal tolerance on the principal contact, m.
         angle_tol_rad: Goal tolerance on the finger angle, rad.
@@ -92,15 +125,27 @@ class DmgExpertPolicy:
 
     def __init__(
         self,
-        env: gym.Env[Any, Any],
+        env: gym.Env[Any, Any] | Sequence[gym.Env[Any, Any]] | gym.vector.SyncVectorEnv,
         angles: str = "fewest-rotations",
         contact_tol_m: float = 0.003,
         angle_tol_rad: float = math.radians(5.0),
         max_plans: int = 20,
         lookahead: bool = True,
     ) -> None:
-        inner = cast(InHandEnvLike, env.unwrapped)
+        many: Any = getattr(env, "envs", env)  # a SyncVectorEnv's sub-envs
+        several = isinstance(many, Sequence) and not isinstance(many, str)
+        if several:
+            if not many:
+                raise PlanningError("DmgExpertPolicy needs at least one env")
+            inners = [cast(InHandEnvLike, e.unwrapped) for e in many]
+        else:
+            inners = [cast(InHandEnvLike, many.unwrapped)]
+        inner = inners[0]
         obj = inner.env_object
+        #: The queries of each batch row's env when several envs were given, else ``None``.
+        self.row_envs: list[InHandEnvLike | None] | None = (
+            [e if hasattr(e, "rotation_feasible") else None for e in inners] if several else None
+        )
         #: The env's queries (``None``: an env without them, every step counts as feasible).
         self.env: InHandEnvLike | None = inner if hasattr(inner, "rotation_feasible") else None
         self.cost = expert_cost()
@@ -130,7 +175,7 @@ class DmgExpertPolicy:
         state: Any = None,
         episode_start: Any = None,
         deterministic: bool = True,
-    ) -> tuple[Any, npt.NDArray[np.int64]]:
+    ) -> tuple[dict[str, Any], np.int64 | npt.NDArray[np.int64]]:
         """SB3 ``predict``: the next action(s) and the per-env status codes.
 
         Args:
@@ -141,8 +186,13 @@ class DmgExpertPolicy:
             deterministic: Ignored (the expert is deterministic).
 
         Returns:
-            ``(action, status)``: an action dict (a list of B dicts for a batch) and the
-            (B,) int64 status codes (:data:`RUNNING`, :data:`REACHED`, ...).
+            ``(action, status)``. For one observation: the env's action dict and the
+            status code as a scalar ``numpy.int64`` (:data:`RUNNING`, :data:`REACHED`,
+            ...; ``int(status)`` works). For a batch: one dict of stacked arrays (``type``
+            (B,) int64, ``translation_m`` (B, 3), ``rotation_rad`` (B, 1), ``regrasp``
+            (B, 16)), as Gymnasium's vector envs take them (a :class:`StackedActions`,
+            whose ``[i]`` is row ``i``'s dict, as SB3's ``DummyVecEnv`` asks), and the
+            (B,) int64 status codes.
         """
         ach = np.asarray(observation["achieved_goal"], dtype=np.float64)
         batched = ach.ndim == 2
@@ -156,6 +206,11 @@ class DmgExpertPolicy:
         n = obs["achieved_goal"].shape[0]
         if len(self.episodes) != n:
             self.reset(n)
+        if self.row_envs is not None and len(self.row_envs) != n:
+            raise PlanningError(
+                f"a batch of {n} observations for an expert of {len(self.row_envs)} envs; "
+                "give the expert the vector env (or its envs) the observations come from"
+            )
         starts = np.zeros(n, bool) if episode_start is None else np.asarray(episode_start)
         actions = []
         for i in range(n):
@@ -163,11 +218,15 @@ class DmgExpertPolicy:
                 self.episodes[i].desired, obs["desired_goal"][i]
             ):
                 self.episodes[i] = EpisodeState(desired=obs["desired_goal"][i].copy())
+            if self.row_envs is not None:
+                self.env = self.row_envs[i]
             actions.append(
                 self._act(self.episodes[i], obs["observation"][i], obs["achieved_goal"][i])
             )
         status = np.array([e.status for e in self.episodes], dtype=np.int64)
-        return (actions if batched else actions[0]), status
+        if not batched:
+            return actions[0], status[0]
+        return stack_actions(actions), status
 
     def _act(
         self, ep: EpisodeState, o: Any, achieved: Any, lookahead: bool = True

@@ -70,12 +70,12 @@ def test_mesh_in_mm_through_gym_make_and_the_expert(meshes: dict[str, Path]) -> 
     info: dict = {}
     for _ in range(20):
         action, status = expert.predict(obs)
-        if status[0] != RUNNING:
+        if int(status) != RUNNING:
             break
         obs, _, term, trunc, info = env.step(action)
         if term or trunc:
             break
-    assert int(expert.predict(obs)[1][0]) == REACHED, expert.episode_summary()
+    assert int(expert.predict(obs)[1]) == REACHED, expert.episode_summary()
     assert info["is_success"] and info["held"] and info["contact_error_m"] <= 0.003
     env.close()
     push = gym.make(PUSH, object=meshes["box"], object_units="mm")  # a Path works too

@@ -65,7 +65,7 @@ def test_a_thick_take_does_not_knock_the_slab_out_of_the_holders_grasp(monkeypat
         info: dict = {}
         for _ in range(10):
             action, status = expert.predict(obs)
-            if status[0] != 0:
+            if int(status) != 0:
                 break
             obs, _, terminated, _, info = env.step(action)
             assert not terminated  # not dropped

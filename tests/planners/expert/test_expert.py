@@ -97,7 +97,7 @@ def test_blocked_goal_angle_gives_up_with_noop(env: gym.Env, expert) -> None:
     bad = {k: v.copy() for k, v in obs.items()}
     bad["desired_goal"][6:8] = math.sin(phi), math.cos(phi)
     action, status = expert.predict(bad, episode_start=np.array([True]))
-    assert status.tolist() == [INFEASIBLE]
+    assert status.shape == () and int(status) == INFEASIBLE
     assert action["type"] == TRANSLATE and not np.any(action["translation_m"])
     assert expert.episode_summary()["status"] == "infeasible"
 
@@ -107,10 +107,12 @@ def test_predict_accepts_a_vecenv_batch_of_one(env: gym.Env, expert) -> None:
     obs, _ = env.reset(seed=0)
     batch = {k: v[None] for k, v in obs.items()}
     actions, status = expert.predict(batch, episode_start=np.array([True]))
-    assert isinstance(actions, list) and len(actions) == 1 and status.shape == (1,)
-    single, _ = expert.predict(obs, episode_start=np.array([True]))
-    assert single["type"] == actions[0]["type"]
-    assert np.array_equal(single["rotation_rad"], actions[0]["rotation_rad"])
+    assert status.shape == (1,) and actions["type"].shape == (1,)
+    assert actions["translation_m"].shape == (1, 3) and actions["regrasp"].shape == (1, 16)
+    single, one = expert.predict(obs, episode_start=np.array([True]))
+    assert np.shape(one) == () and int(one) == int(status[0])
+    assert single["type"] == actions["type"][0]
+    assert np.array_equal(single["rotation_rad"], actions["rotation_rad"][0])
 
 
 def _solve(env: gym.Env, expert: DmgExpertPolicy, seed: int) -> tuple[dict, int]:
@@ -119,12 +121,12 @@ def _solve(env: gym.Env, expert: DmgExpertPolicy, seed: int) -> tuple[dict, int]
     info: dict = {}
     for _ in range(20):
         action, status = expert.predict(obs)
-        if status[0] != RUNNING:
-            return info, int(status[0])
+        if int(status) != RUNNING:
+            return info, int(status)
         obs, _, term, trunc, info = env.step(action)
         if term or trunc:
             break
-    return info, int(expert.predict(obs)[1][0])
+    return info, int(expert.predict(obs)[1])
 
 
 #: Seeded stairs tasks the expert solves (from ``dmg-gym rollouts --object stairs --task
@@ -176,7 +178,7 @@ def test_refused_first_step_gives_up_before_any_motion(env: gym.Env) -> None:
     obs, _ = env.reset(seed=0)
     action, status = ex.predict(obs, episode_start=np.array([True]))
     summ = ex.episode_summary()
-    assert status.tolist() == [GAVE_UP] and summ["executed"] == 0 and summ["refused"]
+    assert int(status) == GAVE_UP and summ["executed"] == 0 and summ["refused"]
     assert action["type"] == TRANSLATE and not np.any(action["translation_m"])
     assert classify(summ["status"], False, False, False, False, refused_at_start=True) == (
         "planner_infeasible"

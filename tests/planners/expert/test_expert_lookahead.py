@@ -160,7 +160,7 @@ def _episode(env: gym.Env, expert: DmgExpertPolicy, seed: int) -> tuple[dict[str
     info: dict[str, Any] = {}
     for _ in range(8):
         action, status = expert.predict(obs)
-        if status[0] != RUNNING:
+        if int(status) != RUNNING:
             break
         obs, _, term, trunc, info = env.step(action)
         if term or trunc:
@@ -194,7 +194,7 @@ def test_an_episode_of_dead_ends_only_is_infeasible_before_any_motion(mug: gym.E
     q = np.array(mug.unwrapped.data.qpos)
     action, status = seeing.predict(obs)
     summary = seeing.episode_summary()
-    assert status.tolist() == [INFEASIBLE] and summary["executed"] == 0, summary
+    assert status.shape == () and int(status) == INFEASIBLE and summary["executed"] == 0, summary
     assert "lookahead" in summary["reason"]
     assert action["type"] == TRANSLATE and not np.any(action["translation_m"])  # the no-op
     assert np.array_equal(mug.unwrapped.data.qpos, q)  # the dry runs left no trace
