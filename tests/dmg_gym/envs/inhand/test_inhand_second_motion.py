@@ -80,7 +80,7 @@ def test_regrasp_action_lengths() -> None:
     a12 = np.concatenate([candidate_grasp6(u, 0), candidate_grasp6(u, u.goal_index)])
     assert u.regrasp_feasible(a12) == u.regrasp_feasible(np.concatenate([a12, np.zeros(4)]))
     assert not u.regrasp_feasible(np.zeros(13))
-    with pytest.raises(ValueError, match="12 or 16"):
+    with pytest.raises(ValueError, match=r"\(16,\) or the legacy \(12,\)"):
         env.step(_regrasp_action(np.zeros(13)))
     second, first, t2, g2 = split_regrasp(np.arange(16.0))
     assert np.array_equal(second, np.arange(6.0)) and np.array_equal(first, np.arange(6.0, 12))
