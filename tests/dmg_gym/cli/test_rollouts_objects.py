@@ -11,6 +11,8 @@ import trimesh
 from dmg_gym.cli import main
 from planners.mesh.objects import load_builtin
 
+pytestmark = pytest.mark.sim  # builds envs or steps MuJoCo physics
+
 
 def _mm(name: str) -> trimesh.Trimesh:
     mesh = load_builtin(name)

@@ -17,6 +17,8 @@ from planners.expert.policy import REACHED, RUNNING, DmgExpertPolicy
 from planners.mesh.io import MeshRepairWarning, mesh_report
 from planners.mesh.objects import load_builtin
 
+pytestmark = pytest.mark.sim  # builds envs or steps MuJoCo physics
+
 INHAND = "dmg_gym/YumiInHand-v0"
 PUSH = "dmg_gym/YumiPush-v0"
 #: Observation indices of the holding principal and secondary fingertip normal forces.

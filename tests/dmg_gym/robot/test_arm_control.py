@@ -14,6 +14,8 @@ from dmg_gym.robot.model import HOME_KEYFRAME, load_yumi_model
 from dmg_gym.robot.motions import DualArmController
 from planners.errors import InvalidParameterError
 
+pytestmark = pytest.mark.sim  # builds envs or steps MuJoCo physics
+
 
 @pytest.fixture
 def scene() -> tuple[mujoco.MjModel, mujoco.MjData]:

@@ -12,6 +12,8 @@ import pytest
 import dmg_gym  # noqa: F401
 from dmg_gym.envs.inhand.result import NO_MOTION, PrimitiveResult, grasp_motion
 
+pytestmark = pytest.mark.sim  # builds envs or steps MuJoCo physics
+
 ENV_ID = "dmg_gym/YumiInHand-v0"
 
 
