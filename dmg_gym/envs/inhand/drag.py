@@ -28,6 +28,13 @@ from dmg_gym.envs.common.pusher_volumes import (
     base_clear_over_turn,
     gripper_volumes_meet,
 )
+from dmg_gym.envs.inhand.feasibility import STANDOFF_M, slide_keeps_grasp
+from dmg_gym.envs.inhand.regrasp import (
+    JOINT_LIMIT_MARGIN_RAD,
+    TAKER_MAX_COS,
+    approach_width,
+)
+from dmg_gym.envs.inhand.result import grasp_motion
 from dmg_gym.robot.handover import approach_and_grasp, grasp_state, release_and_retreat
 from dmg_gym.robot.kinematics import MAX_GRIP_FORCE, Side
 from dmg_gym.robot.primitive_execution import bounding_sphere
@@ -59,11 +66,6 @@ PREFERRED_GAP_M = 0.05
 DRAG_CORRECTIONS = 4
 DRAG_TOL_M = 0.0005
 DRAG_TOL_RAD = float(np.radians(0.5))
-#: Largest approach-axis cosine of the second gripper with the vertical (from above or
-#: beside, not from below) and with the holder's approach axis (not from its palm side).
-PINCH_MAX_COS = 0.3
-#: Least distance of the second gripper's IK solutions from the joint limits, rad.
-PINCH_JOINT_MARGIN_RAD = 0.05
 
 
 #: Margin of the holder's grip over the weight's twist at a drag's end (torsional friction
@@ -177,9 +179,6 @@ def plan_drag(
         opening_m: The holder's grasp opening, m.
         grasp: The holder's ``T_O_G`` to assume (default: the current one).
     """
-    from dmg_gym.envs.inhand.feasibility import STANDOFF_M, slide_keeps_grasp
-    from dmg_gym.envs.inhand.regrasp import approach_width
-
     cands = ex.pinch_candidates
     if cands is None:
         return None
@@ -204,7 +203,7 @@ def plan_drag(
         np.linalg.norm(o[0] + poses[:, :3, 3] @ o[1].T - hold[0], axis=1)
         for o in (o_start, steps[-1])
     ]
-    ok = (z[:, 2] <= PINCH_MAX_COS) & (z @ hold[1][:, 2] <= PINCH_MAX_COS)
+    ok = (z[:, 2] <= TAKER_MAX_COS) & (z @ hold[1][:, 2] <= TAKER_MAX_COS)
     ok &= (gaps[0] >= MIN_DRAG_GAP_M) & (gaps[1] >= MIN_DRAG_GAP_M)
     order = np.flatnonzero(ok)
     across = np.round(np.abs(poses[order, :3, 0] @ pose[:3, 0]), 1)  # |cos| of the axes
@@ -276,7 +275,7 @@ def _ik_chain_from(ex: PrimitiveExecutor, qpos: FloatArray, poses: list[Pose]) -
 def _ik_chain(ex: PrimitiveExecutor, start: mujoco.MjData, poses: list[Pose]) -> bool:
     """Whether the pusher's IK reaches every pose in turn from ``start``, collision-free.
 
-    Each solution must keep :data:`PINCH_JOINT_MARGIN_RAD` from the joint limits and its
+    Each solution must keep :data:`JOINT_LIMIT_MARGIN_RAD` from the joint limits and its
     arm must not touch the world or the other arm (:func:`arm_collides`): a reachable pose
     whose wrist meets the table leaves the tracker short of it and pulls the object out of
     the holder's grip.
@@ -288,18 +287,12 @@ def _ik_chain(ex: PrimitiveExecutor, start: mujoco.MjData, poses: list[Pose]) ->
         if not (res.pos_error < 1e-3 and res.rot_error < 0.02):
             return False
         margin = float(np.minimum(res.q - ik.lower, ik.upper - res.q).min())
-        if margin < PINCH_JOINT_MARGIN_RAD:
+        if margin < JOINT_LIMIT_MARGIN_RAD:
             return False
         start.qpos[ik.qpos_adr] = res.q
         if arm_collides(ex.ctl.model, start, geoms, ignore):
             return False
     return True
-
-
-def _grasp_error(a: FloatArray, b: FloatArray) -> tuple[float, float]:
-    """Distance (m) and angle (rad) between two ``T_O_G`` (4, 4)."""
-    cos = 0.5 * (float(np.trace(a[:3, :3].T @ b[:3, :3])) - 1.0)
-    return float(np.linalg.norm(a[:3, 3] - b[:3, 3])), float(np.arccos(np.clip(cos, -1.0, 1.0)))
 
 
 def _leave(ex: PrimitiveExecutor) -> None:
@@ -343,8 +336,6 @@ def run_drag(
     Returns:
         Whether the holder holds the object at the end (the env measures the motion).
     """
-    from dmg_gym.envs.inhand.feasibility import STANDOFF_M
-
     ctl, h, p = ex.ctl, ex.holder, ex.pusher
     start_grasp = ex.grasp_pose(h)
     ex.handover._approach_clear(p, ex.handover._taken_at(plan.pinch_in_object))
@@ -375,7 +366,7 @@ def run_drag(
         for k in range(len(targets) + DRAG_CORRECTIONS):
             goal = targets[min(k, len(targets) - 1)]
             if k >= len(targets):
-                dist, ang = _grasp_error(ex.grasp_pose(h), goal)
+                dist, ang = grasp_motion(goal, ex.grasp_pose(h))
                 if dist < DRAG_TOL_M and ang < DRAG_TOL_RAD:
                     break
             pinch = ex.grasp_pose(p)  # as it holds now (its grip may have slipped)

@@ -265,3 +265,48 @@ def test_drop_onto_surface_on_the_box(box_ctx) -> None:
     assert ok.tolist() == [True, True, False, False, False]
     assert np.allclose(hit[:2], top(30, 20), atol=1e-7)
     assert np.allclose(fn[:2], up)
+
+
+@pytest.mark.parametrize("bad", [0.0, -0.01, math.nan, math.inf])
+def test_rear_clearance_must_be_a_positive_distance(bad: float) -> None:
+    with pytest.raises(ValueError, match="rear_clearance_m"):
+        CostModel(rear_clearance_m=bad)
+
+
+def test_palm_mask_keeps_the_states_whose_hull_stays_in_front_of_the_base(box_ctx) -> None:
+    """Brute force over the box's 8 hull corners: a state is clear exactly when no corner
+    lies deeper behind the TCP (contacts' midpoint) along the finger direction than the
+    clearance; a larger clearance keeps a superset, one beyond the box's size keeps all."""
+    ctx = box_ctx
+    s, t, g = ctx.search, ctx.table, ctx.graph
+    tight, loose = s.palm_mask(0.0205), s.palm_mask(0.03)
+    assert tight.shape == (t.n_pairs, g.params.n_angles) and tight.dtype == bool
+    assert tight.any() and not tight.all()  # the box reaches the palm in some states
+    assert not (tight & ~loose).any()
+    assert s.palm_mask(1.0).all()
+    assert s.palm_bits(0.0205)[0] == int("".join("1" if b else "0" for b in tight[0][::-1]), 2)
+    corners = np.asarray(ctx.mesh.convex_hull.vertices)
+    from planners.planning.grasp import tangent_axes
+
+    rng = np.random.default_rng(0)
+    for p in rng.choice(t.n_pairs, size=min(20, t.n_pairs), replace=False):
+        n1 = int(t.principal[p])
+        c1, c2 = g.node_contacts_in_object[n1], t.hit_in_object[p]
+        x = (c2 - c1) / np.linalg.norm(c2 - c1)
+        u, v = (a[0] for a in tangent_axes(g, np.array([n1])))
+        for b in range(0, g.params.n_angles, 7):
+            phi = b * g.params.angle_res_rad
+            f = math.cos(phi) * u + math.sin(phi) * v
+            f = f - (f @ x) * x
+            f /= np.linalg.norm(f)
+            depth = float(((corners - 0.5 * (c1 + c2)) @ f).max())
+            if abs(depth - 0.0205) > 1e-9:
+                assert tight[p, b] == (depth <= 0.0205), (p, b, depth)
+
+
+def test_a_palm_clearance_needs_the_hull(box_ctx) -> None:
+    from planners.planning.inhand_search import InHandSearch
+
+    bare = InHandSearch(box_ctx.graph, box_ctx.table)
+    with pytest.raises(ValueError, match="hull"):
+        bare.palm_mask(0.0205)
