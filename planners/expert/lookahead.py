@@ -32,6 +32,7 @@ def episode_copy(ep: EpisodeState) -> EpisodeState:
         steps=list(ep.steps),
         failed_regrasps=list(ep.failed_regrasps),
         visited=list(ep.visited),
+        regrasp_reasons=list(ep.regrasp_reasons),
     )
 
 

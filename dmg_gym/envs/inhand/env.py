@@ -98,7 +98,8 @@ class YumiInHandEnv(YumiSceneEnv):
     point) is made as a drag (:mod:`dmg_gym.envs.inhand.drag`: the other gripper holds
     the object beside the holder's fingers and moves it through the loosened grip; the
     holder never opens; ``drags=False`` turns drags off); ``info["primitive_method"]`` says
-    which (``push``, ``arc``, ``drag``, ``regrasp``). Restrictions of a push: it needs
+    which (``push``, ``arc``, ``drag``, ``regrasp``; empty for a failed one, whose method is
+    in ``info["primitive_method_tried"]``). Restrictions of a push: it needs
     ``t_z >= 0`` (no push from the holder's side) and a push point at most 40 mm from the
     grasp centre on a face within 30 deg of the push (else it is made as two pushes, along
     the pushed face's normal and across it), reachable by the pusher's IK clear of the
@@ -395,6 +396,7 @@ class YumiInHandEnv(YumiSceneEnv):
         elif ok and kind == REGRASP:
             expected = fields["regrasp"][6:9].copy()
         info["primitive_method"] = result.method if ok else ""
+        info["primitive_method_tried"] = result.method
         info["contact_slip_m"] = float(np.linalg.norm(obs["achieved_goal"][:3] - expected))
         if unstable or dropped or not ok:
             info["failure"] = (
