@@ -16,15 +16,18 @@ from planners.planning.goal_grasp import vector_errors
 #: Failure classes of the JSON report.
 FAILURE_CLASSES = ("planner_infeasible", "execution_slip", "drop", "timeout")
 #: Info keys recorded per step (the env's step info plus the expert's status code).
-INFO_KEYS = (
+ENV_INFO_KEYS = (
     "is_success",
     "contact_error_m",
     "angle_error_rad",
     "primitive_ok",
     "held",
     "sim_unstable",
-    "expert_status",
 )
+#: The expert's per-decision info: its status code, and whether the decision ran out of
+#: its feasibility checks (:meth:`~planners.expert.policy.DmgExpertPolicy.decision_info`).
+EXPERT_INFO_KEYS = ("expert_status", "expert_budget_exhausted")
+INFO_KEYS = ENV_INFO_KEYS + EXPERT_INFO_KEYS
 
 
 @dataclass
@@ -118,7 +121,8 @@ def run_episode(env: Any, expert: DmgExpertPolicy, index: int, seed: int) -> Epi
     rewards: list[float] = []
     terms: list[bool] = []
     truncs: list[bool] = []
-    infos = [{**_reset_info(obs), "expert_status": RUNNING}]
+    infos = [{**_reset_info(obs), "expert_status": RUNNING, "expert_budget_exhausted": False}]
+    decided: dict[str, Any] = {"expert_budget_exhausted": False}
     status = RUNNING
     env_failures: list[str] = []
     executed = {"translation": 0, "rotation": 0, "regrasp": 0}
@@ -132,12 +136,15 @@ def run_episode(env: Any, expert: DmgExpertPolicy, index: int, seed: int) -> Epi
         rewards.append(float(reward))
         terms.append(bool(term))
         truncs.append(bool(trunc))
-        infos.append({**{k: info[k] for k in INFO_KEYS[:-1]}, "expert_status": status})
+        infos.append(
+            {**{k: info[k] for k in ENV_INFO_KEYS}, "expert_status": status, **decided}
+        )
         return obs, bool(term), bool(trunc), info
 
     while True:
         action, st = expert.predict(obs)
         status = int(st)
+        decided = expert.decision_info()
         if status != RUNNING:
             break
         obs, term, trunc, info = record(action)
@@ -151,6 +158,7 @@ def run_episode(env: Any, expert: DmgExpertPolicy, index: int, seed: int) -> Epi
             break
     if status != RUNNING:
         infos[-1]["expert_status"] = status
+        infos[-1]["expert_budget_exhausted"] |= decided["expert_budget_exhausted"]
     timed_out = bool(truncs and truncs[-1] and not infos[-1]["sim_unstable"])
     if not actions:  # stopped before any step: record one no-op so the episode is valid
         record(action)
@@ -179,6 +187,7 @@ def run_episode(env: Any, expert: DmgExpertPolicy, index: int, seed: int) -> Epi
         "executed_primitives": executed,
         "primitive_methods": dict(sorted(methods.items())),
         "pushes_only": success and executed["regrasp"] == 0,
+        "expert_budget_exhausted": summ["budget_exhausted_decisions"] > 0,
         "seconds": time.perf_counter() - t0,
         **{f"expert_{k}": v for k, v in summ.items()},
     }

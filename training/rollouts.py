@@ -280,6 +280,7 @@ def summarize(records: list[EpisodeRecord], seconds: float) -> dict[str, Any]:
             k: sum(x["expert_first_plan"] == k for x in s) for k in ("in-hand", "regrasp", "")
         },
         "failures": {c: len(v) for c, v in failures.items()},
+        "expert_budget_exhausted": sum(bool(x.get("expert_budget_exhausted")) for x in s),
         "env_failures": dict(
             sorted(collections.Counter(f for x in s for f in x.get("env_failures", [])).items())
         ),

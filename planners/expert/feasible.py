@@ -178,6 +178,8 @@ def executable_regrasps(
                 a = np.concatenate([second, first])
                 if env.regrasp_feasible(a):
                     yield a
+                elif getattr(env, "exhausted", False):
+                    return  # the decision's budget of checks is spent
 
 
 def regrasp_firsts(

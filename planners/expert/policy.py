@@ -12,6 +12,7 @@ import numpy as np
 import numpy.typing as npt
 
 from planners.errors import PlanningError
+from planners.expert.budget import BudgetedQueries, QueryBudget
 from planners.expert.alternatives import handover_now, step_allowed, step_alternatives
 from planners.expert.env_protocol import InHandEnvLike
 from planners.expert.feasible import expert_cost, step_feasible
@@ -121,6 +122,11 @@ class DmgExpertPolicy:
             ends in a refused one is passed over for the next alternative, and an episode
             none of whose first steps leads to the goal is declared infeasible before any
             motion.
+        budget: The feasibility checks one decision may ask
+            (:class:`~planners.expert.budget.QueryBudget`, default: at most
+            :data:`~planners.expert.budget.DEFAULT_MAX_REGRASP_CHECKS` handover checks); a
+            decision that runs out treats the regrasps it could not check as refused and
+            says so (:meth:`decision_info`, ``expert_budget_exhausted``).
     """
 
     def __init__(
@@ -131,7 +137,9 @@ class DmgExpertPolicy:
         angle_tol_rad: float = math.radians(5.0),
         max_plans: int = 20,
         lookahead: bool = True,
+        budget: QueryBudget | None = None,
     ) -> None:
+        self.budget = QueryBudget() if budget is None else budget
         many: Any = getattr(env, "envs", env)  # a SyncVectorEnv's sub-envs
         several = isinstance(many, Sequence) and not isinstance(many, str)
         if several:
@@ -218,11 +226,19 @@ class DmgExpertPolicy:
                 self.episodes[i].desired, obs["desired_goal"][i]
             ):
                 self.episodes[i] = EpisodeState(desired=obs["desired_goal"][i].copy())
-            if self.row_envs is not None:
-                self.env = self.row_envs[i]
-            actions.append(
-                self._act(self.episodes[i], obs["observation"][i], obs["achieved_goal"][i])
-            )
+            # during the decision, ``self.env`` is the env behind its budget of checks
+            env = self.env if self.row_envs is None else self.row_envs[i]
+            queries = None if env is None else BudgetedQueries(env, self.budget)
+            self.env = cast(InHandEnvLike | None, queries)
+            try:
+                actions.append(
+                    self._act(self.episodes[i], obs["observation"][i], obs["achieved_goal"][i])
+                )
+            finally:
+                self.env = env
+            ep = self.episodes[i]
+            ep.last_budget_exhausted = queries is not None and queries.exhausted
+            ep.budget_exhausted_decisions += int(ep.last_budget_exhausted)
         status = np.array([e.status for e in self.episodes], dtype=np.int64)
         if not batched:
             return actions[0], status[0]
@@ -375,6 +391,14 @@ class DmgExpertPolicy:
         )
         ep.last = None
 
+    def decision_info(self, i: int = 0) -> dict[str, Any]:
+        """What the last ``predict`` decided for episode ``i`` beyond its action.
+
+        ``expert_budget_exhausted``: the decision ran out of its feasibility checks
+        (:attr:`budget`), so regrasps it could not check counted as refused.
+        """
+        return {"expert_budget_exhausted": bool(self.episodes[i].last_budget_exhausted)}
+
     def episode_summary(self, i: int = 0) -> dict[str, Any]:
         """JSON-able summary of episode ``i``: status, first plan kind, plans, reason."""
         ep = self.episodes[i]
@@ -386,4 +410,5 @@ class DmgExpertPolicy:
             "executed": ep.executed,
             "refused": ep.refused,
             "regrasp_reasons": list(ep.regrasp_reasons),
+            "budget_exhausted_decisions": ep.budget_exhausted_decisions,
         }

@@ -49,3 +49,7 @@ class EpisodeState:
     handover_next: bool = False
     #: Why each regrasp sent was chosen (the plan's regrasp, or no in-hand step accepted).
     regrasp_reasons: list[str] = field(default_factory=list)
+    #: The last decision ran out of its feasibility checks (``expert_budget_exhausted``).
+    last_budget_exhausted: bool = False
+    #: Decisions of the episode that ran out of their feasibility checks.
+    budget_exhausted_decisions: int = 0
