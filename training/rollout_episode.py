@@ -136,9 +136,7 @@ def run_episode(env: Any, expert: DmgExpertPolicy, index: int, seed: int) -> Epi
         rewards.append(float(reward))
         terms.append(bool(term))
         truncs.append(bool(trunc))
-        infos.append(
-            {**{k: info[k] for k in ENV_INFO_KEYS}, "expert_status": status, **decided}
-        )
+        infos.append({**{k: info[k] for k in ENV_INFO_KEYS}, "expert_status": status, **decided})
         return obs, bool(term), bool(trunc), info
 
     while True:

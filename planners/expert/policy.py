@@ -12,8 +12,8 @@ import numpy as np
 import numpy.typing as npt
 
 from planners.errors import PlanningError
-from planners.expert.budget import BudgetedQueries, QueryBudget
 from planners.expert.alternatives import handover_now, step_allowed, step_alternatives
+from planners.expert.budget import BudgetedQueries, QueryBudget
 from planners.expert.env_protocol import InHandEnvLike
 from planners.expert.feasible import expert_cost, step_feasible
 from planners.expert.graph_cache import load_or_build_graph
