@@ -27,7 +27,7 @@ COLUMNS = (
     "| object | task | episodes | solved | infeasible | solved/feasible | solved/all | "
     "pushes only | with regrasp | translations / rotations / regrasps (drags) | "
     "mean final contact err (mm) | mean final angle err (deg) | slip | drop | timeout | "
-    "wall s |"
+    "budget exhausted | wall s |"
 )
 
 
@@ -67,7 +67,7 @@ def markdown(cells: list[dict[str, Any]]) -> str:
             f"({c['primitive_methods'].get('drag', 0)}) | "
             f"{_num(c['mean_final_contact_error_mm'])} | "
             f"{_num(c['mean_final_angle_error_deg'])} | {f['execution_slip']} | {f['drop']} | "
-            f"{f['timeout']} | {c['seconds']:.0f} |"
+            f"{f['timeout']} | {c.get('expert_budget_exhausted', 0)} | {c['seconds']:.0f} |"
         )
     return "\n".join(rows) + "\n"
 
@@ -142,6 +142,7 @@ def main() -> None:
         "feasible": feasible,
         "solved_feasible": solved_feasible,
         "solved_of_feasible": solved_feasible / feasible if feasible else None,
+        "expert_budget_exhausted": sum(int(c.get("expert_budget_exhausted", 0)) for c in cells),
         "cells": cells,
         "own_set": {t: own_totals(cells, t) for t in a.tasks.split(",")},
     }

@@ -83,6 +83,26 @@ class PushApproach:
         return self.retreat(pusher, -self.tracker.tcp_pose(pusher)[1][:, 2], distance)
 
 
+def segment_clearance(start: npt.ArrayLike, goal: npt.ArrayLike, points: npt.ArrayLike) -> float:
+    """Smallest distance of the segment from ``start`` to ``goal`` to any of ``points``, m.
+
+    Args:
+        start: (3,) start point, m.
+        goal: (3,) end point, m.
+        points: (N, 3) points (e.g. the object's surface samples, world), m.
+
+    Returns:
+        The distance; ``inf`` for no points.
+    """
+    a, b = (np.asarray(v, dtype=np.float64) for v in (start, goal))
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if not len(p):
+        return float("inf")
+    d = b - a
+    s = np.clip((p - a) @ d / max(float(d @ d), 1e-12), 0.0, 1.0)
+    return float(np.linalg.norm(a + s[:, None] * d - p, axis=1).min())
+
+
 def detour(
     start: npt.ArrayLike,
     goal: npt.ArrayLike,

@@ -19,7 +19,6 @@ from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
-import numpy.typing as npt
 
 from dmg_gym.envs.common.pusher_volumes import (
     FloatArray,
@@ -28,6 +27,7 @@ from dmg_gym.envs.common.pusher_volumes import (
     base_clear_over_turn,
     gripper_volumes_meet,
 )
+from dmg_gym.envs.inhand.arm_contacts import arm_collides
 from dmg_gym.envs.inhand.feasibility import STANDOFF_M, slide_keeps_grasp
 from dmg_gym.envs.inhand.regrasp import (
     JOINT_LIMIT_MARGIN_RAD,
@@ -36,7 +36,7 @@ from dmg_gym.envs.inhand.regrasp import (
 )
 from dmg_gym.envs.inhand.result import grasp_motion
 from dmg_gym.robot.handover import approach_and_grasp, grasp_state, release_and_retreat
-from dmg_gym.robot.kinematics import MAX_GRIP_FORCE, Side
+from dmg_gym.robot.kinematics import MAX_GRIP_FORCE
 from dmg_gym.robot.primitive_execution import bounding_sphere
 from dmg_gym.robot.push_approach import detour
 
@@ -228,39 +228,6 @@ def plan_drag(
     return None
 
 
-def arm_geoms(model: mujoco.MjModel, side: Side) -> npt.NDArray[np.int64]:
-    """Geom ids of the bodies of one arm (names ``{side}/...``), its gripper included."""
-    prefix = f"{side}/"
-    ids = [
-        g
-        for g in range(model.ngeom)
-        if (
-            mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, model.geom_bodyid[g]) or ""
-        ).startswith(prefix)
-    ]
-    return np.asarray(ids, dtype=np.int64)
-
-
-def arm_collides(
-    model: mujoco.MjModel,
-    data: mujoco.MjData,
-    geoms: npt.NDArray[np.int64],
-    ignore: npt.NDArray[np.int64],
-) -> bool:
-    """Whether an arm's geoms penetrate anything but ``ignore`` (e.g. the object) at ``qpos``.
-
-    Runs MuJoCo's position stage (kinematics and collision) on ``data``.
-    """
-    mujoco.mj_fwdPosition(model, data)
-    n = data.ncon
-    if n == 0:
-        return False
-    g1 = data.contact.geom1[:n]
-    g2 = data.contact.geom2[:n]
-    hit = (np.isin(g1, geoms) & ~np.isin(g2, ignore)) | (np.isin(g2, geoms) & ~np.isin(g1, ignore))
-    return bool((hit & (data.contact.dist[:n] < 0.0)).any())
-
-
 def _ik_chain_from(ex: PrimitiveExecutor, qpos: FloatArray, poses: list[Pose]) -> bool:
     """:func:`_ik_chain` with the IK started at ``qpos``.
 
@@ -295,7 +262,7 @@ def _ik_chain(ex: PrimitiveExecutor, start: mujoco.MjData, poses: list[Pose]) ->
     return True
 
 
-def _leave(ex: PrimitiveExecutor) -> None:
+def leave_round_object(ex: PrimitiveExecutor) -> None:
     """The second gripper home round the object's sphere (it may be beside or below it).
 
     Straight out of the sphere from its centre, then :func:`~dmg_gym.robot.push_approach.
@@ -377,6 +344,6 @@ def run_drag(
         gripper.set_force(hold_force)
     ctl.grasp(h, max(hold_force, plan.hold_force_n))
     release_and_retreat(ctl, p, STANDOFF_M, plan.approach_width_m)
-    _leave(ex)
+    leave_round_object(ex)
     ctl.wait(0.1)
     return grasp_state(ctl, h).held

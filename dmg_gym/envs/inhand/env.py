@@ -276,13 +276,13 @@ class YumiInHandEnv(YumiSceneEnv):
         self.push_policy = push_policy
         push = None if push_policy is None else LearnedPushPrimitive(push_policy)
         self.executor = PrimitiveExecutor(self.ctl, obj, holding_side, push, self)
+        self.executor.obj_geoms = np.asarray(self.object_geoms, dtype=np.int64)
         if drags:
             tips = self.candidates.fingertips_only
             self.executor.pinch_candidates = (
                 self.candidates.poses_in_object[tips],
                 self.candidates.openings_m[tips],
             )
-            self.executor.obj_geoms = np.asarray(self.object_geoms, dtype=np.int64)
         #: The feasibility queries (:mod:`dmg_gym.envs.inhand.queries`).
         self.queries = FeasibilityQueries(self)
         self._desired = np.zeros(GRASP_GOAL_DIM)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import mujoco
 import numpy as np
 import numpy.typing as npt
@@ -23,8 +25,10 @@ from dmg_gym.envs.common.pusher_volumes import (
     base_clear_over_turn,
     pusher_hits_holder,
 )
+from dmg_gym.envs.inhand.arm_contacts import arm_geoms, gripper_geoms, links_meet, set_free_pose
 from dmg_gym.robot.kinematics import Side
 from dmg_gym.robot.motions import DualArmController
+from dmg_gym.robot.push_approach import detour
 from dmg_gym.robot.push_points import (
     fingertip_push_pose,
     rotation_push_point,
@@ -66,6 +70,12 @@ PUSH_PATCH_HALF_M = 0.003
 #: Clearance of the parked pusher's TCP beyond the object's swept sphere, m (its closed
 #: fingers and base box reach 30 mm around the TCP across the push direction).
 PARK_MARGIN_M = 0.05
+#: Longest step between the points of a pusher's way in that the IK follows, m (the
+#: forearm, 40 mm thick, cannot pass through a wall of the object between two points).
+WAY_IN_STEP_M = 0.02
+#: Largest IK position error along the way in, m: beyond it the tracker falls behind
+#: and the pusher arrives off its push point.
+WAY_IN_TOL_M = 0.005
 _DOWN = np.array([0.0, 0.0, -1.0])
 
 
@@ -115,6 +125,46 @@ class PushFeasibility:
         #: env at reset; the IK is local, and a parked arm may start it in another basin).
         self.home_qpos: FloatArray | None = None
         self._scratch = mujoco.MjData(ctl.model)
+        #: Geom ids of the object (set by the env; the pusher's links must stay out of it).
+        self.obj_geoms: npt.NDArray[np.int64] = np.zeros(0, dtype=np.int64)
+        self._arm_geoms: dict[Side, npt.NDArray[np.int64]] = {}
+        self._links: dict[Side, npt.NDArray[np.int64]] = {}
+        self._links_scratch = mujoco.MjData(ctl.model)
+        self._way_scratch = mujoco.MjData(ctl.model)
+
+    def arm_geoms(self, side: Side) -> npt.NDArray[np.int64]:
+        """Geom ids of one arm (:func:`~dmg_gym.envs.inhand.arm_contacts.arm_geoms`, cached)."""
+        if side not in self._arm_geoms:
+            self._arm_geoms[side] = arm_geoms(self.ctl.model, side)
+        return self._arm_geoms[side]
+
+    def link_geoms(self, side: Side) -> npt.NDArray[np.int64]:
+        """Geom ids of one arm's links (not its gripper): what must not touch the object.
+
+        The gripper's fingers and base are checked against the object by their own volume
+        tests (:meth:`approach_clear`, :func:`~dmg_gym.envs.common.pusher_volumes.
+        pusher_hits_holder`), which allow the contact a push needs.
+        """
+        if side not in self._links:
+            gripper = gripper_geoms(self.ctl.model, side)
+            self._links[side] = np.setdiff1d(self.arm_geoms(side), gripper)
+        return self._links[side]
+
+    def links_clear(self, q: FloatArray, start: mujoco.MjData, object_pose: Pose) -> bool:
+        """Whether the pusher's links (:meth:`link_geoms`) at joints ``q`` miss the object.
+
+        The object at ``object_pose`` (world), the rest of the scene as in ``start``. A
+        push pose the IK reaches may still put the forearm or wrist into the object (a
+        push point low on the far side): the arm would knock the object out of the grasp
+        on its way in.
+        """
+        if not len(self.obj_geoms):
+            return True
+        m, work = self.ctl.model, self._links_scratch
+        work.qpos[:] = start.qpos
+        work.qpos[self.ctl.tracker.ik[self.pusher].qpos_adr] = q
+        set_free_pose(m, work, self.ctl.object_id, *object_pose)
+        return not links_meet(m, work, self.link_geoms(self.pusher), self.obj_geoms)
 
     # --- frames --------------------------------------------------------------------------
     def hold_pose(self, flipped: bool | None = None) -> Pose:
@@ -140,13 +190,42 @@ class PushFeasibility:
         r_wo = hold[1] @ g[:3, :3].T
         return hold[0] - r_wo @ g[:3, 3], r_wo
 
+    def approach_vias(
+        self, standoff: Pose, object_pose: Pose, start: FloatArray | None = None
+    ) -> list[Pose]:
+        """The pusher's way in to ``standoff`` (world TCP pose) round the object's sphere.
+
+        What :meth:`~dmg_gym.robot.push_approach.PushApproachMixin.approach_push` moves
+        through from ``start`` (default: where the pusher is now): round the sphere of the
+        object (at ``object_pose``, world) plus ``params.clearance``
+        (:func:`~dmg_gym.robot.push_approach.detour`) to the approach line outside it,
+        in the stand-off's rotation; the stand-off itself is not among them.
+        """
+        o_pos, o_mat = object_pose
+        lo, hi = np.asarray(self.obj.mesh.bounds, dtype=np.float64)
+        c = o_pos + o_mat @ (0.5 * (lo + hi))
+        r = 0.5 * float(np.linalg.norm(hi - lo)) + self.ctl.params.clearance
+        pre, mat = standoff
+        d, z = pre - c, mat[:, 2]
+        dz = float(d @ z)
+        s = dz + float(np.sqrt(max(dz * dz - float(d @ d) + r * r, 0.0)))
+        far = pre - z * max(s, 0.0)
+        here = self.ctl.tracker.pos_des[self.pusher] if start is None else start
+        return [(v, mat) for v in detour(here, far, c, r)]
+
     def pusher_reachable(
-        self, poses: list[Pose], flipped: bool | None = None, opening_m: float | None = None
+        self,
+        poses: list[Pose],
+        flipped: bool | None = None,
+        opening_m: float | None = None,
+        object_pose: Pose | None = None,
     ) -> bool:
         """Whether the pusher's IK reaches every TCP pose (world) within 1 mm / 0.02 rad.
 
         With ``opening_m``, the pusher must also stay clear of the holding gripper (at its
-        layout pose of ``flipped``) at every pose but the stand-off (the first).
+        layout pose of ``flipped``) at every pose but the stand-off (the first). With
+        ``object_pose`` (world, the object where the push starts), its way in must be
+        clear too (:meth:`way_in_clear`).
         """
         if opening_m is not None:
             hold = self.hold_pose(flipped)
@@ -163,8 +242,56 @@ class PushFeasibility:
                 if not (res.pos_error < 1e-3 and res.rot_error < 0.02):
                     break
             else:
-                return True
+                if object_pose is None:
+                    return True
+                flip = self.flipped if flipped is None else flipped
+                if self.way_in_clear(start, poses[0], poses[1], object_pose, flip):
+                    return True
         return False
+
+    def way_in_clear(
+        self,
+        start: mujoco.MjData,
+        standoff: Pose,
+        contact: Pose,
+        object_pose: Pose,
+        flipped: bool,
+    ) -> bool:
+        """Whether the pusher follows its way in with its links out of the object.
+
+        The way in is what the executor moves through (no physics): from where the pusher
+        is (moved out of the swept sphere first if the holder's wrist turns to
+        ``flipped``), round the object's sphere (:meth:`approach_vias`), to the stand-off
+        and the contact, at most :data:`WAY_IN_STEP_M` apart. The IK follows it from the
+        joints of ``start``, each point from the last, as the tracker does; every point
+        must be reached within :data:`WAY_IN_TOL_M` and keep the arm's links
+        (:meth:`link_geoms`) out of the object at ``object_pose`` (:meth:`links_clear`).
+        A push point the arm reaches only through the object (a forearm sweeping through
+        it on the way in) knocks the object out of the grasp before the fingers touch it,
+        and a way in the tracker cannot follow leaves the pusher short of the push point.
+        """
+        here = self.ctl.tracker.pos_des[self.pusher].copy()
+        if flipped != self.flipped:
+            parked = self.parked(here)
+            here = here if parked is None else parked
+        vias = self.approach_vias(standoff, object_pose, here)
+        points = [here] + [v[0] for v in vias] + [standoff[0], contact[0]]
+        mat = standoff[1]
+        path: list[FloatArray] = []
+        for a, b in itertools.pairwise(points):
+            n = max(1, int(np.ceil(float(np.linalg.norm(b - a)) / WAY_IN_STEP_M)))
+            path += [a + (b - a) * (k / n) for k in range(1, n + 1)]
+        ik = self.ctl.tracker.ik[self.pusher]
+        work = self._way_scratch
+        work.qpos[:] = start.qpos
+        for pos in path:
+            res = ik.solve(work, pos, mat, pos_tol=1e-4, rot_tol=1e-3, max_iter=50)
+            if not (res.pos_error < WAY_IN_TOL_M and res.rot_error < 0.05):
+                return False
+            if not self.links_clear(res.q, work, object_pose):
+                return False
+            work.qpos[ik.qpos_adr] = res.q
+        return True
 
     def translation_poses(
         self, t_in_tcp: FloatArray, flipped: bool, grasp: FloatArray | None = None
@@ -328,7 +455,8 @@ class PushFeasibility:
         poses = self.translation_poses(t, flip, pose)
         if not self.approach_clear(poses[0], poses[1], self.object_pose_at(flip, pose)):
             return "approach"
-        return "" if self.pusher_reachable(poses, flip, opening_m) else "reach"
+        at = self.object_pose_at(flip, pose)
+        return "" if self.pusher_reachable(poses, flip, opening_m, at) else "reach"
 
     def rotation_flip(self, object_angle: float) -> bool:
         """Flip state in which a top-face arc push turns the object by ``object_angle``."""
@@ -374,9 +502,10 @@ class PushFeasibility:
                 poses = self.rotation_poses(object_angle, d_p, flip, pose)
             except InvalidParameterError:
                 continue
+            at = self.object_pose_at(flip, pose)
             if self.approach_clear(
-                poses[0], poses[1], self.object_pose_at(flip), ARC_PUSHER_FINGER_POINTS
-            ) and self.pusher_reachable(poses, flip, opening):
+                poses[0], poses[1], at, ARC_PUSHER_FINGER_POINTS
+            ) and self.pusher_reachable(poses, flip, opening, at):
                 return d_p
         return None
 

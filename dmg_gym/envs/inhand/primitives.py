@@ -16,7 +16,12 @@ from dmg_gym.envs.common.pusher_volumes import (
     Pose,
     pusher_hits_holder,
 )
-from dmg_gym.envs.inhand.drag import DragPlan, arm_geoms, plan_drag, run_drag
+from dmg_gym.envs.inhand.drag import (
+    DragPlan,
+    leave_round_object,
+    plan_drag,
+    run_drag,
+)
 from dmg_gym.envs.inhand.feasibility import (
     ARC_LEVER_M,
     FALLBACK_LEVERS_M,
@@ -40,6 +45,7 @@ from dmg_gym.envs.inhand.second_motion import NO_S2, S2Motion
 from dmg_gym.robot.kinematics import Side
 from dmg_gym.robot.motions import DualArmController
 from dmg_gym.robot.primitive_execution import execute_rotation, execute_translation
+from dmg_gym.robot.push_approach import segment_clearance
 from dmg_gym.sim.held_scene import FLIP_TURN_SIGN
 from planners.errors import InvalidParameterError
 
@@ -47,6 +53,7 @@ __all__ = [
     "ARC_LEVER_M",
     "FALLBACK_LEVERS_M",
     "GRIPPER_MARGIN_M",
+    "HOME_PATH_CLEARANCE_M",
     "JOINT_LIMIT_MARGIN_RAD",
     "MAX_PUSH_LEVER_M",
     "MAX_PUSH_OBLIQUITY_RAD",
@@ -62,6 +69,10 @@ __all__ = [
     "PushPrimitive",
     "pusher_hits_holder",
 ]
+
+#: Closest the pusher's TCP may pass the object's surface on the straight way home (up,
+#: then across), m: about the half-width of the open fingers.
+HOME_PATH_CLEARANCE_M = 0.03
 
 
 class PushOutcomeLike(Protocol):
@@ -152,15 +163,6 @@ class PrimitiveExecutor(PushFeasibility):
         #: ``(T_O_G (C, 4, 4), openings (C,) m)`` of the grasps the second gripper may
         #: take for a drag (set by the env; ``None``: no drags).
         self.pinch_candidates: tuple[FloatArray, FloatArray] | None = None
-        #: Geom ids of the object (set by the env; drags ignore the arm's contacts with it).
-        self.obj_geoms: npt.NDArray[np.int64] = np.zeros(0, dtype=np.int64)
-        self._arm_geoms: dict[Side, npt.NDArray[np.int64]] = {}
-
-    def arm_geoms(self, side: Side) -> npt.NDArray[np.int64]:
-        """Geom ids of one arm (:func:`dmg_gym.envs.inhand.drag.arm_geoms`, cached)."""
-        if side not in self._arm_geoms:
-            self._arm_geoms[side] = arm_geoms(self.ctl.model, side)
-        return self._arm_geoms[side]
 
     # --- motions -------------------------------------------------------------------------
     def set_flip(self, flipped: bool, park: bool = True) -> None:
@@ -242,14 +244,30 @@ class PrimitiveExecutor(PushFeasibility):
             self.ctl.move_to(self.pusher, q)
 
     def _pusher_home(self) -> None:
-        """Pusher up and clear of the object, then to its home pose."""
-        if self.pusher in self.homes:
-            pos = self.ctl.tracker.pos_des[self.pusher]
-            top = max(float(pos[2]), float(self.homes[self.pusher][0][2])) + 0.05
-            self.ctl.move_to(self.pusher, np.array([pos[0], pos[1], top]))
-            home_pos, home_mat = self.homes[self.pusher]
-            parked = self.parked(home_pos)  # a large object may reach the home pose
-            self.ctl.move_to(self.pusher, home_pos if parked is None else parked, home_mat)
+        """Pusher up and clear of the object, then to its home pose.
+
+        Straight up, then across, where both legs keep the TCP :data:`HOME_PATH_CLEARANCE_M`
+        from the object's surface; otherwise (a pusher below or beside the object, a home
+        pose behind it) round the object's sphere (:func:`~dmg_gym.envs.inhand.drag.
+        leave_round_object`): a straight way home through the object would knock it out
+        of the holder's grip.
+        """
+        if self.pusher not in self.homes:
+            return
+        pos = self.ctl.tracker.pos_des[self.pusher].copy()
+        top = max(float(pos[2]), float(self.homes[self.pusher][0][2])) + 0.05
+        up = np.array([pos[0], pos[1], top])
+        home_pos, home_mat = self.homes[self.pusher]
+        parked = self.parked(home_pos)  # a large object may reach the home pose
+        goal = home_pos if parked is None else parked
+        o_pos, o_mat = self.ctl.object_pose()
+        surface = o_pos + self.obj.surface_points @ o_mat.T
+        clear = min(segment_clearance(pos, up, surface), segment_clearance(up, goal, surface))
+        if clear < HOME_PATH_CLEARANCE_M:
+            leave_round_object(self)
+            return
+        self.ctl.move_to(self.pusher, up)
+        self.ctl.move_to(self.pusher, goal, home_mat)
 
     def translate(self, t_in_tcp: FloatArray) -> PrimitiveResult:
         """Slide the holder's contacts by ``t`` (grasp-plane part, holder TCP frame, m).

@@ -349,3 +349,83 @@ def test_closed_fingers_clear_only_where_the_finger_sides_miss_the_object() -> N
     assert closed_fingers_clear(SimpleNamespace(mesh=stepped), ahead, width).tolist() == [True]
     empty = closed_fingers_clear(SimpleNamespace(mesh=slab), np.zeros((0, 4, 4)), np.zeros(0))
     assert empty.shape == (0,)
+
+
+def test_segment_clearance_is_the_distance_to_the_nearest_point() -> None:
+    from dmg_gym.robot.push_approach import segment_clearance
+
+    a, b = np.zeros(3), np.array([1.0, 0.0, 0.0])
+    points = np.array([[0.5, 0.3, 0.0], [-0.4, 0.0, 0.0], [1.2, 0.0, 0.1]])
+    # beside the middle: 0.3; before the start: 0.4; beyond the end: |(0.2, 0, 0.1)|
+    assert segment_clearance(a, b, points) == pytest.approx(np.hypot(0.2, 0.1))
+    assert segment_clearance(a, b, points[:2]) == pytest.approx(0.3)
+    assert segment_clearance(a, b, np.zeros((0, 3))) == float("inf")
+    assert segment_clearance(a, a, points[1:2]) == pytest.approx(0.4)  # a point segment
+
+
+@pytest.mark.sim
+def test_pusher_links_meet_an_object_put_on_its_forearm() -> None:
+    """The object where the pusher's forearm is: not clear; a metre above: clear."""
+    import gymnasium as gym
+    import mujoco
+
+    import dmg_gym  # noqa: F401
+
+    env = gym.make("dmg_gym/YumiInHand-v0", object="box", task="in-hand")
+    try:
+        env.reset(seed=0)
+        ex = env.unwrapped.executor
+        m, d = ex.ctl.model, ex.ctl.data
+        q = d.qpos[ex.ctl.tracker.ik[ex.pusher].qpos_adr].copy()
+        forearm = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"{ex.pusher}/link_4")
+        on_forearm = (d.xpos[forearm].copy(), np.eye(3))
+        assert not ex.links_clear(q, d, on_forearm)
+        assert ex.links_clear(q, d, (d.xpos[forearm] + np.array([0.0, 0.0, 1.0]), np.eye(3)))
+        fingers = set(ex.arm_geoms(ex.pusher)) - set(ex.link_geoms(ex.pusher))
+        bodies = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, m.geom_bodyid[g]) for g in fingers}
+        side = ex.pusher
+        assert bodies == {f"{side}/finger_l", f"{side}/finger_r", f"{side}/gripper_base"}
+    finally:
+        env.close()
+
+
+@pytest.mark.sim
+def test_pusher_goes_home_round_an_object_it_is_below() -> None:
+    """A pusher below the held object goes home without its TCP passing through it."""
+    import gymnasium as gym
+
+    import dmg_gym  # noqa: F401
+    from dmg_gym.envs.inhand.primitives import HOME_PATH_CLEARANCE_M
+    from dmg_gym.robot.push_approach import segment_clearance
+
+    env = gym.make("dmg_gym/YumiInHand-v0", object="box", task="in-hand")
+    try:
+        env.reset(seed=0)
+        ex = env.unwrapped.executor
+        o_pos, o_mat = ex.ctl.object_pose()
+        surface = o_pos + ex.obj.surface_points @ o_mat.T
+        below = o_pos + np.array([0.0, 0.0, -0.09])
+        assert (
+            segment_clearance(below, below + np.array([0.0, 0.0, 0.3]), surface)
+            < HOME_PATH_CLEARANCE_M
+        )
+        ex.ctl.move_to(ex.pusher, below)
+        path: list[np.ndarray] = []
+        inner = ex.ctl.tracker.step
+
+        def step(*a, **k):
+            out = inner(*a, **k)
+            path.append(ex.ctl.tracker.tcp_pose(ex.pusher)[0].copy())
+            return out
+
+        ex.ctl.tracker.step = step
+        ex._pusher_home()
+        o_pos, o_mat = ex.ctl.object_pose()
+        surface = o_pos + ex.obj.surface_points @ o_mat.T
+        gaps = [segment_clearance(p, p, surface) for p in path[:: max(1, len(path) // 200)]]
+        assert min(gaps) > 0.015  # the fingers' half-width: they never sweep the object
+        home = ex.homes[ex.pusher][0]
+        assert np.linalg.norm(path[-1] - home) < 0.01 or ex.parked(home) is not None
+        assert env.unwrapped._get_obs()["observation"][13] > 0.0  # still held
+    finally:
+        env.close()
