@@ -198,3 +198,22 @@ def test_an_episode_of_dead_ends_only_is_infeasible_before_any_motion(mug: gym.E
     assert "lookahead" in summary["reason"]
     assert action["type"] == TRANSLATE and not np.any(action["translation_m"])  # the no-op
     assert np.array_equal(mug.unwrapped.data.qpos, q)  # the dry runs left no trace
+
+
+def test_a_dry_run_changes_none_of_the_episodes_lists() -> None:
+    """What a dry run's decisions append (its steps, regrasp reasons, ...) stays in its copy.
+
+    Known bug: the copy shared ``regrasp_reasons``, so regrasps only dry-run were listed
+    as sent.
+    """
+    from dataclasses import fields
+
+    from planners.expert.lookahead import episode_copy
+
+    ep = EpisodeState()
+    trial = episode_copy(ep)
+    for f in fields(EpisodeState):
+        value = getattr(trial, f.name)
+        if isinstance(value, list):
+            value.append("dry run")
+            assert getattr(ep, f.name) == [], f.name
