@@ -11,20 +11,35 @@ import numpy as np
 import numpy.typing as npt
 
 from planners.expert.policy import INFEASIBLE, RUNNING, DmgExpertPolicy
-from planners.planning.goal_grasp import vector_errors
 
 #: Failure classes of the JSON report.
 FAILURE_CLASSES = ("planner_infeasible", "execution_slip", "drop", "timeout")
-#: Info keys recorded per step (the env's step info plus the expert's status code).
-INFO_KEYS = (
+#: The env's documented step ``info`` keys (``YumiInHand-v0``, docs/envs.md), all recorded.
+ENV_INFO_KEYS = (
     "is_success",
     "contact_error_m",
     "angle_error_rad",
     "primitive_ok",
     "held",
     "sim_unstable",
-    "expert_status",
+    "sim_time_s",
+    "failure",
+    "reward_success",
+    "contact_slip_m",
+    "grasp_contact_in_object",
+    "grasp_secondary_contact_in_object",
+    "grasp_finger_direction_in_object",
+    "s2_slide_m",
+    "s2_turn_rad",
+    "goal_node",
+    "goal_component",
+    "primitive_method",
+    "primitive_method_tried",
 )
+#: Info keys recorded per step: the env's step info plus the expert's status code.
+INFO_KEYS = (*ENV_INFO_KEYS, "expert_status")
+#: The info keys whose values are strings (``""`` for none); stored as UTF-8 strings.
+STRING_INFO_KEYS = ("failure", "primitive_method", "primitive_method_tried")
 
 
 @dataclass
@@ -40,7 +55,8 @@ class EpisodeRecord:
         terminations: (T,) bool.
         truncations: (T,) bool; the last step is truncated when the expert stopped the
             episode (goal reached or given up) or the time limit hit.
-        infos: Per :data:`INFO_KEYS` key, (T + 1,) arrays (the reset row first).
+        infos: Per :data:`INFO_KEYS` key, (T + 1, ...) arrays (the reset row first);
+            :data:`STRING_INFO_KEYS` as numpy ``str_`` arrays.
         summary: JSON-able outcome: success, failure class, errors, plan kind, seconds.
     """
 
@@ -55,18 +71,32 @@ class EpisodeRecord:
     summary: dict[str, Any] = field(default_factory=dict)
 
 
-def _reset_info(obs: dict[str, Any]) -> dict[str, Any]:
-    pos, ang = vector_errors(obs["achieved_goal"], obs["desired_goal"])
+def _reset_info(env: Any, obs: dict[str, Any], reset_info: dict[str, Any]) -> dict[str, Any]:
+    """The info row of the reset observation, with every key of a step's info.
+
+    The env's own step-info rule at the reset state (no primitive yet: ``primitive_ok``,
+    no failure, no slip, no ``S2`` motion, no method) plus the reset info's goal node and
+    component.
+    """
+    from dmg_gym.envs.inhand.result import NO_MOTION
+
     o = obs["observation"]
     held = bool(o[13] > 0.0 and o[14] > 0.0)
-    return {
-        "is_success": bool(pos < 0.005 and ang < math.radians(10.0) and held),
-        "contact_error_m": pos,
-        "angle_error_rad": ang,
-        "primitive_ok": True,
-        "held": held,
-        "sim_unstable": False,
-    }
+    row = env.unwrapped.observer.info(obs, True, held, False, NO_MOTION)
+    row.update(reset_info)
+    row.update(primitive_method="", primitive_method_tried="")
+    return {k: row[k] for k in ENV_INFO_KEYS}
+
+
+def _info_arrays(infos: list[dict[str, Any]]) -> dict[str, npt.NDArray[Any]]:
+    """Per :data:`INFO_KEYS` key, the (T + 1, ...) array of the rows (strings as ``str_``)."""
+    out: dict[str, npt.NDArray[Any]] = {}
+    for k in INFO_KEYS:
+        if k in STRING_INFO_KEYS:
+            out[k] = np.asarray([str(i[k]) for i in infos], dtype=np.str_)
+        else:
+            out[k] = np.asarray([i[k] for i in infos])
+    return out
 
 
 def _moved(action: dict[str, Any]) -> bool:
@@ -111,14 +141,15 @@ def run_episode(env: Any, expert: DmgExpertPolicy, index: int, seed: int) -> Epi
     last executed step is marked truncated.
     """
     t0 = time.perf_counter()
-    obs, _ = env.reset(seed=seed)
+    obs, reset_info = env.reset(seed=seed)
+    first_row = {**_reset_info(env, obs, reset_info), "expert_status": RUNNING}
     expert.reset()
     observations = [obs]
     actions: list[dict[str, Any]] = []
     rewards: list[float] = []
     terms: list[bool] = []
     truncs: list[bool] = []
-    infos = [{**_reset_info(obs), "expert_status": RUNNING}]
+    infos = [first_row]
     status = RUNNING
     env_failures: list[str] = []
     executed = {"translation": 0, "rotation": 0, "regrasp": 0}
@@ -132,7 +163,7 @@ def run_episode(env: Any, expert: DmgExpertPolicy, index: int, seed: int) -> Epi
         rewards.append(float(reward))
         terms.append(bool(term))
         truncs.append(bool(trunc))
-        infos.append({**{k: info[k] for k in INFO_KEYS[:-1]}, "expert_status": status})
+        infos.append({**{k: info[k] for k in ENV_INFO_KEYS}, "expert_status": status})
         return obs, bool(term), bool(trunc), info
 
     while True:
@@ -191,6 +222,6 @@ def run_episode(env: Any, expert: DmgExpertPolicy, index: int, seed: int) -> Epi
         rewards=np.asarray(rewards, dtype=np.float64),
         terminations=np.asarray(terms, dtype=bool),
         truncations=np.asarray(truncs, dtype=bool),
-        infos={k: np.asarray([i[k] for i in infos]) for k in INFO_KEYS},
+        infos=_info_arrays(infos),
         summary=summary,
     )

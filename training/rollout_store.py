@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -14,9 +15,13 @@ import numpy as np
 
 from planners.atomic import atomic_path
 from planners.errors import DatasetExistsError, InvalidParameterError, MissingDependencyError
-from training.rollout_episode import EpisodeRecord
+from training.rollout_episode import INFO_KEYS, STRING_INFO_KEYS, EpisodeRecord
 
 _FIELDS = ("observations", "actions", "infos")
+#: File name of the dataset card beside Minari's ``data/`` folder.
+CARD_FILE = "README.md"
+#: Metadata key of the dataset card's JSON form (``MinariDataset.storage.metadata``).
+CARD_KEY = "dataset_card"
 
 
 def require_minari() -> Any:
@@ -97,6 +102,10 @@ def load_episode(path: Path) -> EpisodeRecord:
 def open_scratch(dataset_id: str, config: dict[str, Any], resume: bool) -> dict[int, EpisodeRecord]:
     """Prepare the scratch folder; with ``resume``, the finished episodes of the same config.
 
+    Without ``resume`` an old scratch folder is removed first. Episodes recorded with
+    other info keys than :data:`~training.rollout_episode.INFO_KEYS` (an older version)
+    are not reused: they run again.
+
     Raises:
         InvalidParameterError: ``resume`` but the scratch folder holds another run's config.
     """
@@ -114,7 +123,8 @@ def open_scratch(dataset_id: str, config: dict[str, Any], resume: bool) -> dict[
             )
         for p in sorted(folder.glob("episode_*.npz")):
             rec = load_episode(p)
-            done[rec.index] = rec
+            if set(rec.infos) == set(INFO_KEYS):  # else recorded by an older version: rerun
+                done[rec.index] = rec
     elif folder.exists():
         shutil.rmtree(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -137,15 +147,71 @@ def check_free(dataset_id: str, overwrite: bool) -> Path:
     return final
 
 
+def missing_parents(path: Path) -> list[Path]:
+    """The folders above ``path`` (and ``path``) that do not exist yet, deepest first."""
+    out: list[Path] = []
+    for p in (path, *path.parents):
+        if p.exists():
+            break
+        out.append(p)
+    return out
+
+
+def discard_scratch(dataset_id: str, made: list[Path] | None = None) -> None:
+    """Remove the scratch folder of ``dataset_id`` and the empty folders a run ``made``.
+
+    Args:
+        dataset_id: Minari id.
+        made: Folders the run created (:func:`missing_parents` before it started), removed
+            when empty, deepest first.
+    """
+    shutil.rmtree(scratch_dir(dataset_id), ignore_errors=True)
+    _remove_empty(made or [])
+
+
+def _remove_empty(folders: list[Path]) -> None:
+    """Remove each folder that is empty (others hold another dataset or are gone)."""
+    for p in folders:
+        with contextlib.suppress(OSError):
+            p.rmdir()
+
+
+def minari_infos(infos: dict[str, Any]) -> dict[str, Any]:
+    """An episode's info arrays as Minari's HDF5 storage takes them.
+
+    h5py has no conversion for numpy ``str_`` arrays; Minari stores a list of Python
+    ``str`` as variable-length UTF-8 strings (read back as ``bytes``, see
+    :func:`decode_strings`).
+    """
+    return {
+        k: [str(x) for x in v] if k in STRING_INFO_KEYS or np.asarray(v).dtype.kind == "U" else v
+        for k, v in infos.items()
+    }
+
+
+def decode_strings(values: Any) -> list[str]:
+    """A string info array of a loaded Minari episode (UTF-8 ``bytes``) as ``str``.
+
+    Example: ``decode_strings(episode.infos["failure"])`` gives ``["", "", "drop"]``.
+    """
+    return [v.decode("utf-8") if isinstance(v, bytes) else str(v) for v in np.asarray(values)]
+
+
 def write_dataset(
     dataset_id: str,
     env_id: str,
     records: list[EpisodeRecord],
     overwrite: bool,
     env_kwargs: dict[str, Any] | None = None,
+    card: dict[str, Any] | None = None,
+    card_text: str | None = None,
     **meta: Any,
 ) -> Path:
     """Write the episodes (in order) as a Minari dataset: temp folder, then rename.
+
+    The info keys of :data:`~training.rollout_episode.STRING_INFO_KEYS` are stored as
+    UTF-8 strings (:func:`minari_infos`); Minari reads them back as ``bytes``
+    (:func:`decode_strings`).
 
     Args:
         dataset_id: Minari id.
@@ -154,6 +220,9 @@ def write_dataset(
             ``recover_environment`` makes the same env.
         records: Episodes in episode order.
         overwrite: Replace an existing dataset.
+        card: The dataset card's JSON form, kept in the metadata under :data:`CARD_KEY`.
+        card_text: The dataset card in Markdown, written to :data:`CARD_FILE` beside
+            Minari's ``data/`` folder.
         **meta: ``algorithm_name``, ``description``, ``author``... of the metadata.
 
     Returns:
@@ -170,9 +239,9 @@ def write_dataset(
     from minari.dataset.minari_dataset import parse_dataset_id
 
     namespace = parse_dataset_id(dataset_id)[0]
-    if namespace is not None and namespace not in list_local_namespaces():
-        create_namespace(namespace)
     env = gym.make(env_id, **(env_kwargs or {}))
+    made = missing_parents(final.parent)
+    final.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=final.parent, prefix=f".{final.name}.tmp-"))
     try:
         storage = MinariStorage.new(
@@ -199,6 +268,8 @@ def write_dataset(
                 meta.get("description"),
                 meta.get("requirements"),
             )
+        if card is not None:
+            metadata[CARD_KEY] = card
         storage.update_metadata(metadata)
         storage.update_episodes(
             EpisodeBuffer(
@@ -209,11 +280,15 @@ def write_dataset(
                 rewards=list(r.rewards),
                 terminations=list(r.terminations),
                 truncations=list(r.truncations),
-                infos=dict(r.infos),
+                infos=minari_infos(r.infos),
             )
             for i, r in enumerate(records)
         )
+        if card_text is not None:
+            (tmp / CARD_FILE).write_text(card_text, encoding="utf-8")
         os.chmod(tmp, 0o755)
+        if namespace is not None and namespace not in list_local_namespaces():
+            create_namespace(namespace)
         if final.exists():
             old = final.parent / f".{final.name}.old-{os.getpid()}"
             os.replace(final, old)
@@ -223,6 +298,7 @@ def write_dataset(
             os.replace(tmp, final)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
+        _remove_empty(made)
         raise
     finally:
         env.close()

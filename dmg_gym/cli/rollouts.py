@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
-import shutil
+import signal
 import sys
+import threading
 import warnings
+from collections.abc import Iterator
 from typing import Any
 
 from dmg_gym.cli._dmg_options import add_object_options, load_object_reporting
@@ -49,7 +52,11 @@ def register(subparsers: Any) -> None:
     )
     mode = p.add_mutually_exclusive_group()
     mode.add_argument(
-        "--resume", action="store_true", help="reuse the finished episodes of an interrupted run"
+        "--resume",
+        action="store_true",
+        help="continue the unfinished --resume run of this dataset id (same options), or "
+        "start one; a --resume run that fails keeps its finished episodes for the next one "
+        "(without it, a failed run leaves nothing)",
     )
     mode.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
     p.add_argument(
@@ -75,10 +82,42 @@ def default_dataset_id(obj: str, task: str) -> str:
     return f"dmg-gym/{stem}-{task}-expert-v0"
 
 
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """Within the block, SIGTERM raises ``KeyboardInterrupt`` (so a killed run cleans up)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
 def run(args: argparse.Namespace) -> int:
-    """Run ``dmg-gym rollouts``; returns the exit code."""
+    """Run ``dmg-gym rollouts``; returns the exit code.
+
+    A run that fails after it started (an episode's error, Ctrl-C, SIGTERM) removes its
+    scratch folder and the folders it made, so nothing is left, unless it was started with
+    ``--resume``: then its finished episodes stay for the next ``--resume`` run.
+    """
+    from dmg_gym.cli import package_version
     from planners.mesh.holdable import require_holdable
-    from training.rollout_store import check_free, open_scratch, save_episode, write_dataset
+    from training.rollout_card import card_markdown, dataset_card
+    from training.rollout_store import (
+        check_free,
+        discard_scratch,
+        missing_parents,
+        open_scratch,
+        save_episode,
+        scratch_dir,
+        write_dataset,
+    )
     from training.rollouts import RolloutConfig, summarize, timed_collect
 
     config = RolloutConfig(
@@ -98,34 +137,43 @@ def run(args: argparse.Namespace) -> int:
     # warnings are printed here once as ``warning:`` lines (the envs repeat them, silenced).
     mesh, name, _ = load_object_reporting(args.object, args.units)
     require_holdable(mesh, name)
-    done = open_scratch(dataset_id, config.to_dict(), args.resume)
-    from training.rollout_store import scratch_dir
-
     scratch = scratch_dir(dataset_id)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", MeshRepairWarning)
-        recs, seconds = timed_collect(
-            config,
-            workers=args.workers,
-            ray_address=args.ray_address,
-            done=done,
-            on_episode=lambda r: save_episode(scratch, r),
-            progress=not args.no_progress,
-        )
-    path = write_dataset(
-        dataset_id,
-        args.env,
-        recs,
-        args.overwrite,
-        env_kwargs=config.env_kwargs(),
-        algorithm_name="dmg-expert" if args.push_policy is None else "dmg-expert-learned-push",
-        author="dmg-gym",
-        description=f"DMG expert on {args.object!r}, task {args.task}, seeds "
-        f"{args.seed}..{args.seed + args.episodes - 1}",
-    )
-    shutil.rmtree(scratch, ignore_errors=True)
+    made = missing_parents(scratch.parent)
+    done = open_scratch(dataset_id, config.to_dict(), args.resume)
+    try:
+        with _sigterm_as_interrupt(), warnings.catch_warnings():
+            warnings.simplefilter("ignore", MeshRepairWarning)
+            recs, seconds = timed_collect(
+                config,
+                workers=args.workers,
+                ray_address=args.ray_address,
+                done=done,
+                on_episode=lambda r: save_episode(scratch, r),
+                progress=not args.no_progress,
+            )
+            summary = summarize(recs, seconds)
+            card = dataset_card(dataset_id, config, summary, package_version())
+            path = write_dataset(
+                dataset_id,
+                args.env,
+                recs,
+                args.overwrite,
+                env_kwargs=config.env_kwargs(),
+                card=card,
+                card_text=card_markdown(card),
+                algorithm_name=(
+                    "dmg-expert" if args.push_policy is None else "dmg-expert-learned-push"
+                ),
+                author="dmg-gym",
+                description=card_markdown(card, title=False),
+            )
+    except BaseException:
+        if not args.resume:  # a --resume run keeps its finished episodes for the next one
+            discard_scratch(dataset_id, made)
+        raise
+    discard_scratch(dataset_id)
     report = {
-        **summarize(recs, seconds),
+        **summary,
         "resumed_episodes": len(done),
         "dataset": {"id": dataset_id, "path": str(path)},
         "config": config.to_dict(),

@@ -1,4 +1,8 @@
-"""Expert rollouts: Minari dataset contents, replay, worker/Ray independence, refusal, resume."""
+"""Expert rollouts: Minari dataset contents, replay, worker/Ray independence, refusal, resume.
+
+Also the recorded info keys (every key the env documents, strings included), the dataset
+card and that a failed run leaves nothing behind.
+"""
 
 from __future__ import annotations
 
@@ -10,8 +14,22 @@ import pytest
 
 import dmg_gym  # noqa: F401
 from dmg_gym.cli import main
-from training.rollout_episode import FAILURE_CLASSES
-from training.rollout_store import dataset_dir, open_scratch, save_episode, scratch_dir
+from training.rollout_episode import (
+    ENV_INFO_KEYS,
+    FAILURE_CLASSES,
+    INFO_KEYS,
+    STRING_INFO_KEYS,
+    EpisodeRecord,
+)
+from training.rollout_store import (
+    CARD_FILE,
+    CARD_KEY,
+    dataset_dir,
+    decode_strings,
+    open_scratch,
+    save_episode,
+    scratch_dir,
+)
 from training.rollouts import RolloutConfig, collect
 
 ENV_ID = "dmg_gym/YumiInHand-v0"
@@ -104,20 +122,85 @@ def test_report_and_dataset_contents(one_worker) -> None:
         assert set(ep.infos) >= {"is_success", "contact_error_m", "expert_status"}
 
 
+def _same_info(stored: object, seen: object, key: str) -> None:
+    """A stored info value equals the env's: strings decoded, floats to 1e-9."""
+    if key in STRING_INFO_KEYS:
+        assert decode_strings([stored])[0] == seen, key
+    elif isinstance(seen, bool | np.bool_ | int | np.integer):
+        assert stored == seen, key
+    else:
+        np.testing.assert_allclose(stored, seen, atol=1e-9, err_msg=key)
+
+
 @pytest.mark.sim
-def test_recorded_actions_replay_to_the_recorded_observations(one_worker) -> None:
+def test_recorded_actions_replay_to_the_recorded_observations_and_infos(one_worker) -> None:
     env = gym.make(ENV_ID, object="stairs", task="in-hand")
     for i, ep in enumerate(_episodes("rt/one-v0")):
-        obs, _ = env.reset(seed=i)
+        obs, info = env.reset(seed=i)
         for k in obs:
             assert np.array_equal(obs[k], ep.observations[k][0])
+        for k in info:  # the reset info's goal node and component
+            _same_info(ep.infos[k][0], info[k], k)
+        np.testing.assert_array_equal(
+            ep.infos["grasp_contact_in_object"][0], obs["achieved_goal"][:3]
+        )
         for t in range(len(ep.rewards)):
             action = {k: ep.actions[k][t] for k in ep.actions}
-            obs, reward, _, _, _ = env.step(action)
+            obs, reward, _, _, info = env.step(action)
             assert reward == ep.rewards[t]
             for k in obs:
                 np.testing.assert_allclose(obs[k], ep.observations[k][t + 1], atol=1e-9)
+            for k in ENV_INFO_KEYS:
+                _same_info(ep.infos[k][t + 1], info[k], k)
     env.close()
+
+
+@pytest.mark.sim
+def test_every_documented_info_key_round_trips_through_minari(one_worker) -> None:
+    for ep in _episodes("rt/one-v0"):
+        rows = len(ep.rewards) + 1
+        assert set(ep.infos) == set(INFO_KEYS)
+        assert {"failure", "primitive_ok", "contact_slip_m", "primitive_method"} <= set(ep.infos)
+        for k in INFO_KEYS:
+            assert len(ep.infos[k]) == rows, k
+        for k in ("grasp_contact_in_object", "grasp_secondary_contact_in_object"):
+            assert ep.infos[k].shape == (rows, 3) and ep.infos[k].dtype == np.float64
+        direction = ep.infos["grasp_finger_direction_in_object"]
+        np.testing.assert_allclose(np.linalg.norm(direction, axis=1), 1.0, atol=1e-9)
+        assert ep.infos["primitive_ok"].dtype == np.bool_
+        failures = decode_strings(ep.infos["failure"])
+        methods = decode_strings(ep.infos["primitive_method"])
+        assert failures[0] == "" and methods[0] == ""  # the reset row
+        ok = ep.infos["primitive_ok"]
+        for t in range(1, rows):  # a refused primitive has no method, but a failure
+            if not ok[t]:
+                assert methods[t] == "" and failures[t] != "", (t, methods[t], failures[t])
+        assert set(methods) <= {"", "push", "arc", "drag", "regrasp"}
+        assert np.all(ep.infos["contact_slip_m"] >= 0.0)
+
+
+@pytest.mark.sim
+def test_the_card_holds_env_kwargs_seeds_and_the_success_table(one_worker) -> None:
+    import minari
+
+    ds = minari.load_dataset("rt/one-v0")
+    card = ds.storage.metadata[CARD_KEY]
+    assert card["env_id"] == ENV_ID
+    assert card["env_kwargs"] == {"object": "stairs", "task": "in-hand"}
+    assert card["seeds"]["first"] == 0 and card["seeds"]["list"] == list(range(N))
+    assert card["expert"]["lookahead"] is True and card["expert"]["dmg_gym_version"]
+    summary = {
+        k: v for k, v in one_worker.items() if k not in ("dataset", "config", "resumed_episodes")
+    }
+    assert card["summary"]["solved"] == summary["solved"]
+    assert card["summary"]["failures"] == summary["failures"]
+    assert set(card["info_keys"]) == set(INFO_KEYS)
+    text = (dataset_dir("rt/one-v0") / CARD_FILE).read_text()
+    for needle in (ENV_ID, "object='stairs'", "task='in-hand'", "seeds 0..2", "## Results"):
+        assert needle in text, needle
+    assert f"| {N} | {summary['solved']} |" in text
+    description = ds.storage.metadata["description"]
+    assert "object='stairs'" in description and "seeds 0..2" in description
 
 
 @pytest.mark.sim
@@ -231,3 +314,63 @@ def test_lookahead_must_be_a_bool(bad) -> None:
 
     with pytest.raises(InvalidParameterError, match="lookahead"):
         RolloutConfig(lookahead=bad)
+
+
+def _fake_record(index: int) -> EpisodeRecord:
+    infos = {k: np.zeros(2) for k in INFO_KEYS}
+    return EpisodeRecord(
+        index=index,
+        seed=index,
+        observations={"observation": np.zeros((2, 17))},
+        actions={"type": np.zeros(1, dtype=np.int64)},
+        rewards=np.zeros(1),
+        terminations=np.zeros(1, dtype=bool),
+        truncations=np.ones(1, dtype=bool),
+        infos=infos,
+        summary={"index": index},
+    )
+
+
+def _tree(root: str) -> list[str]:
+    from pathlib import Path
+
+    return sorted(str(p.relative_to(root)) for p in Path(root).rglob("*"))
+
+
+@pytest.mark.parametrize(
+    ("error", "code"),
+    [(KeyboardInterrupt, 130), (None, 2)],
+    ids=["interrupted", "bad-input-in-an-episode"],
+)
+@pytest.mark.parametrize("resume", [False, True], ids=["plain", "resume"])
+def test_a_failed_run_leaves_nothing_unless_resumable(
+    datasets, monkeypatch, capsys, error, code, resume
+) -> None:
+    # Episode 0 finishes (saved to the scratch folder), episode 1 fails: Ctrl-C, or an
+    # env that cannot set up the task (run_one turns it into an InvalidParameterError).
+    # No env is made: the episodes are fakes.
+    import training.rollouts as rollouts
+
+    def fake(env, expert, index, seed):
+        if index == 1:
+            raise (error or RuntimeError)("no task of this family")
+        return _fake_record(index)
+
+    monkeypatch.setattr(rollouts, "_env_and_expert", lambda *a: (None, None))
+    monkeypatch.setattr(rollouts, "run_episode", fake)
+    dataset_id = f"fail-{resume:d}/ds-v0"
+    before = _tree(datasets)
+    argv = [*ARGS, "--episodes", "3", "--dataset-id", dataset_id]
+    assert main([*argv, "--resume"] if resume else argv) == code
+    err = capsys.readouterr().err
+    assert err.startswith("error:") and err.count("\n") == 1
+    assert not dataset_dir(dataset_id).exists()
+    if resume:  # the finished episode stays for the next --resume run
+        assert sorted(p.name for p in scratch_dir(dataset_id).iterdir()) == [
+            "config.json",
+            "episode_000000.npz",
+        ]
+        from training.rollout_store import discard_scratch
+
+        discard_scratch(dataset_id, [scratch_dir(dataset_id).parent])
+    assert _tree(datasets) == before
