@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from planners.atomic import atomic_path
 
@@ -15,6 +17,29 @@ from planners.atomic import atomic_path
 FRAME_EVERY = 40
 #: Frames per second of the video.
 FPS = 20
+#: Video frame size (width, height), pixels.
+VIDEO_SIZE = (640, 480)
+#: The main view: the MJCF camera of the whole dual-arm scene.
+MAIN_CAMERA = "overview"
+#: The close-up inset (width, height), pixels, its margin and frame width, pixels.
+INSET_SIZE = (240, 180)
+INSET_MARGIN = 8
+INSET_BORDER = 2
+#: Corners of :func:`compose`, and the inset's: over the table's front corner and the
+#: floor, clear of the arms.
+CORNERS = ("top-left", "top-right", "bottom-left", "bottom-right")
+INSET_CORNER = "bottom-left"
+#: The close-up's free camera, looking at the object's centre: distance (m), azimuth and
+#: elevation (deg, MuJoCo's free-camera convention: azimuth 180 looks along -x, at the
+#: robot's front).
+CLOSEUP_VIEW = (0.24, 160.0, -25.0)
+#: Shadow map size and multisampling of the demo's renderers, and no floor reflection:
+#: under software rendering (EGL without a GPU) they keep a 640 x 480 frame with its
+#: close-up as cheap as the former 320 x 320 frame (docs/cli.md#demo).
+SHADOW_SIZE = 2048
+OFFSCREEN_SAMPLES = 0
+
+Frame = npt.NDArray[np.uint8]
 #: Regrasp-task seed per object that the expert solves (``dmg-gym rollouts --object NAME
 #: --task regrasp --episodes 20 --seed 0 --json``, see docs/results/expert.md); other objects: 0.
 DEMO_SEEDS = {"two-posts": 1, "stairs": 2, "box": 1}
@@ -25,13 +50,107 @@ def demo_seed(name: str, seed: int | None) -> int:
     return seed if seed is not None else DEMO_SEEDS.get(name, 0)
 
 
-def _record_frames(env: Any, frames: list[Any], max_frames: int) -> None:
+def compose(
+    main: npt.ArrayLike,
+    inset: npt.ArrayLike,
+    corner: str = INSET_CORNER,
+    margin: int = INSET_MARGIN,
+    border: int = INSET_BORDER,
+    border_rgb: tuple[int, int, int] = (255, 255, 255),
+) -> Frame:
+    """Picture in picture: ``inset`` in a frame in a corner of ``main``.
+
+    Args:
+        main: (H, W, 3) uint8 frame.
+        inset: (h, w, 3) uint8 frame; with its frame and margin it must fit into ``main``.
+        corner: ``top-left``, ``top-right``, ``bottom-left`` or ``bottom-right``.
+        margin: Pixels between the frame and the main frame's edges.
+        border: Width of the frame around the inset, pixels.
+        border_rgb: Colour of the frame.
+
+    Returns:
+        A new (H, W, 3) uint8 frame.
+
+    Raises:
+        ValueError: The frames are not (., ., 3), the corner is unknown or the inset does
+            not fit.
+    """
+    out = np.array(main, dtype=np.uint8, copy=True)
+    small = np.asarray(inset, dtype=np.uint8)
+    if out.ndim != 3 or out.shape[2] != 3 or small.ndim != 3 or small.shape[2] != 3:
+        raise ValueError(f"frames must be (H, W, 3), got {out.shape} and {small.shape}")
+    if corner not in CORNERS:
+        raise ValueError(f"corner must be one of {', '.join(CORNERS)}, got {corner!r}")
+    (big_h, big_w), (h, w) = out.shape[:2], small.shape[:2]
+    pad = margin + border
+    if h + 2 * pad > big_h or w + 2 * pad > big_w:
+        raise ValueError(f"an inset of {w} x {h} px does not fit into {big_w} x {big_h}")
+    vertical, horizontal = corner.split("-")
+    top = pad if vertical == "top" else big_h - pad - h
+    left = pad if horizontal == "left" else big_w - pad - w
+    out[top - border : top + h + border, left - border : left + w + border] = border_rgb
+    out[top : top + h, left : left + w] = small
+    return out
+
+
+class DemoRenderer:
+    """The demo's frames: the whole scene with a close-up of the grasp, picture in picture.
+
+    Main view: the MJCF camera :data:`MAIN_CAMERA` at :data:`VIDEO_SIZE`; inset: a free
+    ``mujoco.MjvCamera`` at :data:`CLOSEUP_VIEW` that follows the object's centre (so it
+    keeps the grasp in view through a handover), without shadows. Neither view renders the
+    floor's reflection. The MJCF is unchanged; ``model``'s shadow map size and offscreen
+    multisampling are set to :data:`SHADOW_SIZE` and :data:`OFFSCREEN_SAMPLES` (rendering
+    only, the physics is untouched).
+
+    Args:
+        model: The env's ``MjModel``.
+        data: The env's ``MjData``.
+        object_body: Body id of the object.
+    """
+
+    def __init__(self, model: Any, data: Any, object_body: int) -> None:
+        import mujoco
+
+        model.vis.quality.shadowsize = SHADOW_SIZE
+        model.vis.quality.offsamples = OFFSCREEN_SAMPLES
+        self.data = data
+        self.object_body = int(object_body)
+        self.main = mujoco.Renderer(model, height=VIDEO_SIZE[1], width=VIDEO_SIZE[0])
+        self.inset = mujoco.Renderer(model, height=INSET_SIZE[1], width=INSET_SIZE[0])
+        self.camera = mujoco.MjvCamera()
+        self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+        self.camera.distance, self.camera.azimuth, self.camera.elevation = CLOSEUP_VIEW
+        self._flags = mujoco.mjtRndFlag
+
+    def render(self) -> Frame:
+        """The composed (480, 640, 3) uint8 frame of the current state."""
+        self.main.update_scene(self.data, camera=MAIN_CAMERA)
+        self.main.scene.flags[self._flags.mjRND_REFLECTION] = False
+        main = self.main.render()
+        self.camera.lookat[:] = self.data.xpos[self.object_body]
+        self.inset.update_scene(self.data, camera=self.camera)
+        self.inset.scene.flags[self._flags.mjRND_REFLECTION] = False
+        self.inset.scene.flags[self._flags.mjRND_SHADOW] = False
+        return compose(main, self.inset.render())
+
+    def close(self) -> None:
+        """Free both renderers' GL contexts."""
+        self.main.close()
+        self.inset.close()
+
+
+def _record_frames(
+    env: Any, frames: list[Any], max_frames: int, render: Callable[[], Any] | None = None
+) -> None:
     """Wrap the env's Cartesian tracker so that every FRAME_EVERY-th physics step renders.
 
     Both ways the tracker runs the physics are wrapped: :meth:`ArmTracker.step` (one
     control period of ``tracker.physics_steps`` steps) and :meth:`ArmTracker.hold` (a
-    wait, split where a frame falls due).
+    wait, split where a frame falls due). ``render`` makes a frame (default
+    ``env.render``).
     """
+    render = render or env.render
     tracker = env.unwrapped.ctl.tracker
     inner_step, inner_hold = tracker.step, tracker.hold
     since = [0]  # physics steps since the last frame
@@ -41,7 +160,7 @@ def _record_frames(env: Any, frames: list[Any], max_frames: int) -> None:
         if since[0] >= FRAME_EVERY:
             since[0] -= FRAME_EVERY
             if len(frames) < max_frames:
-                frames.append(np.asarray(env.render()).copy())
+                frames.append(np.asarray(render()).copy())
 
     def step(*args: Any, **kwargs: Any) -> Any:
         out = inner_step(*args, **kwargs)
@@ -78,8 +197,9 @@ def write_video(frames: list[Any], path: Path) -> Path:
 def simulate(name: str, out_dir: Path, seed: int | None, max_frames: int = 900) -> list[str]:
     """Execute a seeded regrasp task of ``name`` with the DMG expert; report lines.
 
-    Writes ``<name>-expert.mp4`` (or .gif) and ``<name>-expert-plan.png`` (the expert's
-    first plan) into ``out_dir``.
+    Writes ``<name>-expert.mp4`` (or .gif; 640 x 480, the scene with a close-up of the
+    grasp, :class:`DemoRenderer`) and ``<name>-expert-plan.png`` (the expert's first plan)
+    into ``out_dir``.
     """
     os.environ.setdefault("MUJOCO_GL", "egl")
     seed = demo_seed(name, seed)
@@ -89,19 +209,15 @@ def simulate(name: str, out_dir: Path, seed: int | None, max_frames: int = 900) 
     from planners.expert.policy import RUNNING, DmgExpertPolicy
     from planners.viz.plan_plot import plot_plan
 
-    env = gym.make(
-        "dmg_gym/YumiInHand-v0",
-        object=name,
-        task="regrasp",
-        render_mode="rgb_array",
-        width=320,
-        height=320,
-    )
+    env = gym.make("dmg_gym/YumiInHand-v0", object=name, task="regrasp")
+    renderer: DemoRenderer | None = None
     try:
         expert = DmgExpertPolicy(env)
         obs, _ = env.reset(seed=seed)
-        frames: list[Any] = [np.asarray(env.render()).copy()]
-        _record_frames(env, frames, max_frames)
+        u = env.unwrapped
+        renderer = DemoRenderer(u.model, u.data, u.object_body)
+        frames: list[Any] = [renderer.render()]
+        _record_frames(env, frames, max_frames, renderer.render)
         info: dict[str, Any] = {}
         steps, ended = 0, ""
         while True:
@@ -113,9 +229,11 @@ def simulate(name: str, out_dir: Path, seed: int | None, max_frames: int = 900) 
             if term or trunc:
                 ended = "object dropped" if term else "episode truncated"
                 break
-        frames.append(np.asarray(env.render()).copy())
+        frames.append(renderer.render())
         video = write_video(frames, out_dir / f"{name}-expert.mp4")
     finally:
+        if renderer is not None:
+            renderer.close()
         env.close()
     ep = expert.episodes[0]
     plan_path = out_dir / f"{name}-expert-plan.png"
@@ -135,7 +253,8 @@ def simulate(name: str, out_dir: Path, seed: int | None, max_frames: int = 900) 
         f"plan was {summ['first_plan'] or 'none'}, {summ['plans']} plan(s), {steps} primitive "
         f"step(s): {'SOLVED' if ok else 'not solved'} ({why}); "
         f"{err}.",
-        f"  video:        {video} ({len(frames)} frames)",
+        f"  video:        {video} ({len(frames)} frames, {VIDEO_SIZE[0]} x {VIDEO_SIZE[1]}, "
+        "close-up of the grasp bottom left)",
         f"  expert plan:  {plan_path if plan_path.exists() else '(none)'}",
         f"Next: dmg-gym rollouts --object {name} --task regrasp --episodes 20 --json",
     ]

@@ -184,6 +184,17 @@ def test_demo(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert (out_dir / "two-posts.npz").stat().st_size > 0
     assert (out_dir / "two-posts.png").read_bytes()[:4] == b"\x89PNG"
     assert "two-posts" in out and str(out_dir / "two-posts.png") in out
+    import imageio.v2 as imageio
+
+    from dmg_gym.cli._demo_sim import VIDEO_SIZE
+
+    video = next(out_dir.glob("two-posts-expert.*"))  # MP4, or GIF without ffmpeg
+    reader = imageio.get_reader(video)
+    try:
+        first = np.asarray(reader.get_data(0))
+    finally:
+        reader.close()
+    assert VIDEO_SIZE == (640, 480) and first.shape[:2] == (480, 640)
 
 
 def test_console_script_subprocess(tmp_path: Path) -> None:
