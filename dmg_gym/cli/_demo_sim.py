@@ -214,7 +214,7 @@ def simulate(name: str, out_dir: Path, seed: int | None, max_frames: int = 900) 
     try:
         expert = DmgExpertPolicy(env)
         obs, _ = env.reset(seed=seed)
-        u = env.unwrapped
+        u: Any = env.unwrapped
         renderer = DemoRenderer(u.model, u.data, u.object_body)
         frames: list[Any] = [renderer.render()]
         _record_frames(env, frames, max_frames, renderer.render)
