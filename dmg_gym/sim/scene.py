@@ -9,6 +9,7 @@ import trimesh
 from dmg_gym.robot.model import yumi_scene_path
 from dmg_gym.sim.convex import DecompositionParams
 from dmg_gym.sim.object_body import OBJECT_BODY, ObjectPhysics, add_object
+from dmg_gym.sim.visual_meshes import add_visual_meshes, meshes_available
 
 
 def scene_spec(
@@ -18,6 +19,7 @@ def scene_spec(
     pos: npt.ArrayLike = (0.4, 0.0, 0.2),
     quat: npt.ArrayLike = (1.0, 0.0, 0.0, 0.0),
     params: DecompositionParams | None = None,
+    visual_meshes: bool | None = None,
 ) -> mujoco.MjSpec:
     """The spec of ``assets/yumi/scene.xml`` plus, optionally, the object as a free body.
 
@@ -27,11 +29,20 @@ def scene_spec(
         pos: (3,) initial object-frame position, world, m.
         quat: (4,) initial object-frame orientation (w, x, y, z).
         params: Convex decomposition settings for non-box objects.
+        visual_meshes: Draw the robot with its real shapes
+            (:func:`dmg_gym.sim.visual_meshes.add_visual_meshes`; visual only, the physics
+            is the same): ``None`` when the ``meshes`` extra is installed, ``True`` always
+            (raises without it), ``False`` never (the primitive visuals).
 
     Returns:
         An uncompiled ``MjSpec`` (the object body is named :data:`OBJECT_BODY`).
+
+    Raises:
+        MissingDependencyError: ``visual_meshes=True`` without the ``meshes`` extra.
     """
     spec = mujoco.MjSpec.from_file(str(yumi_scene_path()))
+    if visual_meshes or (visual_meshes is None and meshes_available()):
+        add_visual_meshes(spec)
     if obj is not None:
         add_object(
             spec,
@@ -52,6 +63,9 @@ def build_scene(
     pos: npt.ArrayLike = (0.4, 0.0, 0.2),
     quat: npt.ArrayLike = (1.0, 0.0, 0.0, 0.0),
     params: DecompositionParams | None = None,
+    visual_meshes: bool | None = None,
 ) -> mujoco.MjModel:
     """Compile :func:`scene_spec`; same arguments. Returns the ``MjModel``."""
-    return scene_spec(obj, physics, pos=pos, quat=quat, params=params).compile()
+    return scene_spec(
+        obj, physics, pos=pos, quat=quat, params=params, visual_meshes=visual_meshes
+    ).compile()
