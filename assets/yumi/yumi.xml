@@ -53,6 +53,12 @@
       <default class="tcp">
         <site type="sphere" size="0.004" rgba="0.9 0.1 0.1 1"/>
       </default>
+      <!-- Wrist camera (gripper base frame): 50 mm out of the base's -y face, 75 mm up the
+           approach axis, aimed at the point 18 mm beyond the TCP on the approach axis (the
+           held object); image x = closing axis, image up away from the gripper. -->
+      <default class="wrist_cam">
+        <camera pos="0 -0.05 0.075" xyaxes="1 0 0 0 -0.707106781187 0.707106781187" fovy="70"/>
+      </default>
     </default>
   </default>
 
@@ -115,6 +121,7 @@
                       <geom class="visual" type="box" material="yumi_dark" size="0.04 0.025 0.038" pos="0 0 0.0457"/>
                       <geom class="visual" type="cylinder" material="yumi_grey" size="0.024 0.004" pos="0 0 0.004"/>
                       <site name="left/tcp" class="tcp" pos="0 0 0.1072"/>
+                      <camera name="left/wrist_cam" class="wrist_cam"/>
                       <body name="left/finger_r" pos="0 -0.0065 0.0837" quat="1 0 0 0" gravcomp="1">
                         <joint name="left/finger_r" class="finger"/>
                         <geom name="left/finger_r_collision" class="finger" contype="2" conaffinity="5"/>
@@ -176,6 +183,7 @@
                       <geom class="visual" type="box" material="yumi_dark" size="0.04 0.025 0.038" pos="0 0 0.0457"/>
                       <geom class="visual" type="cylinder" material="yumi_grey" size="0.024 0.004" pos="0 0 0.004"/>
                       <site name="right/tcp" class="tcp" pos="0 0 0.1072"/>
+                      <camera name="right/wrist_cam" class="wrist_cam"/>
                       <body name="right/finger_r" pos="0 -0.0065 0.0837" quat="1 0 0 0" gravcomp="1">
                         <joint name="right/finger_r" class="finger"/>
                         <geom name="right/finger_r_collision" class="finger" contype="4" conaffinity="3"/>

@@ -61,6 +61,7 @@ class ArmNames:
         links: Link bodies in chain order; ``links[-1]`` is the flange.
         gripper_body: Gripper base body.
         tcp_site: Site at the fingertip centre between the fingers.
+        wrist_camera: Camera on the gripper base aimed at the grasp (``{side}/wrist_cam``).
     """
 
     side: Side
@@ -74,6 +75,7 @@ class ArmNames:
     links: tuple[str, ...]
     gripper_body: str
     tcp_site: str
+    wrist_camera: str
 
     def __post_init__(self) -> None:
         if self.side not in SIDES:
@@ -105,6 +107,7 @@ def arm_names(side: Side) -> ArmNames:
         links=tuple(p + link for link in ARM_LINKS),
         gripper_body=p + "gripper_base",
         tcp_site=p + "tcp",
+        wrist_camera=p + "wrist_cam",
     )
 
 
