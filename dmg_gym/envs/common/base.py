@@ -12,9 +12,16 @@ import numpy as np
 import numpy.typing as npt
 from gymnasium.envs.mujoco import MujocoEnv
 from gymnasium.error import DependencyNotInstalled
-from gymnasium.spaces import Space
+from gymnasium.spaces import Dict, Space
 
+from dmg_gym.envs.common.cameras import (
+    DEFAULT_CAMERA_SIZE,
+    CameraRig,
+    check_camera_kwargs,
+    with_image_spaces,
+)
 from dmg_gym.envs.common.object_cache import EnvObject
+from dmg_gym.robot.kinematics import Side
 from dmg_gym.robot.model import HOME_KEYFRAME, arm_names, yumi_scene_path
 from dmg_gym.sim.object_body import OBJECT_BODY, ObjectPhysics
 from dmg_gym.sim.scene import scene_spec
@@ -80,6 +87,11 @@ class YumiSceneEnv(MujocoEnv):
         height: Render height, pixels.
         camera_name: Scene camera used for rendering (``grasp`` or ``overview``).
         timestep_s: Physics timestep, s; ``None`` keeps the scene's (0.002 s).
+        obs_mode: ``"state"``, ``"rgb"`` or ``"rgbd"``: the image keys added to the
+            (``Dict``) ``observation_space`` (:mod:`dmg_gym.envs.common.cameras`).
+        camera_width: Width of the observation images, pixels.
+        camera_height: Height of the observation images, pixels.
+        camera_side: The gripper whose wrist camera gives the ``wrist_*`` images.
     """
 
     metadata: dict[str, Any] = {"render_modes": RENDER_MODES, "render_fps": 25}  # noqa: RUF012
@@ -95,8 +107,23 @@ class YumiSceneEnv(MujocoEnv):
         height: int = 480,
         camera_name: str = "grasp",
         timestep_s: float | None = None,
+        obs_mode: str = "state",
+        camera_width: int = DEFAULT_CAMERA_SIZE,
+        camera_height: int = DEFAULT_CAMERA_SIZE,
+        camera_side: Side = "right",
     ) -> None:
         check_display(render_mode)
+        check_camera_kwargs(obs_mode, camera_width, camera_height)
+        if obs_mode != "state":
+            if not isinstance(observation_space, Dict):
+                raise InvalidParameterError(
+                    f"obs_mode={obs_mode!r} needs a Dict observation space, "
+                    f"got {type(observation_space).__name__}"
+                )
+            observation_space = with_image_spaces(
+                observation_space, obs_mode, camera_width, camera_height
+            )
+        self.obs_mode = obs_mode
         self._timestep_s = None if timestep_s is None else check_timestep(timestep_s)
         self.env_object = obj
         self._physics = physics
@@ -143,6 +170,28 @@ class YumiSceneEnv(MujocoEnv):
             for s in ("left", "right")
         }
         self.fingertip_radius = float(m.geom_size[self.fingertip_geoms["right"][0], 0])
+        #: The observation images (:class:`~dmg_gym.envs.common.cameras.CameraRig`).
+        self.cameras = CameraRig(
+            m, obs_mode, camera_width, camera_height, arm_names(camera_side).wrist_camera
+        )
+
+    def with_images(self, obs: dict[str, Any], *, blank: bool = False) -> dict[str, Any]:
+        """``obs`` with the image keys of ``obs_mode`` rendered from the current state.
+
+        ``blank``: zero images instead (the observation of a diverged simulation). In
+        ``"state"`` mode ``obs`` is returned as it is.
+        """
+        if not self.cameras.enabled:
+            return obs
+        obs.update(self.cameras.blank() if blank else self.cameras.images(self.data))
+        return obs
+
+    def close(self) -> None:
+        """Close the image renderer, then the render viewer (safe to call twice)."""
+        cameras = getattr(self, "cameras", None)
+        if cameras is not None:
+            cameras.close()
+        super().close()
 
     def _initialize_simulation(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
         spec = scene_spec(self.env_object.sim_source, self._physics)

@@ -11,6 +11,7 @@ import numpy.typing as npt
 from gymnasium import spaces
 
 from dmg_gym.envs.common.base import YumiSceneEnv
+from dmg_gym.envs.common.cameras import DEFAULT_CAMERA_SIZE, check_camera_kwargs
 from dmg_gym.envs.common.candidates import (
     grasp_candidates,
     wall_grasp_candidates,
@@ -77,7 +78,8 @@ class YumiInHandEnv(YumiSceneEnv):
     ``Box`` field a real array of exactly its shape with finite values; anything else
     raises a ``ValueError`` naming the field and the expected shape. The constructor
     arguments are checked likewise (``frame_skip >= 1``, ``settle_steps >= 0``,
-    ``width, height >= 1``, ``holding_side`` left or right, booleans for the switches)
+    ``width, height >= 1``, ``holding_side`` left or right, booleans for the switches,
+    ``obs_mode`` and the camera sizes as in "Arguments" below)
     and raise :class:`~planners.errors.InvalidParameterError`.
 
     Observation ``Dict``: ``observation`` (17,) float64: object position (3, m) and rotation
@@ -167,6 +169,37 @@ class YumiInHandEnv(YumiSceneEnv):
     its policy then executes the translation and rotation pushes instead of the scripted
     push (:class:`dmg_gym.policies.learned_push.LearnedPushPrimitive`; needs the ``rl`` extra).
     Regrasps stay scripted.
+
+    ## Observation Space
+
+    ``obs_mode="state"`` (default): the ``Dict`` above. ``"rgb"`` adds ``scene_rgb`` and
+    ``wrist_rgb``, ``Box(0, 255, (camera_height, camera_width, 3), uint8)``, from the
+    fixed scene camera ``grasp`` and the holding (first) gripper's
+    ``{holding_side}/wrist_cam``; ``"rgbd"`` also ``scene_depth`` and ``wrist_depth``,
+    ``Box(0, inf, (camera_height, camera_width), float32)``: depth along each camera's
+    optical axis, m (the sky reads the 45 m far plane). The state keys are unchanged in
+    every mode. The images show the state at the end of the primitive (and at reset),
+    rendered by an offscreen :class:`mujoco.Renderer` (:mod:`dmg_gym.envs.common.cameras`),
+    without shadows; once diverged they are zeros, like the state. :meth:`observation_now`
+    and the feasibility queries stay state-only (no rendering).
+
+    ## Arguments
+
+    The camera arguments (the others: ``docs/envs.md``):
+
+    | argument | default | meaning |
+    |---|---|---|
+    | ``obs_mode`` | ``"state"`` | ``"state"``, ``"rgb"`` or ``"rgbd"`` |
+    | ``camera_width`` | ``128`` | image width, pixels, 1 .. 1280 |
+    | ``camera_height`` | ``128`` | image height, pixels, 1 .. 960 |
+
+    A bad value raises :class:`~planners.errors.InvalidParameterError` (a ``ValueError``)
+    naming the argument and its range.
+
+    ## Version History
+
+    - v0: the environment as documented here; ``obs_mode`` ``"rgb"`` / ``"rgbd"`` added
+      within v0 (the default ``"state"`` observation is unchanged).
     """
 
     def __init__(
@@ -186,7 +219,11 @@ class YumiInHandEnv(YumiSceneEnv):
         handover_wall_grasps: bool = True,
         object_units: str = "m",
         drags: bool = True,
+        obs_mode: str = "state",
+        camera_width: int = DEFAULT_CAMERA_SIZE,
+        camera_height: int = DEFAULT_CAMERA_SIZE,
     ) -> None:
+        check_camera_kwargs(obs_mode, camera_width, camera_height)
         if task not in FAMILIES:
             raise InvalidParameterError(f"task must be one of {FAMILIES}, got {task!r}")
         if dmg_params is not None and not isinstance(dmg_params, DmgParams):
@@ -253,7 +290,18 @@ class YumiInHandEnv(YumiSceneEnv):
         self._fields = dict(self.action_space.spaces)
         obs_space = spaces.Dict({"observation": box, "achieved_goal": goal, "desired_goal": goal})
         super().__init__(
-            obj, ObjectPhysics(), frame_skip, obs_space, render_mode, width, height, camera_name
+            obj,
+            ObjectPhysics(),
+            frame_skip,
+            obs_space,
+            render_mode,
+            width,
+            height,
+            camera_name,
+            obs_mode=obs_mode,
+            camera_width=camera_width,
+            camera_height=camera_height,
+            camera_side=holding_side,
         )
         m, d = self.model, self.data
         self.sensors: dict[Side, ContactSensor] = {
@@ -305,7 +353,7 @@ class YumiInHandEnv(YumiSceneEnv):
         self.start_index = s
         self.homes = {side: self.ctl.tracker.tcp_pose(side) for side in ("left", "right")}
         self.executor.homes = self.homes
-        return self._get_obs()
+        return self.with_images(self._get_obs())
 
     def _hold_at(self, start: int) -> bool:
         """Arms home, the object in the first gripper at candidate ``start``, settled.
@@ -404,6 +452,7 @@ class YumiInHandEnv(YumiSceneEnv):
                 or result.failure
                 or "execution"
             )
+        obs = self.with_images(obs, blank=unstable)
         return obs, float(info["reward_success"]), dropped, unstable, info
 
     # --- observation ---------------------------------------------------------------------
@@ -427,7 +476,7 @@ class YumiInHandEnv(YumiSceneEnv):
         return sparse_reward(achieved_goal, desired_goal)
 
     def observation_now(self) -> dict[str, FloatArray]:
-        """The observation dict of the current state (copies).
+        """The state keys of the observation of the current state (copies, no images).
 
         Inside ``grasp_assumed``: the observation the assumed grasp would give (contact
         forces aside).

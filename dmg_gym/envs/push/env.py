@@ -11,6 +11,7 @@ import numpy.typing as npt
 from gymnasium import spaces
 
 from dmg_gym.envs.common.base import check_timestep
+from dmg_gym.envs.common.cameras import DEFAULT_CAMERA_SIZE, check_camera_kwargs
 from dmg_gym.envs.common.candidates import grasp_candidates
 from dmg_gym.envs.common.contacts import ContactSensor
 from dmg_gym.envs.common.object_cache import env_object
@@ -105,6 +106,36 @@ class YumiPushEnv(PushObservation):
     ``object``: a built-in name, a mesh file path or a :class:`trimesh.Trimesh`, in
     ``object_units`` (m, cm or mm), loaded as in YumiInHand-v0
     (:func:`~dmg_gym.envs.common.object_cache.env_object`).
+
+    ## Observation Space
+
+    ``obs_mode="state"`` (default): the ``Dict`` above. ``"rgb"`` adds ``scene_rgb`` and
+    ``wrist_rgb``, ``Box(0, 255, (camera_height, camera_width, 3), uint8)``, from the
+    fixed scene camera ``grasp`` and the holding gripper's ``{holding_side}/wrist_cam``;
+    ``"rgbd"`` also ``scene_depth`` and ``wrist_depth``, ``Box(0, inf, (camera_height,
+    camera_width), float32)``: depth along each camera's optical axis, m (the sky reads the
+    45 m far plane). The state keys are unchanged in every mode (HER relabels them). The
+    images are rendered after each step (and at reset) by an offscreen
+    :class:`mujoco.Renderer` (:mod:`dmg_gym.envs.common.cameras`), without shadows; on
+    divergence the last stable step's images are returned with its state.
+
+    ## Arguments
+
+    The camera arguments (the others: ``docs/envs.md``):
+
+    | argument | default | meaning |
+    |---|---|---|
+    | ``obs_mode`` | ``"state"`` | ``"state"``, ``"rgb"`` or ``"rgbd"`` |
+    | ``camera_width`` | ``128`` | image width, pixels, 1 .. 1280 |
+    | ``camera_height`` | ``128`` | image height, pixels, 1 .. 960 |
+
+    A bad value raises :class:`~planners.errors.InvalidParameterError` (a ``ValueError``)
+    naming the argument and its range.
+
+    ## Version History
+
+    - v0: the environment as documented here; ``obs_mode`` ``"rgb"`` / ``"rgbd"`` added
+      within v0 (the default ``"state"`` observation is unchanged).
     """
 
     def __init__(
@@ -136,7 +167,11 @@ class YumiPushEnv(PushObservation):
         layout: str = "flat",
         timestep_s: float | None = None,
         object_units: str = "m",
+        obs_mode: str = "state",
+        camera_width: int = DEFAULT_CAMERA_SIZE,
+        camera_height: int = DEFAULT_CAMERA_SIZE,
     ) -> None:
+        check_camera_kwargs(obs_mode, camera_width, camera_height)
         if layout not in LAYOUTS:
             raise InvalidParameterError(f"layout must be one of {LAYOUTS}, got {layout!r}")
         self.layout = layout
@@ -199,6 +234,10 @@ class YumiPushEnv(PushObservation):
             height,
             camera_name,
             timestep_s,
+            obs_mode=obs_mode,
+            camera_width=camera_width,
+            camera_height=camera_height,
+            camera_side=holding_side,
         )
         self._setup()
 
@@ -244,6 +283,8 @@ class YumiPushEnv(PushObservation):
         self._last_action = np.zeros(7)
         #: Observation and achieved goal (Python floats) of the last stable step.
         self._last_obs: tuple[list[float], list[float]] | None = None
+        #: The images of the last stable step (``obs_mode`` rgb/rgbd; the env's own arrays).
+        self._last_images: dict[str, npt.NDArray[Any]] = {}
         self._c0_in_object = np.zeros(3)
         self._c0_list = [0.0, 0.0, 0.0]
         self._r_ho0 = np.eye(3)
@@ -295,7 +336,7 @@ class YumiPushEnv(PushObservation):
         obs = self._get_obs()
         self._achieved_prev = obs["achieved_goal"].tolist()
         self._last_obs = self._obs_lists
-        return obs
+        return self._keep_images(self.with_images(obs))
 
     def _default_grip(self) -> float:
         return self.force_lo + 0.5 * self.force_span
@@ -413,6 +454,7 @@ class YumiPushEnv(PushObservation):
                 "observation": np.array(last),
                 "achieved_goal": np.array(achieved),
                 "desired_goal": self._desired.copy(),
+                **{k: v.copy() for k, v in self._last_images.items()},
             }
             self._tip_rows_now = None  # recompute from the current (diverged) state
             info = self._info(obs, unstable=True, dropped=False)
@@ -427,6 +469,13 @@ class YumiPushEnv(PushObservation):
         info = self._info(obs, unstable=False, dropped=dropped)
         reward = self._reward_of(info)
         self._last_obs = self._obs_lists
+        obs = self._keep_images(self.with_images(obs))
         if self.render_mode == "human":
             self.render()
         return obs, reward, dropped, False, info
+
+    def _keep_images(self, obs: dict[str, Any]) -> dict[str, Any]:
+        """Keep copies of ``obs``'s images as the last stable step's (returns ``obs``)."""
+        if self.cameras.enabled:
+            self._last_images = {k: np.array(obs[k]) for k in self.cameras.keys}
+        return obs
