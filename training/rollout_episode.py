@@ -34,7 +34,9 @@ class EpisodeRecord:
     Attributes:
         index: Episode index ``i`` (seed ``S + i``).
         seed: Reset seed.
-        observations: Per key, (T + 1, ...) float64 arrays (the reset observation first).
+        observations: Per key, (T + 1, ...) arrays (the reset observation first): float64
+            state keys, and with the env's ``obs_mode`` rgb / rgbd its ``uint8`` / ``float32``
+            camera images.
         actions: Per action key, (T, ...) arrays.
         rewards: (T,) float64.
         terminations: (T,) bool.

@@ -175,12 +175,14 @@ def write_dataset(
     env = gym.make(env_id, **(env_kwargs or {}))
     tmp = Path(tempfile.mkdtemp(dir=final.parent, prefix=f".{final.name}.tmp-"))
     try:
+        images = image_keys(env.observation_space)
         storage = MinariStorage.new(
             tmp / "data",
             observation_space=env.observation_space,
             action_space=env.action_space,
             env_spec=env.spec,
             data_format="hdf5",
+            **_lossless_images(MinariStorage.new, images),
         )
         with warnings.catch_warnings():  # permalink/email/eval_env hints of minari
             warnings.simplefilter("ignore", UserWarning)
@@ -204,7 +206,7 @@ def write_dataset(
             EpisodeBuffer(
                 id=i,
                 seed=r.seed,
-                observations=dict(r.observations),
+                observations=without_images(r.observations, images),
                 actions=dict(r.actions),
                 rewards=list(r.rewards),
                 terminations=list(r.terminations),
@@ -213,6 +215,9 @@ def write_dataset(
             )
             for i, r in enumerate(records)
         )
+        if images:
+            write_images(tmp / "data", records, images)
+            storage.update_metadata({"dataset_size": storage.get_size()})
         os.chmod(tmp, 0o755)
         if final.exists():
             old = final.parent / f".{final.name}.old-{os.getpid()}"
@@ -227,3 +232,66 @@ def write_dataset(
     finally:
         env.close()
     return final
+
+
+# --- camera images (obs_mode rgb / rgbd) ---------------------------------------------------
+#: gzip level of the image datasets (on 128 x 128 colour frames 4 packs to 16 %, level 9 to
+#: 15 % in twice the time).
+IMAGE_GZIP_LEVEL = 4
+#: The HDF5 file of a Minari dataset's ``data/`` folder (minari's hdf5 storage).
+_HDF5_FILE = "main_data.hdf5"
+
+
+def image_keys(observation_space: Any) -> tuple[str, ...]:
+    """The camera image keys of an observation space (none in ``obs_mode="state"``)."""
+    from dmg_gym.envs.common.cameras import ALL_IMAGE_KEYS
+
+    keys = getattr(observation_space, "spaces", {})
+    return tuple(k for k in ALL_IMAGE_KEYS if k in keys)
+
+
+def without_images(observations: dict[str, Any], images: tuple[str, ...]) -> dict[str, Any]:
+    """``observations`` without the keys in ``images`` (those :func:`write_images` stores)."""
+    return {k: v for k, v in observations.items() if k not in images}
+
+
+def _lossless_images(new: Any, images: tuple[str, ...]) -> dict[str, Any]:
+    """``MinariStorage.new`` kwargs that keep the image spaces lossless (none without images).
+
+    Minari (0.5.4) JPEG-encodes ``uint8`` image spaces by default (lossy) and offers no
+    HDF5 compression; ``jpeg_encoding=False`` (where it exists) keeps its decoder from
+    reading the arrays of :func:`write_images` as JPEG.
+    """
+    import inspect
+
+    if not images or "jpeg_encoding" not in inspect.signature(new).parameters:
+        return {}
+    return {"jpeg_encoding": False}
+
+
+def write_images(data_path: Path, records: list[EpisodeRecord], images: tuple[str, ...]) -> None:
+    """Store the image observations of ``records`` into the Minari HDF5 file, gzip-compressed.
+
+    Each key is an ``episode_<i>/observations/<key>`` dataset as Minari writes the others,
+    so ``minari.load_dataset(...).iterate_episodes()`` returns the same arrays; one chunk
+    per frame, byte shuffle and gzip (:data:`IMAGE_GZIP_LEVEL`), lossless for the ``uint8``
+    colour and ``float32`` depth images alike.
+    """
+    import h5py
+
+    path = data_path / _HDF5_FILE
+    if not path.is_file():
+        raise FileNotFoundError(f"no Minari HDF5 file at {path}: the minari version changed?")
+    with h5py.File(path, "a") as fh:
+        for i, rec in enumerate(records):
+            group = fh[f"episode_{i}/observations"]
+            for key in images:
+                frames = np.ascontiguousarray(rec.observations[key])
+                group.create_dataset(
+                    key,
+                    data=frames,
+                    chunks=(1, *frames.shape[1:]),
+                    compression="gzip",
+                    compression_opts=IMAGE_GZIP_LEVEL,
+                    shuffle=True,
+                )

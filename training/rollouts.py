@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from dmg_gym.envs.common.cameras import OBS_MODES
 from planners.errors import InvalidParameterError, MissingDependencyError
 from planners.mesh.io import UNITS_M
 from training.rollout_episode import FAILURE_CLASSES, EpisodeRecord, run_episode
@@ -38,6 +39,8 @@ class RolloutConfig:
             ``object_units``); built-in objects ignore it.
         drags: The env makes what no push can as drags (the env's ``drags``); ``False``
             keeps to pushes.
+        obs_mode: The env's ``obs_mode``: ``"state"``, or ``"rgb"`` / ``"rgbd"`` to record
+            the camera images too (:mod:`dmg_gym.envs.common.cameras`).
     """
 
     env_id: str = "dmg_gym/YumiInHand-v0"
@@ -49,8 +52,13 @@ class RolloutConfig:
     lookahead: bool = True
     units: str = "m"
     drags: bool = True
+    obs_mode: str = "state"
 
     def __post_init__(self) -> None:
+        if self.obs_mode not in OBS_MODES:
+            raise InvalidParameterError(
+                f"--obs-mode must be one of {', '.join(OBS_MODES)}, got {self.obs_mode!r}"
+            )
         if not isinstance(self.drags, bool):
             raise InvalidParameterError(f"drags must be True or False, got {self.drags!r}")
         if self.units not in UNITS_M:
@@ -72,8 +80,9 @@ class RolloutConfig:
     def to_dict(self) -> dict[str, Any]:
         """JSON form.
 
-        ``push_policy`` only when set, ``lookahead`` only when off and ``units`` only when
-        not metres, so that older scratch folders still match.
+        ``push_policy`` only when set, ``lookahead`` only when off, ``units`` only when
+        not metres and ``obs_mode`` only when not ``"state"``, so that older scratch
+        folders still match.
         """
         out = asdict(self)
         if out["push_policy"] is None:
@@ -84,6 +93,8 @@ class RolloutConfig:
             del out["units"]
         if out["drags"]:
             del out["drags"]
+        if out["obs_mode"] == "state":
+            del out["obs_mode"]
         return out
 
     def env_kwargs(self) -> dict[str, Any]:
@@ -95,6 +106,8 @@ class RolloutConfig:
             out["drags"] = False
         if self.push_policy is not None:
             out["push_policy"] = self.push_policy
+        if self.obs_mode != "state":
+            out["obs_mode"] = self.obs_mode
         return out
 
 
@@ -107,6 +120,7 @@ def _env_and_expert(
     lookahead: bool = True,
     units: str = "m",
     drags: bool = True,
+    obs_mode: str = "state",
 ) -> tuple[Any, Any]:
     """One env and expert per (process, config), reused across that process's episodes."""
     import gymnasium as gym
@@ -119,6 +133,8 @@ def _env_and_expert(
         extra["object_units"] = units
     if not drags:
         extra["drags"] = False
+    if obs_mode != "state":
+        extra["obs_mode"] = obs_mode
     env = gym.make(env_id, object=obj, task=task, **extra)
     return env, DmgExpertPolicy(env, lookahead=lookahead)
 
@@ -133,6 +149,7 @@ def run_one(config: RolloutConfig, index: int) -> EpisodeRecord:
         config.lookahead,
         config.units,
         config.drags,
+        config.obs_mode,
     )
     try:
         return run_episode(env, expert, index, config.seed + index)

@@ -62,6 +62,13 @@ def register(subparsers: Any) -> None:
         action="store_true",
         help="pushes only: the env refuses what no push can make instead of dragging it",
     )
+    p.add_argument(
+        "--obs-mode",
+        default="state",
+        choices=("state", "rgb", "rgbd"),
+        help="the env's obs_mode: rgb / rgbd also record the scene and wrist camera images "
+        "(gzip-compressed in the dataset; default %(default)s)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.set_defaults(func=run)
@@ -91,6 +98,7 @@ def run(args: argparse.Namespace) -> int:
         lookahead=not args.no_lookahead,
         units=args.units,
         drags=not args.no_drags,
+        obs_mode=args.obs_mode,
     )
     dataset_id = args.dataset_id or default_dataset_id(args.object, args.task)
     check_free(dataset_id, args.overwrite)
