@@ -5,12 +5,12 @@ stepped with the same seeded random actions in alternating blocks (a drift of th
 speed during the run stays out of their ratios; resets are not timed). YumiInHand-v0, where
 a step is a whole primitive: seconds per step of the same executed translations and
 rotations (found by the feasibility queries on seeded resets) in each mode, the modes taking
-turns per primitive; rendering never changes the simulation, so each mode runs the very
-same physics. Then the render cost of one observation's images
-(:meth:`dmg_gym.envs.common.cameras.CameraRig.images`) per mode and image size, and at
-128 x 128 with the shadows and reflections the rig turns off. Prints one JSON object. Run:
-``MUJOCO_GL=egl python bench/bench_obs_modes.py [--steps N] [--primitives K]
-[--render-calls C]``.
+turns per primitive, and the render cost of such a step's images alone; rendering never
+changes the simulation, so each mode runs the very same physics (checked). Then the render
+cost of one observation's images (:meth:`dmg_gym.envs.common.cameras.CameraRig.images`) per
+mode and image size, and at 128 x 128 with the shadows and reflections the rig turns off.
+Prints one JSON object. Run: ``MUJOCO_GL=egl python bench/bench_obs_modes.py [--steps N]
+[--block B] [--primitives K] [--render-calls C]``.
 """
 
 from __future__ import annotations
@@ -119,6 +119,7 @@ def inhand_seconds(k: int) -> dict[str, Any]:
     envs = {m: gym.make(INHAND, obs_mode=m) for m in OBS_MODES}
     times: dict[str, list[float]] = {m: [] for m in OBS_MODES}
     achieved: dict[str, list[np.ndarray]] = {m: [] for m in OBS_MODES}
+    renders: dict[str, list[float]] = {m: [] for m in OBS_MODES}
     for i, (seed, action) in enumerate(prims):
         order = OBS_MODES[i % 3 :] + OBS_MODES[: i % 3]  # each mode goes first in turn
         for mode in order:
@@ -128,6 +129,11 @@ def inhand_seconds(k: int) -> dict[str, Any]:
             obs, *_ = env.step({key: np.copy(v) for key, v in action.items()})
             times[mode].append(time.perf_counter() - t0)
             achieved[mode].append(obs["achieved_goal"])
+            if mode != "state":  # the images of this step once more, alone
+                u = env.unwrapped
+                t0 = time.perf_counter()
+                u.cameras.images(u.data)
+                renders[mode].append(time.perf_counter() - t0)
     for env in envs.values():
         env.close()
     state = float(np.median(times["state"]))
@@ -143,6 +149,9 @@ def inhand_seconds(k: int) -> dict[str, Any]:
                 "s_per_step_median": float(np.median(t)),
                 "s_per_step_mean": float(np.mean(t)),
                 "extra_s_per_step_median": float(np.median(t)) - state,
+                "render_s_per_step_median": float(np.median(renders[mode]))
+                if renders[mode]
+                else 0.0,
             }
             for mode, t in times.items()
         },
@@ -177,12 +186,14 @@ def render_cost(calls: int) -> dict[str, Any]:
     u = env.unwrapped
     wrist = f"{u.holding_side}/wrist_cam"
     out: dict[str, Any] = {}
-    gl = "unknown"
+    warm = CameraRig(u.model, "rgbd", 128, 128, wrist)  # GL and shader set-up: not timed
+    _timed_calls(warm, u.data, 5)
+    gl = _gl_renderer()
+    warm.close()
     for size in SIZES:
         for mode in ("rgb", "rgbd"):
             rig = CameraRig(u.model, mode, size, size, wrist)
             s = _timed_calls(rig, u.data, calls)
-            gl = _gl_renderer() if gl == "unknown" else gl
             out[f"{mode}_{size}x{size}"] = {
                 "s_per_call": s,
                 "renders_per_call": 4 if mode == "rgbd" else 2,
@@ -205,7 +216,7 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=1000, help="YumiPush-v0 steps per mode")
     p.add_argument("--block", type=int, default=100, help="steps per alternating block")
     p.add_argument("--primitives", type=int, default=3, help="of each kind, YumiInHand-v0")
-    p.add_argument("--render-calls", type=int, default=20, help="timed calls per entry")
+    p.add_argument("--render-calls", type=int, default=30, help="timed calls per entry")
     args = p.parse_args()
     report = {
         "commit": _commit(),

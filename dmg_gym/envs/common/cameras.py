@@ -13,7 +13,9 @@ never writes it. A depth pixel that sees nothing (the sky) reads the far clippin
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from numbers import Integral
+from types import MappingProxyType
 from typing import Any
 
 import mujoco
@@ -33,12 +35,14 @@ DEFAULT_CAMERA_SIZE = 128
 #: (``<visual><global offwidth offheight>``).
 MAX_CAMERA_WIDTH = 1280
 MAX_CAMERA_HEIGHT = 960
-#: Image keys added to the observation per mode (scene first, then wrist).
-IMAGE_KEYS: dict[str, tuple[str, ...]] = {
-    "state": (),
-    "rgb": ("scene_rgb", "wrist_rgb"),
-    "rgbd": ("scene_rgb", "wrist_rgb", "scene_depth", "wrist_depth"),
-}
+#: Image keys added to the observation per mode (scene first, then wrist; read-only).
+IMAGE_KEYS: Mapping[str, tuple[str, ...]] = MappingProxyType(
+    {
+        "state": (),
+        "rgb": ("scene_rgb", "wrist_rgb"),
+        "rgbd": ("scene_rgb", "wrist_rgb", "scene_depth", "wrist_depth"),
+    }
+)
 #: Every image key of any mode.
 ALL_IMAGE_KEYS = IMAGE_KEYS["rgbd"]
 
