@@ -158,14 +158,10 @@ def inhand_seconds(k: int) -> dict[str, Any]:
     }
 
 
-def _timed_calls(rig: Any, data: mujoco.MjData, calls: int) -> float:
-    rig.images(data)  # the renderer is made at the first call: not timed
-    t = []
-    for _ in range(calls):
-        t0 = time.perf_counter()
-        rig.images(data)
-        t.append(time.perf_counter() - t0)
-    return float(np.median(t))
+def _time_call(rig: Any, data: mujoco.MjData) -> float:
+    t0 = time.perf_counter()
+    rig.images(data)
+    return time.perf_counter() - t0
 
 
 def _gl_renderer() -> str:
@@ -178,37 +174,47 @@ def _gl_renderer() -> str:
 
 
 def render_cost(calls: int) -> dict[str, Any]:
-    """Median seconds of one observation's images per mode and size (YumiPush-v0 at reset)."""
+    """Median seconds of one observation's images per mode and size (YumiPush-v0 at reset).
+
+    Every entry's renderer is made (and rendered once) first; then the entries take turns,
+    one call each per round, so a drift of the host's speed hits them alike.
+    """
     from dmg_gym.envs.common.cameras import CameraRig
 
     env = gym.make(PUSH)
     env.reset(seed=0)
     u = env.unwrapped
     wrist = f"{u.holding_side}/wrist_cam"
-    out: dict[str, Any] = {}
-    warm = CameraRig(u.model, "rgbd", 128, 128, wrist)  # GL and shader set-up: not timed
-    _timed_calls(warm, u.data, 5)
-    gl = _gl_renderer()
-    warm.close()
+    rigs: dict[str, Any] = {}
     for size in SIZES:
         for mode in ("rgb", "rgbd"):
-            rig = CameraRig(u.model, mode, size, size, wrist)
-            s = _timed_calls(rig, u.data, calls)
-            out[f"{mode}_{size}x{size}"] = {
-                "s_per_call": s,
-                "renders_per_call": 4 if mode == "rgbd" else 2,
-            }
-            if size == 128 and mode == "rgb":
-                r = rig.renderer()
-                r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = True
-                r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = True
-                out["rgb_128x128_with_shadows_and_reflections"] = {
-                    "s_per_call": _timed_calls(rig, u.data, max(3, calls // 4)),
-                    "renders_per_call": 2,
-                }
-            rig.close()
+            rigs[f"{mode}_{size}x{size}"] = CameraRig(u.model, mode, size, size, wrist)
+    shadowed = CameraRig(u.model, "rgb", 128, 128, wrist)
+    r = shadowed.renderer()
+    r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = True
+    r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = True
+    rigs["rgb_128x128_with_shadows_and_reflections"] = shadowed
+    for rig in rigs.values():  # GL context and shader set-up: not timed
+        for _ in range(3):
+            rig.images(u.data)
+    gl = _gl_renderer()
+    times: dict[str, list[float]] = {k: [] for k in rigs}
+    for _ in range(calls):
+        for key, rig in rigs.items():
+            times[key].append(_time_call(rig, u.data))
+    for rig in rigs.values():
+        rig.close()
     env.close()
-    return {"gl_renderer": gl, **out}
+    return {
+        "gl_renderer": gl,
+        **{
+            key: {
+                "s_per_call_median": float(np.median(t)),
+                "renders_per_call": 4 if key.startswith("rgbd") else 2,
+            }
+            for key, t in times.items()
+        },
+    }
 
 
 def main() -> None:
