@@ -176,8 +176,10 @@ def _gl_renderer() -> str:
 def render_cost(calls: int) -> dict[str, Any]:
     """Median seconds of one observation's images per mode and size (YumiPush-v0 at reset).
 
-    Every entry's renderer is made (and rendered once) first; then the entries take turns,
-    one call each per round, so a drift of the host's speed hits them alike.
+    Every entry's renderer is made (and rendered thrice) first; then the entries take
+    turns in blocks of ``calls // 3`` consecutive calls, three rounds, so a drift of the
+    host's speed hits them alike while each block renders like one env (one GL context
+    again and again: switching among the seven contexts call by call costs more).
     """
     from dmg_gym.envs.common.cameras import CameraRig
 
@@ -199,9 +201,9 @@ def render_cost(calls: int) -> dict[str, Any]:
             rig.images(u.data)
     gl = _gl_renderer()
     times: dict[str, list[float]] = {k: [] for k in rigs}
-    for _ in range(calls):
+    for _ in range(3):
         for key, rig in rigs.items():
-            times[key].append(_time_call(rig, u.data))
+            times[key].extend(_time_call(rig, u.data) for _ in range(max(1, calls // 3)))
     for rig in rigs.values():
         rig.close()
     env.close()
