@@ -70,6 +70,24 @@ def check_display(render_mode: str | None) -> None:
         )
 
 
+def check_offscreen_gl(obs_mode: str) -> None:
+    """Raise :class:`NoDisplayError` for image observations that GLFW cannot render.
+
+    MuJoCo's default GL backend (``MUJOCO_GL`` unset or ``glfw``) needs a display even for
+    offscreen rendering; without one ``mujoco.Renderer`` fails at the first image with an
+    obscure ``FatalError``. EGL and OSMesa need none.
+    """
+    if obs_mode == "state" or sys.platform in ("darwin", "win32"):
+        return
+    backend = os.environ.get("MUJOCO_GL", "").strip().lower() or "glfw"
+    if backend == "glfw" and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise NoDisplayError(
+            f"obs_mode={obs_mode!r} renders camera images with MuJoCo's GL backend 'glfw' "
+            "(MUJOCO_GL unset), which needs a display, but neither DISPLAY nor "
+            "WAYLAND_DISPLAY is set; set MUJOCO_GL=egl (or osmesa) before starting Python"
+        )
+
+
 class YumiSceneEnv(MujocoEnv):
     """The YuMi on its table holding one free object; subclasses define spaces and tasks.
 
@@ -114,6 +132,7 @@ class YumiSceneEnv(MujocoEnv):
     ) -> None:
         check_display(render_mode)
         check_camera_kwargs(obs_mode, camera_width, camera_height)
+        check_offscreen_gl(obs_mode)
         if obs_mode != "state":
             if not isinstance(observation_space, Dict):
                 raise InvalidParameterError(

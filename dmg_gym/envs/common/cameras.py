@@ -139,7 +139,7 @@ class CameraRig:
         """The offscreen renderer, made at the first call (no shadows, no reflections)."""
         if self._renderer is None:
             r = mujoco.Renderer(self.model, self.height, self.width)
-            # Shadow maps and the floor's reflection pass cost 10-20x the image itself on
+            # Shadow maps and the floor's reflection pass make each image 7-10x dearer on
             # a software (CPU) GL such as Mesa's llvmpipe (docs/results/obs_modes.md).
             r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
             r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False

@@ -278,3 +278,15 @@ def test_inhand_divergence_gives_blank_images(monkeypatch: pytest.MonkeyPatch) -
     for key in ALL_IMAGE_KEYS:
         assert not obs[key].any(), key
     env.close()
+
+
+@pytest.mark.parametrize("env_id", [PUSH, INHAND])
+def test_images_without_a_display_or_egl_raise_a_clear_error(
+    env_id: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from dmg_gym.envs.common.base import NoDisplayError
+
+    for var in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY"):
+        monkeypatch.delenv(var, raising=False)
+    with pytest.raises(NoDisplayError, match=r"obs_mode='rgb'.*DISPLAY.*MUJOCO_GL=egl"):
+        gym.make(env_id, obs_mode="rgb")
