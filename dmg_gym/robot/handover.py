@@ -68,8 +68,14 @@ def approach_and_grasp(
     width: float = 0.05,
     force: float | None = None,
     gentle: bool = False,
+    max_position_error_m: float | None = None,
+    max_lag_m: float | None = None,
 ) -> MotionResult:
     """Open, come in along the approach axis, and close on the object with ``force``.
+
+    With ``max_position_error_m``, the gripper closes only if its TCP arrived within that
+    distance of ``tcp_pos``: an arm held back on its way in (by a joint limit, or the
+    other arm) would close its fingers off the grasp and shove the object.
 
     Args:
         ctl: Controller of the scene.
@@ -80,6 +86,10 @@ def approach_and_grasp(
         width: Opening during the approach, m (<= 0.05).
         force: Grip force, N (default ``params.hold_force``).
         gentle: Close at ``params.close_speed`` (:func:`close_gently`) instead of at once.
+        max_position_error_m: Largest TCP position error at the grasp to close with, m
+            (``None``: always close).
+        max_lag_m: Guard the two motions in (:meth:`~dmg_gym.robot.motions.
+            DualArmController.move_to`): a blocked arm stops, and the gripper does not close.
 
     Returns:
         Result whose ``success`` says both fingertips press the object.
@@ -89,10 +99,18 @@ def approach_and_grasp(
     pos = np.asarray(tcp_pos, dtype=np.float64)
     mat = np.asarray(tcp_mat, dtype=np.float64).reshape(3, 3)
     ctl.tracker.grippers[side].open(ctl.data, width)
-    a = ctl.move_to(side, pos - mat[:, 2] * approach_distance, mat)
-    b = ctl.move_to(side, pos, speed=ctl.params.approach_speed)
-    g = close_gently(ctl, side, force) if gentle else ctl.grasp(side, force)
+    a = ctl.move_to(side, pos - mat[:, 2] * approach_distance, mat, max_lag_m=max_lag_m)
+    if not a.success:
+        return MotionResult(False, a.duration, max_tracking_error=a.max_tracking_error)
+    b = ctl.move_to(side, pos, speed=ctl.params.approach_speed, max_lag_m=max_lag_m)
     err = max(a.max_tracking_error, b.max_tracking_error)
+    if not b.success:
+        return MotionResult(False, a.duration + b.duration, max_tracking_error=err)
+    if max_position_error_m is not None:
+        off = float(np.linalg.norm(ctl.tracker.tcp_pose(side)[0] - pos))
+        if off > max_position_error_m:
+            return MotionResult(False, a.duration + b.duration, max_tracking_error=err)
+    g = close_gently(ctl, side, force) if gentle else ctl.grasp(side, force)
     return MotionResult(g.success, a.duration + b.duration + g.duration, max_tracking_error=err)
 
 

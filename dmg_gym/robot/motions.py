@@ -97,8 +97,15 @@ class DualArmController(PushMotions, PushApproach):
         speed: float | None = None,
         alpha: float = 1.0,
         other: Side | None = None,
+        max_lag_m: float | None = None,
     ) -> MotionResult:
         """Move the TCP of ``side`` in a straight line to ``pos`` (and to ``mat``).
+
+        With ``max_lag_m`` the motion is guarded: it starts from the TCP's measured pose,
+        and once the TCP falls that far behind its desired pose (the arm is blocked: it
+        presses on something, or a joint is at its limit), the desired pose is set to
+        where the TCP is and the motion stops, unsuccessful, so that a blocked arm does
+        not go on pushing.
 
         Args:
             side: Arm to move.
@@ -109,12 +116,19 @@ class DualArmController(PushMotions, PushApproach):
                 ``side`` with respect to ``other``, split by :func:`ects_split` (``side``
                 is arm 2); 1 moves only ``side``.
             other: The other arm for a coordinated motion, or ``None``.
+            max_lag_m: Largest tracking error of ``side`` before the motion stops, m
+                (``None``: unguarded).
 
         Returns:
-            Result with the largest tracking error of the moving arm(s).
+            Result with the largest tracking error of the moving arm(s); unsuccessful if
+            a guarded motion stopped.
         """
         v = self.params.speed if speed is None else speed
         tr = self.tracker
+        if max_lag_m is not None:  # a guarded motion starts where the TCP is
+            pos_now, mat_now = tr.tcp_pose(side)
+            tr.pos_des[side][:] = pos_now
+            tr.mat_des[side][:] = mat_now
         start = tr.pos_des[side].copy()
         delta = np.asarray(pos, dtype=np.float64) - start
         rot = np.zeros(3) if mat is None else orientation_error(tr.mat_des[side], mat)
@@ -136,7 +150,13 @@ class DualArmController(PushMotions, PushApproach):
                 x1, x2 = ects_split(np.zeros(6), tw, alpha)
                 tr.step({other: x1, side: x2})
                 err = max(err, tr.tracking_error(other))
-            err = max(err, tr.tracking_error(side))
+            lag = tr.tracking_error(side)
+            err = max(err, lag)
+            if max_lag_m is not None and lag > max_lag_m:
+                pos_now, mat_now = tr.tcp_pose(side)
+                tr.pos_des[side][:] = pos_now
+                tr.mat_des[side][:] = mat_now
+                return MotionResult(False, (i + 1) * self.dt, max_tracking_error=err)
         return MotionResult(True, steps * self.dt, max_tracking_error=err)
 
     def grasp(self, side: Side, force: float | None = None) -> MotionResult:

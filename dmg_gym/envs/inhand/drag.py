@@ -29,6 +29,7 @@ from dmg_gym.envs.common.pusher_volumes import (
 )
 from dmg_gym.envs.inhand.arm_contacts import arm_collides
 from dmg_gym.envs.inhand.feasibility import STANDOFF_M, slide_keeps_grasp
+from dmg_gym.envs.inhand.handover_path import approach_vias
 from dmg_gym.envs.inhand.regrasp import (
     JOINT_LIMIT_MARGIN_RAD,
     TAKER_MAX_COS,
@@ -49,6 +50,14 @@ if TYPE_CHECKING:
 DRAG_HOLD_FORCE_N = 0.5
 #: Second gripper's grip force of a drag, N (the Smart gripper's maximum).
 DRAG_PINCH_FORCE_N = MAX_GRIP_FORCE
+#: Largest position error of the second gripper's TCP at its grasp to close with, m: an
+#: arm held back on its way in closes its fingers off the grasp and shoves the object out
+#: of the holder's fingers.
+DRAG_TAKE_TOL_M = 0.003
+#: Largest lag of the second gripper's TCP behind its path on the way to the take, m: an
+#: arm that falls farther behind is blocked (by the object, the other arm or a joint
+#: limit), and going on would shove the object out of the holder's fingers.
+DRAG_MAX_LAG_M = 0.015
 #: Closest the two TCPs come during a drag, m (the two finger pairs side by side).
 MIN_DRAG_GAP_M = 0.035
 #: Largest step between the poses of a drag's turn, rad.
@@ -167,9 +176,11 @@ def plan_drag(
     A grasp of the second gripper among the env's candidates (``ex.pinch_candidates``)
     must come in from above or beside, its open fingers clear of the object
     (:func:`~dmg_gym.envs.inhand.regrasp.approach_width`), its volume clear of the
-    holder's at every pose of the motion (:data:`MIN_DRAG_GAP_M`), and its arm's IK must
+    holder's at every pose of the motion (:data:`MIN_DRAG_GAP_M`), its arm's IK must
     reach the stand-off, the grasp and every pose of the motion in one chain, clear of the
-    joint limits. The holder must be able to keep the object still at the end
+    joint limits, and follow its way in round the object's sphere with the arm's links
+    out of the object (:meth:`~dmg_gym.envs.inhand.feasibility.PushFeasibility.
+    way_in_clear`). The holder must be able to keep the object still at the end
     (:func:`hold_force_after`).
 
     Args:
@@ -208,6 +219,11 @@ def plan_drag(
     order = np.flatnonzero(ok)
     across = np.round(np.abs(poses[order, :3, 0] @ pose[:3, 0]), 1)  # |cos| of the axes
     order = order[np.lexsort((np.abs(gaps[0][order] - PREFERRED_GAP_M), across))]
+    lo, hi = np.asarray(ex.obj.mesh.bounds, dtype=np.float64)
+    sphere = (
+        o_start[0] + o_start[1] @ (0.5 * (lo + hi)),
+        0.5 * float(np.linalg.norm(hi - lo)) + ex.ctl.params.clearance,
+    )
     for c in order[:MAX_PINCH_TRIES]:
         cand = poses[c]
         width = approach_width(ex.obj, cand, float(openings[c]))
@@ -221,9 +237,13 @@ def plan_drag(
         ) or gripper_volumes_meet(standoff, width, hold, opening_m):
             continue
         chain = [standoff, *moving]
-        if _ik_chain_from(ex, ex.ctl.data.qpos, chain) or (
-            ex.home_qpos is not None and _ik_chain_from(ex, ex.home_qpos, chain)
+        if not (
+            _ik_chain_from(ex, ex.ctl.data.qpos, chain)
+            or (ex.home_qpos is not None and _ik_chain_from(ex, ex.home_qpos, chain))
         ):
+            continue
+        vias = detour(ex.ctl.tracker.pos_des[ex.pusher], standoff[0], *sphere)[:-1]
+        if ex.way_in_clear(ex.ctl.data, standoff, take, o_start, ex.flipped, vias):
             return DragPlan(cand.copy(), float(openings[c]), float(width), end_force)
     return None
 
@@ -288,6 +308,23 @@ def leave_round_object(ex: PrimitiveExecutor) -> None:
     ctl.move_to(p, goal, home_mat)
 
 
+def _way_in(ex: PrimitiveExecutor, plan: DragPlan) -> bool:
+    """The second gripper to half its stand-off before the take, by guarded motions.
+
+    Round the object's sphere to the stand-off, then to half of it (the take re-aimed at
+    the object as it is before each leg); ``False`` if the arm fell
+    :data:`DRAG_MAX_LAG_M` behind on the way (it stops where it is).
+    """
+    ctl, p = ex.ctl, ex.pusher
+    take = ex.handover._taken_at(plan.pinch_in_object)
+    for via in approach_vias(ctl, ex.obj.mesh, p, take):
+        if not ctl.move_to(p, via, take[1], max_lag_m=DRAG_MAX_LAG_M).success:
+            return False
+    take = ex.handover._taken_at(plan.pinch_in_object)
+    half = take[0] - 0.5 * STANDOFF_M * take[1][:, 2]
+    return ctl.move_to(p, half, take[1], max_lag_m=DRAG_MAX_LAG_M).success
+
+
 def run_drag(
     ex: PrimitiveExecutor,
     plan: DragPlan,
@@ -305,22 +342,23 @@ def run_drag(
     """
     ctl, h, p = ex.ctl, ex.holder, ex.pusher
     start_grasp = ex.grasp_pose(h)
-    ex.handover._approach_clear(p, ex.handover._taken_at(plan.pinch_in_object))
-    take = ex.handover._taken_at(plan.pinch_in_object)
-    ctl.move_to(p, take[0] - 0.5 * STANDOFF_M * take[1][:, 2], take[1])
-    take = ex.handover._taken_at(plan.pinch_in_object)
-    got = (
-        approach_and_grasp(
-            ctl,
-            p,
-            *take,
-            approach_distance=0.5 * STANDOFF_M,
-            width=plan.approach_width_m,
-            force=DRAG_PINCH_FORCE_N,
-            gentle=True,
-        ).success
-        and min(grasp_state(ctl, p).tip_forces) > 0.5
-    )
+    got = _way_in(ex, plan)
+    if got:
+        take = ex.handover._taken_at(plan.pinch_in_object)
+        got = (
+            approach_and_grasp(
+                ctl,
+                p,
+                *take,
+                approach_distance=0.5 * STANDOFF_M,
+                width=plan.approach_width_m,
+                force=DRAG_PINCH_FORCE_N,
+                gentle=True,
+                max_position_error_m=DRAG_TAKE_TOL_M,
+                max_lag_m=DRAG_MAX_LAG_M,
+            ).success
+            and min(grasp_state(ctl, p).tip_forces) > 0.5
+        )
     if not got:
         release_and_retreat(ctl, p, STANDOFF_M, plan.approach_width_m)
         ex._pusher_home()

@@ -256,6 +256,7 @@ class PushFeasibility:
         contact: Pose,
         object_pose: Pose,
         flipped: bool,
+        vias: list[FloatArray] | None = None,
     ) -> bool:
         """Whether the pusher follows its way in with its links out of the object.
 
@@ -269,13 +270,16 @@ class PushFeasibility:
         A push point the arm reaches only through the object (a forearm sweeping through
         it on the way in) knocks the object out of the grasp before the fingers touch it,
         and a way in the tracker cannot follow leaves the pusher short of the push point.
+        ``vias``: the way round the object to the stand-off where it is not a push's (a
+        drag's take goes straight to its stand-off).
         """
         here = self.ctl.tracker.pos_des[self.pusher].copy()
         if flipped != self.flipped:
             parked = self.parked(here)
             here = here if parked is None else parked
-        vias = self.approach_vias(standoff, object_pose, here)
-        points = [here] + [v[0] for v in vias] + [standoff[0], contact[0]]
+        if vias is None:
+            vias = [v[0] for v in self.approach_vias(standoff, object_pose, here)]
+        points = [here, *vias, standoff[0], contact[0]]
         mat = standoff[1]
         path: list[FloatArray] = []
         for a, b in itertools.pairwise(points):
