@@ -146,6 +146,7 @@ class YumiSceneEnv(MujocoEnv):
 
     def _initialize_simulation(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
         spec = scene_spec(self.env_object.sim_source, self._physics)
+        self._extend_spec(spec)
         model = spec.compile()
         if self._timestep_s is not None:
             model.opt.timestep = self._timestep_s
@@ -154,6 +155,9 @@ class YumiSceneEnv(MujocoEnv):
         dt = model.opt.timestep * self._frame_skip_init
         self.metadata = {**type(self).metadata, "render_fps": int(np.round(1.0 / dt))}
         return model, mujoco.MjData(model)
+
+    def _extend_spec(self, spec: mujoco.MjSpec) -> None:
+        """Add to the scene's spec before it is compiled (a subclass hook; nothing here)."""
 
     def _set_action_space(self) -> Space[Any]:  # the subclass sets its own action space
         return self.action_space if hasattr(self, "action_space") else None  # type: ignore[return-value]

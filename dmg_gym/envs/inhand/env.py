@@ -27,6 +27,13 @@ from dmg_gym.envs.inhand.primitives import REAR_CLEARANCE_M, PrimitiveExecutor
 from dmg_gym.envs.inhand.queries import FeasibilityQueries
 from dmg_gym.envs.inhand.result import NO_MOTION, GraspMotion, PrimitiveResult
 from dmg_gym.envs.inhand.second_motion import REGRASP_DIM
+from dmg_gym.envs.inhand.support import (
+    SupportExecutor,
+    SupportQueries,
+    add_support,
+    check_pusher,
+    park_other_arm,
+)
 from dmg_gym.policies.learned_push import LearnedPushPrimitive
 from dmg_gym.robot.kinematics import Side
 from dmg_gym.robot.motions import DualArmController
@@ -42,8 +49,17 @@ FloatArray = npt.NDArray[np.float64]
 TRANSLATE, ROTATE, REGRASP = 0, 1, 2
 #: ``info["failure"]`` values: the primitive was refused before any motion (unreachable
 #: direction, no push point, no handover poses), it ran but failed (``execution``), the
-#: object was dropped, or the simulation diverged.
-FAILURES = ("unreachable", "no_push_point", "no_handover", "execution", "drop", "sim_unstable")
+#: object was dropped, or the simulation diverged; ``unavailable``: a regrasp with
+#: ``pusher="support"`` (no second gripper).
+FAILURES = (
+    "unreachable",
+    "no_push_point",
+    "no_handover",
+    "execution",
+    "drop",
+    "sim_unstable",
+    "unavailable",
+)
 #: Narrowest grasp opening of objects without a candidate of 10 mm or more (e.g. a cup
 #: held only across its 4 mm wall), m.
 MIN_THIN_OPENING_M = MIN_GRASP_OPENING_M
@@ -172,7 +188,7 @@ class YumiInHandEnv(YumiSceneEnv):
     def __init__(
         self,
         object: ObjectSpec = "box",
-        task: str = "any",
+        task: str | None = None,
         holding_side: Side = "right",
         frame_skip: int = 10,
         settle_steps: int = 100,
@@ -186,7 +202,11 @@ class YumiInHandEnv(YumiSceneEnv):
         handover_wall_grasps: bool = True,
         object_units: str = "m",
         drags: bool = True,
+        pusher: str = "arm",
+        support_pos: npt.ArrayLike | None = None,
     ) -> None:
+        if task is None:
+            task = "in-hand" if pusher == "support" else "any"
         if task not in FAMILIES:
             raise InvalidParameterError(f"task must be one of {FAMILIES}, got {task!r}")
         if dmg_params is not None and not isinstance(dmg_params, DmgParams):
@@ -209,6 +229,14 @@ class YumiInHandEnv(YumiSceneEnv):
                 "drags": drags,
             },
         )
+        #: The fixed support's parameters with ``pusher="support"`` (``None``: the arm).
+        self.support = check_pusher(pusher, support_pos, task, holding_side, drags)
+        if self.support is not None and push_policy is not None:
+            raise InvalidParameterError(
+                'push_policy drives the second arm\'s pushes; with pusher="support" the '
+                "holding arm pushes against the support: drop push_policy or use pusher=\"arm\""
+            )
+        self.pusher = str(pusher)
         self.task = task
         self.first: Side = holding_side
         self.settle_steps = settle_steps
@@ -275,16 +303,21 @@ class YumiInHandEnv(YumiSceneEnv):
         self.ctl = DualArmController(m, d)
         self.push_policy = push_policy
         push = None if push_policy is None else LearnedPushPrimitive(push_policy)
-        self.executor = PrimitiveExecutor(self.ctl, obj, holding_side, push, self)
+        if self.support is not None:
+            self.executor = SupportExecutor(self.ctl, obj, holding_side, self.support)
+        else:
+            self.executor = PrimitiveExecutor(self.ctl, obj, holding_side, push, self)
         self.executor.obj_geoms = np.asarray(self.object_geoms, dtype=np.int64)
-        if drags:
+        if drags and self.support is None:
             tips = self.candidates.fingertips_only
             self.executor.pinch_candidates = (
                 self.candidates.poses_in_object[tips],
                 self.candidates.openings_m[tips],
             )
         #: The feasibility queries (:mod:`dmg_gym.envs.inhand.queries`).
-        self.queries = FeasibilityQueries(self)
+        self.queries = (
+            FeasibilityQueries(self) if self.support is None else SupportQueries(self)
+        )
         self._desired = np.zeros(GRASP_GOAL_DIM)
         self.homes: dict[Side, tuple[FloatArray, FloatArray]] = {}
 
@@ -324,13 +357,21 @@ class YumiInHandEnv(YumiSceneEnv):
         mujoco.mj_forward(m, d)
         self.ctl.tracker.sync()
         self.executor.home_qpos = np.array(d.qpos)
-        self._clear_other_arm()
+        if self.support is None:
+            self._clear_other_arm()
+        else:
+            park_other_arm(self)
         self.executor.flipped = False
         self.ctl.grasp(h)
         mujoco.mj_step(m, d, nstep=self.settle_steps)
         self.ctl.tracker.sync()
         forces = self.sensors[h].forces(d)
         return bool(forces[HOLD_TIP_PRINCIPAL] > 0.0 and forces[HOLD_TIP_SECONDARY] > 0.0)
+
+    def _extend_spec(self, spec: mujoco.MjSpec) -> None:
+        """The fixed support with ``pusher="support"`` (:func:`~dmg_gym.envs.inhand.support.add_support`)."""
+        if self.support is not None:
+            add_support(spec, self.support)
 
     def _clear_other_arm(self) -> None:
         """Start the other arm outside the sphere the held object sweeps (large objects)."""
