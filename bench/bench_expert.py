@@ -7,6 +7,13 @@ for every (object, task family) cell with reset seeds ``seed .. seed + episodes 
 prints one JSON report: per cell the rollout summary (solved, infeasible, solved/feasible,
 mean final errors over the feasible episodes that ended held, failures by class with their
 episode indices) and totals. ``--markdown`` also writes the table of ``docs/results/expert.md``.
+
+``--pusher arm,support`` runs every cell with each pusher on the same seeds, side by side
+(the fixed support of ``pusher="support"`` makes in-hand tasks only; its rows read
+``object (support)``):
+
+    MUJOCO_GL=egl python bench/bench_expert.py --objects box,cylinder,stairs,two-posts \
+        --tasks in-hand --episodes 20 --pusher arm,support --workers 1
 """
 
 from __future__ import annotations
@@ -40,13 +47,24 @@ def _num(x: Any) -> str:
 
 
 def cell(
-    obj: str, task: str, episodes: int, seed: int, workers: int, lookahead: bool = True
+    obj: str,
+    task: str,
+    episodes: int,
+    seed: int,
+    workers: int,
+    lookahead: bool = True,
+    pusher: str = "arm",
 ) -> dict[str, Any]:
     """The rollout summary of one cell."""
-    cfg = RolloutConfig("dmg_gym/YumiInHand-v0", obj, task, episodes, seed, lookahead=lookahead)
+    cfg = RolloutConfig(
+        "dmg_gym/YumiInHand-v0", obj, task, episodes, seed, lookahead=lookahead, pusher=pusher
+    )
     t0 = time.perf_counter()
     recs = collect(cfg, workers=workers)
-    return {"object": obj, "task": task, **summarize(recs, time.perf_counter() - t0)}
+    out = {"object": obj, "task": task, **summarize(recs, time.perf_counter() - t0)}
+    if pusher != "arm":
+        out["pusher"] = pusher
+    return out
 
 
 def markdown(cells: list[dict[str, Any]]) -> str:
@@ -56,8 +74,9 @@ def markdown(cells: list[dict[str, Any]]) -> str:
         f = c["failures"]
         ep = c["executed_primitives"]
         n = max(int(c["episodes"]), 1)
+        name = c["object"] if c.get("pusher", "arm") == "arm" else f"{c['object']} ({c['pusher']})"
         rows.append(
-            f"| {c['object']} | {c['task']} | {c['episodes']} | {c['solved']} | "
+            f"| {name} | {c['task']} | {c['episodes']} | {c['solved']} | "
             f"{c['infeasible']} | {_pct(c['feasible_success_rate'])} "
             f"({c['solved_feasible']}/{c['episodes'] - c['infeasible']}) | "
             f"{_pct(c['success_rate'])} | "
@@ -111,6 +130,12 @@ def main() -> None:
         default=2,
         help="episodes per object of the own set ('own' in --objects)",
     )
+    ap.add_argument(
+        "--pusher",
+        default="arm",
+        help="comma-separated pushers per cell: arm (the second arm), support (the fixed "
+        "support; in-hand tasks only)",
+    )
     a = ap.parse_args()
     runs: list[tuple[str, int]] = []
     for o in a.objects.split(","):
@@ -120,10 +145,13 @@ def main() -> None:
             runs += [(OWN_PREFIX + n, a.own_episodes) for n in own_objects()]
         elif o:
             runs.append((o, a.episodes))
+    pushers = [p for p in a.pusher.split(",") if p]
     cells = [
-        cell(o, t, n, a.seed, a.workers, not a.no_lookahead)
+        cell(o, t, n, a.seed, a.workers, not a.no_lookahead, p)
         for o, n in runs
         for t in a.tasks.split(",")
+        for p in pushers
+        if p == "arm" or t == "in-hand"
     ]
     solved = sum(int(c["solved"]) for c in cells)
     solved_feasible = sum(int(c["solved_feasible"]) for c in cells)
@@ -137,6 +165,7 @@ def main() -> None:
         "episodes_per_cell": a.episodes,
         "seed": a.seed,
         "lookahead": not a.no_lookahead,
+        "pushers": pushers,
         "solved": solved,
         "episodes": sum(int(c["episodes"]) for c in cells),
         "feasible": feasible,

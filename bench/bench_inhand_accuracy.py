@@ -10,6 +10,13 @@ grasp within 5 mm; S2: also its slide 10 +- 2 mm), drops, and the measured value
 
     MUJOCO_GL=egl python bench/bench_inhand_accuracy.py --trials 10 --max-seeds 200
     MUJOCO_GL=egl python bench/bench_inhand_accuracy.py --primitives translation
+    MUJOCO_GL=egl python bench/bench_inhand_accuracy.py --pusher support \
+        --objects box cylinder stairs --trials 10
+
+``--pusher support``: the fixed support pushes (the holding arm moves against it, ECTS with
+alpha = 0, ``task="in-hand"``); only the translation and rotations exist there (the
+default primitives then), and the report adds how far the parked second arm's joints
+moved over each trial (``other_arm_max_dq_rad``).
 """
 
 from __future__ import annotations
@@ -136,10 +143,25 @@ def _measure(kind: str, before: dict, after: dict, info: dict) -> tuple[float, b
     return err, err < 5.0
 
 
-def run(obj: str, kind: str, make: Callable, trials: int, seed: int, max_seeds: int) -> dict:
-    env = gym.make("dmg_gym/YumiInHand-v0", object=obj)
+#: Primitives that exist with ``--pusher support``.
+SUPPORT_PRIMITIVES = ("translation", "rotation+", "rotation-")
+
+
+def run(
+    obj: str,
+    kind: str,
+    make: Callable,
+    trials: int,
+    seed: int,
+    max_seeds: int,
+    pusher: str = "arm",
+) -> dict:
+    kwargs: dict[str, Any] = {} if pusher == "arm" else {"pusher": pusher}
+    env = gym.make("dmg_gym/YumiInHand-v0", object=obj, **kwargs)
     u = env.unwrapped
+    other = "left" if u.first == "right" else "right"
     values, ok, drops, seeds, off, methods = [], 0, 0, [], [], []
+    other_dq: list[float] = []
     t0 = time.perf_counter()
     for s in range(seed, seed + max_seeds):
         if len(values) >= trials:
@@ -149,7 +171,9 @@ def run(obj: str, kind: str, make: Callable, trials: int, seed: int, max_seeds: 
         if action is None:
             continue
         planned = u.executor.grasp_pose(u.first)[:3, :3] @ action["translation_m"]
+        q_other = u.data.qpos[u.arm_qpos_adr[other]].copy()
         after, _, term, _, info = env.step(action)
+        other_dq.append(float(np.abs(u.data.qpos[u.arm_qpos_adr[other]] - q_other).max()))
         if kind.endswith("translation"):  # distance of the achieved from the planned vector
             moved = after["achieved_goal"][:3] - before["achieved_goal"][:3]
             off.append(round(1e3 * float(np.linalg.norm(moved - planned)), 2))
@@ -169,6 +193,7 @@ def run(obj: str, kind: str, make: Callable, trials: int, seed: int, max_seeds: 
         "seeds": seeds,
         "methods": methods,
         **({"off_planned_vector_mm": off} if off else {}),
+        **({"other_arm_max_dq_rad": max(other_dq, default=0.0)} if pusher != "arm" else {}),
         "seconds": round(time.perf_counter() - t0, 1),
     }
 
@@ -182,11 +207,19 @@ def main() -> None:
     ap.add_argument(
         "--primitives",
         nargs="+",
-        default=list(PRIMITIVES),
+        default=None,
         choices=list(PRIMITIVES),
-        help="primitives to measure (default: all)",
+        help="primitives to measure (default: all; with --pusher support its three)",
+    )
+    ap.add_argument(
+        "--pusher",
+        default="arm",
+        choices=("arm", "support"),
+        help="who pushes: the second arm (default) or the fixed support",
     )
     args = ap.parse_args()
+    if args.primitives is None:
+        args.primitives = list(PRIMITIVES if args.pusher == "arm" else SUPPORT_PRIMITIVES)
     kinds: dict[str, Callable] = {
         "translation": _translation,
         "rotation+": _rotation(1.0),
@@ -199,9 +232,11 @@ def main() -> None:
     }
     kinds = {k: kinds[k] for k in args.primitives}
     out: dict[str, Any] = {"trials": args.trials, "seed": args.seed, "results": {}}
+    if args.pusher != "arm":
+        out["pusher"] = args.pusher
     for obj in args.objects:
         out["results"][obj] = {
-            k: run(obj, k, make, args.trials, args.seed, args.max_seeds)
+            k: run(obj, k, make, args.trials, args.seed, args.max_seeds, args.pusher)
             for k, make in kinds.items()
         }
     print(json.dumps(out, indent=1))

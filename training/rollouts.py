@@ -17,6 +17,8 @@ from planners.mesh.io import UNITS_M
 from training.rollout_episode import FAILURE_CLASSES, EpisodeRecord, run_episode
 
 TASKS = ("in-hand", "regrasp", "any")
+#: Who pushes (the env's ``pusher``).
+PUSHERS = ("arm", "support")
 
 
 @dataclass(frozen=True)
@@ -38,6 +40,8 @@ class RolloutConfig:
             ``object_units``); built-in objects ignore it.
         drags: The env makes what no push can as drags (the env's ``drags``); ``False``
             keeps to pushes.
+        pusher: Who pushes (the env's ``pusher``): the second arm (``"arm"``) or the
+            fixed support (``"support"``, in-hand tasks only).
     """
 
     env_id: str = "dmg_gym/YumiInHand-v0"
@@ -49,8 +53,18 @@ class RolloutConfig:
     lookahead: bool = True
     units: str = "m"
     drags: bool = True
+    pusher: str = "arm"
 
     def __post_init__(self) -> None:
+        if self.pusher not in PUSHERS:
+            raise InvalidParameterError(
+                f"--pusher must be one of {', '.join(PUSHERS)}, got {self.pusher!r}"
+            )
+        if self.pusher == "support" and self.task != "in-hand":
+            raise InvalidParameterError(
+                f"--pusher support makes in-hand primitives only (no regrasps), so --task "
+                f"{self.task} cannot be rolled out; pass --task in-hand"
+            )
         if not isinstance(self.drags, bool):
             raise InvalidParameterError(f"drags must be True or False, got {self.drags!r}")
         if self.units not in UNITS_M:
@@ -84,6 +98,8 @@ class RolloutConfig:
             del out["units"]
         if out["drags"]:
             del out["drags"]
+        if out["pusher"] == "arm":
+            del out["pusher"]
         return out
 
     def env_kwargs(self) -> dict[str, Any]:
@@ -95,6 +111,8 @@ class RolloutConfig:
             out["drags"] = False
         if self.push_policy is not None:
             out["push_policy"] = self.push_policy
+        if self.pusher != "arm":
+            out["pusher"] = self.pusher
         return out
 
 
@@ -107,6 +125,7 @@ def _env_and_expert(
     lookahead: bool = True,
     units: str = "m",
     drags: bool = True,
+    pusher: str = "arm",
 ) -> tuple[Any, Any]:
     """One env and expert per (process, config), reused across that process's episodes."""
     import gymnasium as gym
@@ -119,6 +138,8 @@ def _env_and_expert(
         extra["object_units"] = units
     if not drags:
         extra["drags"] = False
+    if pusher != "arm":
+        extra["pusher"] = pusher
     env = gym.make(env_id, object=obj, task=task, **extra)
     return env, DmgExpertPolicy(env, lookahead=lookahead)
 
@@ -133,6 +154,7 @@ def run_one(config: RolloutConfig, index: int) -> EpisodeRecord:
         config.lookahead,
         config.units,
         config.drags,
+        config.pusher,
     )
     try:
         return run_episode(env, expert, index, config.seed + index)

@@ -45,9 +45,16 @@ Frame = npt.NDArray[np.uint8]
 DEMO_SEEDS = {"two-posts": 1, "stairs": 2, "box": 1}
 
 
-def demo_seed(name: str, seed: int | None) -> int:
+#: In-hand-task seed per object that the expert solves with ``pusher="support"``
+#: (``bench/bench_expert.py --pusher support``); other objects: 0.
+SUPPORT_DEMO_SEEDS: dict[str, int] = {}
+
+
+def demo_seed(name: str, seed: int | None, pusher: str = "arm") -> int:
     """The demo's task seed: ``seed`` if given, else the object's solved seed."""
-    return seed if seed is not None else DEMO_SEEDS.get(name, 0)
+    if seed is not None:
+        return seed
+    return (DEMO_SEEDS if pusher == "arm" else SUPPORT_DEMO_SEEDS).get(name, 0)
 
 
 def compose(
@@ -194,22 +201,29 @@ def write_video(frames: list[Any], path: Path) -> Path:
         return gif
 
 
-def simulate(name: str, out_dir: Path, seed: int | None, max_frames: int = 900) -> list[str]:
+def simulate(
+    name: str, out_dir: Path, seed: int | None, max_frames: int = 900, pusher: str = "arm"
+) -> list[str]:
     """Execute a seeded regrasp task of ``name`` with the DMG expert; report lines.
 
     Writes ``<name>-expert.mp4`` (or .gif; 640 x 480, the scene with a close-up of the
     grasp, :class:`DemoRenderer`) and ``<name>-expert-plan.png`` (the expert's first plan)
-    into ``out_dir``.
+    into ``out_dir``. ``pusher="support"``: an in-hand task with the fixed support as the
+    pusher (the paper's single-arm experiment, VII-B), written as
+    ``<name>-support-expert.mp4`` / ``-plan.png``.
     """
     os.environ.setdefault("MUJOCO_GL", "egl")
-    seed = demo_seed(name, seed)
+    seed = demo_seed(name, seed, pusher)
+    task = "regrasp" if pusher == "arm" else "in-hand"
+    stem = f"{name}-expert" if pusher == "arm" else f"{name}-support-expert"
+    extra: dict[str, Any] = {} if pusher == "arm" else {"pusher": pusher}
     import gymnasium as gym
 
     import dmg_gym  # noqa: F401
     from planners.expert.policy import RUNNING, DmgExpertPolicy
     from planners.viz.plan_plot import plot_plan
 
-    env = gym.make("dmg_gym/YumiInHand-v0", object=name, task="regrasp")
+    env = gym.make("dmg_gym/YumiInHand-v0", object=name, task=task, **extra)
     renderer: DemoRenderer | None = None
     try:
         expert = DmgExpertPolicy(env)
@@ -230,13 +244,13 @@ def simulate(name: str, out_dir: Path, seed: int | None, max_frames: int = 900) 
                 ended = "object dropped" if term else "episode truncated"
                 break
         frames.append(renderer.render())
-        video = write_video(frames, out_dir / f"{name}-expert.mp4")
+        video = write_video(frames, out_dir / f"{stem}.mp4")
     finally:
         if renderer is not None:
             renderer.close()
         env.close()
     ep = expert.episodes[0]
-    plan_path = out_dir / f"{name}-expert-plan.png"
+    plan_path = out_dir / f"{stem}-plan.png"
     if ep.first_plan is not None and ep.first_plan.kind != "infeasible":
         plot_plan(expert.ctx, ep.first_plan, plan_path)
     summ = expert.episode_summary()
@@ -249,12 +263,16 @@ def simulate(name: str, out_dir: Path, seed: int | None, max_frames: int = 900) 
         else "no step executed"
     )
     return [
-        f"Simulated: YumiInHand-v0 {name!r} regrasp task (seed {seed}); the expert's first "
+        f"Simulated: YumiInHand-v0 {name!r} {task} task (seed {seed}"
+        + ("" if pusher == "arm" else ", pusher support")
+        + "); the expert's first "
         f"plan was {summ['first_plan'] or 'none'}, {summ['plans']} plan(s), {steps} primitive "
         f"step(s): {'SOLVED' if ok else 'not solved'} ({why}); "
         f"{err}.",
         f"  video:        {video} ({len(frames)} frames, {VIDEO_SIZE[0]} x {VIDEO_SIZE[1]}, "
         "close-up of the grasp bottom left)",
         f"  expert plan:  {plan_path if plan_path.exists() else '(none)'}",
-        f"Next: dmg-gym rollouts --object {name} --task regrasp --episodes 20 --json",
+        f"Next: dmg-gym rollouts --object {name} --task {task}"
+        + ("" if pusher == "arm" else " --pusher support")
+        + " --episodes 20 --json",
     ]

@@ -43,6 +43,14 @@ def register(subparsers: Any) -> None:
         "the object, see docs/results/expert.md)",
     )
     parser.add_argument(
+        "--pusher",
+        default="arm",
+        choices=("arm", "support"),
+        help="who pushes in the simulation step: the second arm (a regrasp task, default) "
+        "or the fixed support, the holding arm moving against it (an in-hand task; paper "
+        "VII-B)",
+    )
+    parser.add_argument(
         "--no-sim",
         action="store_true",
         help="skip the simulation step (graph, plan and pictures only)",
@@ -81,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     if not getattr(args, "no_sim", False):
         from dmg_gym.cli._demo_sim import simulate
 
-        lines += simulate(name, out_dir, args.seed)
+        lines += simulate(name, out_dir, args.seed, pusher=getattr(args, "pusher", "arm"))
     sys.stdout.write("\n".join(lines) + "\n")
     return 0
 

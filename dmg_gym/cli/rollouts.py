@@ -28,7 +28,19 @@ def register(subparsers: Any) -> None:
     p.add_argument("--env", default="dmg_gym/YumiInHand-v0", help="env id (default %(default)s)")
     p.add_argument("--object", default="stairs", help="built-in object, own:NAME or mesh file")
     add_object_options(p)
-    p.add_argument("--task", default="any", choices=("in-hand", "regrasp", "any"))
+    p.add_argument(
+        "--task",
+        default=None,
+        choices=("in-hand", "regrasp", "any"),
+        help="task family (default any; in-hand with --pusher support)",
+    )
+    p.add_argument(
+        "--pusher",
+        default="arm",
+        choices=("arm", "support"),
+        help="who pushes: the second arm (default) or the fixed support in the scene, the "
+        "holding arm moving against it (paper VII-B; in-hand tasks only)",
+    )
     p.add_argument("--episodes", type=int, default=10, help="episodes (default %(default)s)")
     p.add_argument("--seed", type=int, default=0, help="seed of episode 0 (default %(default)s)")
     p.add_argument(
@@ -74,12 +86,16 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
-def default_dataset_id(obj: str, task: str) -> str:
-    """``dmg-gym/<object>-<task>-expert-v0`` (object stem, Minari-safe characters)."""
+def default_dataset_id(obj: str, task: str, pusher: str = "arm") -> str:
+    """``dmg-gym/<object>-<task>-expert-v0`` (object stem, Minari-safe characters).
+
+    With ``pusher="support"``: ``dmg-gym/<object>-<task>-support-expert-v0``.
+    """
     from pathlib import Path
 
     stem = "".join(c if c.isalnum() else "-" for c in Path(obj).stem).strip("-") or "object"
-    return f"dmg-gym/{stem}-{task}-expert-v0"
+    mode = "" if pusher == "arm" else f"{pusher}-"
+    return f"dmg-gym/{stem}-{task}-{mode}expert-v0"
 
 
 @contextlib.contextmanager
@@ -120,6 +136,8 @@ def run(args: argparse.Namespace) -> int:
     )
     from training.rollouts import RolloutConfig, summarize, timed_collect
 
+    if args.task is None:
+        args.task = "in-hand" if args.pusher == "support" else "any"
     config = RolloutConfig(
         args.env,
         args.object,
@@ -130,8 +148,9 @@ def run(args: argparse.Namespace) -> int:
         lookahead=not args.no_lookahead,
         units=args.units,
         drags=not args.no_drags,
+        pusher=args.pusher,
     )
-    dataset_id = args.dataset_id or default_dataset_id(args.object, args.task)
+    dataset_id = args.dataset_id or default_dataset_id(args.object, args.task, args.pusher)
     check_free(dataset_id, args.overwrite)
     # Refuse an object the gripper cannot hold before any folder is made; its repair
     # warnings are printed here once as ``warning:`` lines (the envs repeat them, silenced).
