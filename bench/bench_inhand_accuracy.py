@@ -158,9 +158,13 @@ def run(
 ) -> dict:
     kwargs: dict[str, Any] = {} if pusher == "arm" else {"pusher": pusher}
     env = gym.make("dmg_gym/YumiInHand-v0", object=obj, **kwargs)
-    u = env.unwrapped
+    u: Any = env.unwrapped
     other = "left" if u.first == "right" else "right"
-    values, ok, drops, seeds, off, methods = [], 0, 0, [], [], []
+    values: list[float] = []
+    ok, drops = 0, 0
+    seeds: list[int] = []
+    off: list[float] = []
+    methods: list[str] = []
     other_dq: list[float] = []
     t0 = time.perf_counter()
     for s in range(seed, seed + max_seeds):

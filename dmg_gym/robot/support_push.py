@@ -33,7 +33,9 @@ FloatArray = npt.NDArray[np.float64]
 SUPPORT_ALPHA = 0.0
 
 
-def holder_twist(x_rel: FloatArray, support_point: FloatArray, holder_tcp: FloatArray) -> FloatArray:
+def holder_twist(
+    x_rel: FloatArray, support_point: FloatArray, holder_tcp: FloatArray
+) -> FloatArray:
     """The holder's TCP twist realising the relative twist ``x_rel`` against a fixed support.
 
     Args:

@@ -179,6 +179,30 @@ class YumiInHandEnv(YumiSceneEnv):
     cannot hold raises :class:`~planners.errors.UnholdableObjectError` (why, and what size
     or shape would work).
 
+    ``pusher`` (``"arm"`` by default: the second gripper pushes, everything above):
+    ``"support"`` executes the translations and rotations with the holding arm alone against
+    a fixed support (paper VII-B, ECTS with alpha = 0; :mod:`dmg_gym.envs.inhand.support`):
+    a vertical post on the table with a flat 16 mm square pad on top, whose top centre is
+    ``support_pos`` (m, world; default ``(0.46, -0.06, 0.06)`` for the right arm, mirrored
+    for the left). The second arm is parked beside the torso at reset and never moves; the
+    holder carries the object so that the push point rests flush on the pad, makes the
+    dual-arm push's relative motion itself with the grip loosened, and returns to the
+    layout's holding pose. The feasibility queries answer for the support; regrasps are
+    ``"unavailable"`` (``primitive_ok = False``), there are no drags or wrist flips, and only
+    in-hand tasks exist (``task`` defaults to ``"in-hand"``; ``"regrasp"`` and ``"any"``
+    raise :class:`~planners.errors.InvalidParameterError`, as do ``support_pos`` without
+    the support and ``push_policy`` with it).
+
+    Arguments (see docs/envs.md for the full table): ``object``, ``task`` (``None``:
+    ``"any"``, ``"in-hand"`` with the support), ``holding_side``, ``frame_skip``,
+    ``settle_steps``, ``dmg_params``, ``render_mode``, ``width``, ``height``,
+    ``camera_name``, ``push_policy``, ``wall_grasps``, ``handover_wall_grasps``,
+    ``object_units``, ``drags``, ``pusher`` (``"arm"`` | ``"support"``), ``support_pos``
+    (``(x, y, z)`` m or ``None``).
+
+    Version History: v0, with ``pusher`` / ``support_pos`` added without a bump (the
+    default is the previous behaviour).
+
     ``push_policy``: path of a ``model.zip`` trained on ``YumiPush-v0`` by ``dmg-gym train``;
     its policy then executes the translation and rotation pushes instead of the scripted
     push (:class:`dmg_gym.policies.learned_push.LearnedPushPrimitive`; needs the ``rl`` extra).
@@ -234,7 +258,7 @@ class YumiInHandEnv(YumiSceneEnv):
         if self.support is not None and push_policy is not None:
             raise InvalidParameterError(
                 'push_policy drives the second arm\'s pushes; with pusher="support" the '
-                "holding arm pushes against the support: drop push_policy or use pusher=\"arm\""
+                'holding arm pushes against the support: drop push_policy or use pusher="arm"'
             )
         self.pusher = str(pusher)
         self.task = task
@@ -303,6 +327,7 @@ class YumiInHandEnv(YumiSceneEnv):
         self.ctl = DualArmController(m, d)
         self.push_policy = push_policy
         push = None if push_policy is None else LearnedPushPrimitive(push_policy)
+        self.executor: PrimitiveExecutor
         if self.support is not None:
             self.executor = SupportExecutor(self.ctl, obj, holding_side, self.support)
         else:
@@ -315,9 +340,7 @@ class YumiInHandEnv(YumiSceneEnv):
                 self.candidates.openings_m[tips],
             )
         #: The feasibility queries (:mod:`dmg_gym.envs.inhand.queries`).
-        self.queries = (
-            FeasibilityQueries(self) if self.support is None else SupportQueries(self)
-        )
+        self.queries = FeasibilityQueries(self) if self.support is None else SupportQueries(self)
         self._desired = np.zeros(GRASP_GOAL_DIM)
         self.homes: dict[Side, tuple[FloatArray, FloatArray]] = {}
 
@@ -369,7 +392,7 @@ class YumiInHandEnv(YumiSceneEnv):
         return bool(forces[HOLD_TIP_PRINCIPAL] > 0.0 and forces[HOLD_TIP_SECONDARY] > 0.0)
 
     def _extend_spec(self, spec: mujoco.MjSpec) -> None:
-        """The fixed support with ``pusher="support"`` (:func:`~dmg_gym.envs.inhand.support.add_support`)."""
+        """Add the fixed support with ``pusher="support"`` (:func:`.support.add_support`)."""
         if self.support is not None:
             add_support(spec, self.support)
 

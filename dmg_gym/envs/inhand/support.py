@@ -1,17 +1,17 @@
 """Single-arm in-hand primitives: a fixed support in the scene is the pusher (paper VII-B).
 
-``YumiInHand-v0(pusher="support")``: a vertical post with a rounded tip stands on the
-table (:class:`SupportParams`, :func:`add_support`); the second arm is parked out of the
-way at reset and never moves (:func:`park_other_arm`). The holding arm makes every push
-itself (ECTS with alpha = 0, :mod:`dmg_gym.robot.support_push`): it carries the object so
-that the push point of the dual-arm push (paper Fig. 10) rests on the support's tip with
-the pushed face's inward normal along the post, then moves so that the relative motion
-between its TCP and the push point is the dual-arm push's (a slide along ``-t``, or a turn
-about the grasp axis through the fixed contact), with the grip loosened as in the
-dual-arm pushes, lifts the object off and returns to the layout's holding pose
-(:func:`~dmg_gym.sim.held_scene.hold_tcp_pose`). Regrasps need a second gripper and are
-unavailable (``failure = "unavailable"``); so are drags and the holder's wrist flips (the
-holder turns the object to the support instead).
+``YumiInHand-v0(pusher="support")``: a vertical post with a flat square pad on top (the size
+of the pusher's closed finger ends) stands on the table (:class:`SupportParams`,
+:func:`add_support`); the second arm is parked out of the way at reset and never moves
+(:func:`park_other_arm`). The holding arm makes every push itself (ECTS with alpha = 0,
+:mod:`dmg_gym.robot.support_push`): it carries the object so that the push point of the
+dual-arm push (paper Fig. 10) rests on the support's pad with the pushed face's inward
+normal along the post, then moves so that the relative motion between its TCP and the push
+point is the dual-arm push's (a slide along ``-t``, or a turn about the grasp axis through
+the fixed contact), with the grip loosened as in the dual-arm pushes, lifts the object off
+and returns to the layout's holding pose (:func:`~dmg_gym.sim.held_scene.hold_tcp_pose`).
+Regrasps need a second gripper and are unavailable (``failure = "unavailable"``); so are
+drags and the holder's wrist flips (the holder turns the object to the support instead).
 
 :class:`SupportExecutor` answers the feasibility queries the same way for the support: a
 push is feasible if its push point passes the arm's geometric tests (lever, obliquity,
@@ -59,19 +59,27 @@ FloatArray = npt.NDArray[np.float64]
 
 #: ``pusher`` values of ``YumiInHand-v0``: the second arm's gripper, or the fixed support.
 PUSHERS = ("arm", "support")
-#: Default contact point (top of the rounded tip) of the support when the right arm
+#: Default contact point (centre of the pad's top face) of the support when the right arm
 #: holds, world, m: in front of the layout's holding pose, 60 mm above the table (the
 #: left arm's default is mirrored through y = 0).
 DEFAULT_SUPPORT_TIP_M = (0.46, -0.06, 0.06)
-#: Radius of the post and of its hemispherical tip, m.
+#: Radius of the post, m.
 DEFAULT_SUPPORT_RADIUS_M = 0.005
-#: Height of the carry pose above the stand-off, m (the object comes down onto the tip).
+#: Half side of the square flat pad on top of the post, m: the size of the pusher's
+#: closed finger ends (20 mm wide). A flat pad flush with the pushed face holds the object
+#: against turning in the relaxed grip, as the finger ends do; a point (a rounded tip)
+#: cannot, and a slide then turns the object by tens of degrees (see
+#: docs/tuning.md#support-pad).
+DEFAULT_SUPPORT_PAD_HALF_M = 0.008
+#: Thickness of the pad, m.
+SUPPORT_PAD_THICKNESS_M = 0.004
+#: Height of the carry pose above the stand-off, m (the object comes down onto the pad).
 OVER_M = 0.05
 #: Distance of the stand-off from the contact along the post, m.
 SUPPORT_STANDOFF_M = 0.03
-#: Travel into the tip at the end of the approach, m (the dual-arm pushes' preload).
+#: Travel into the pad at the end of the approach, m (the dual-arm pushes' preload).
 SUPPORT_PRELOAD_M = 0.0005
-#: Lift of the contact and end poses in the clearance test, m (the tip's own contact
+#: Lift of the contact and end poses in the clearance test, m (the pad's own contact
 #: with the push point is not a collision).
 CLEARANCE_LIFT_M = 0.002
 #: Turns of the whole set-up about the post's axis tried, in order, rad.
@@ -89,40 +97,48 @@ _UP = np.array([0.0, 0.0, 1.0])
 
 @dataclass(frozen=True)
 class SupportParams:
-    """The fixed support: a vertical post with a hemispherical tip, standing on the table.
+    """The fixed support: a vertical post with a flat square pad on top, on the table.
 
     Attributes:
-        tip_m: (3,) the contact point at the top of the tip, world, m (the post stands on
-            the table top, z = 0, below it).
-        radius_m: Radius of the post and its tip, m.
+        tip_m: (3,) the contact point at the centre of the pad's top face, world, m (the
+            post stands on the table top, z = 0, below it).
+        radius_m: Radius of the post, m.
+        pad_half_m: Half side of the square pad, m (its edges along world x and y).
     """
 
     tip_m: tuple[float, float, float] = DEFAULT_SUPPORT_TIP_M
     radius_m: float = DEFAULT_SUPPORT_RADIUS_M
+    pad_half_m: float = DEFAULT_SUPPORT_PAD_HALF_M
     _tip: FloatArray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         tip = np.asarray(self.tip_m, dtype=np.float64).reshape(-1)
         if tip.shape != (3,) or not np.isfinite(tip).all():
             raise InvalidParameterError(
-                f"support_pos must be 3 finite numbers (x, y, z of the tip, m), got {self.tip_m!r}"
+                "support_pos must be 3 finite numbers (x, y, z of the pad's top centre, m), "
+                f"got {self.tip_m!r}"
             )
         x, y, z = tip.tolist()
         if not (0.2 <= x <= 0.65 and abs(y) <= 0.4 and 0.02 <= z <= 0.3):
             raise InvalidParameterError(
                 "support_pos must be on the table in the holding arm's reach: x in [0.2, 0.65] m, "
-                f"|y| <= 0.4 m, tip height z in [0.02, 0.3] m; got {tuple(tip.tolist())}"
+                f"|y| <= 0.4 m, pad height z in [0.02, 0.3] m; got {tuple(tip.tolist())}"
             )
         if not (math.isfinite(self.radius_m) and 0.002 <= self.radius_m <= 0.02):
             raise InvalidParameterError(
                 f"support radius must be in [0.002, 0.02] m, got {self.radius_m!r}"
+            )
+        if not (math.isfinite(self.pad_half_m) and self.radius_m <= self.pad_half_m <= 0.03):
+            raise InvalidParameterError(
+                "support pad half side must be in [radius, 0.03] m, got "
+                f"{self.pad_half_m!r} (radius {self.radius_m})"
             )
         object.__setattr__(self, "tip_m", (x, y, z))
         object.__setattr__(self, "_tip", tip)
 
     @property
     def tip(self) -> FloatArray:
-        """(3,) the contact point at the top of the tip, world, m (a copy)."""
+        """(3,) the contact point at the centre of the pad's top face, world, m (a copy)."""
         return self._tip.copy()
 
 
@@ -156,7 +172,7 @@ def check_pusher(
     if task != "in-hand":
         raise InvalidParameterError(
             f'pusher="support" makes in-hand primitives only (no regrasps without a second '
-            f"gripper), so task={task!r} cannot be set up; use task=\"in-hand\" (the "
+            f'gripper), so task={task!r} cannot be set up; use task="in-hand" (the '
             'default with the support) or pusher="arm"'
         )
     tip = default_support_tip(holding_side) if support_pos is None else support_pos
@@ -164,11 +180,13 @@ def check_pusher(
         values = tuple(float(v) for v in np.asarray(tip, dtype=np.float64).reshape(-1))
     except (TypeError, ValueError) as exc:
         raise InvalidParameterError(
-            f"support_pos must be 3 numbers (x, y, z of the tip, m), got {support_pos!r}"
+            "support_pos must be 3 numbers (x, y, z of the pad's top centre, m), "
+            f"got {support_pos!r}"
         ) from exc
     if len(values) != 3:
         raise InvalidParameterError(
-            f"support_pos must be 3 numbers (x, y, z of the tip, m), got {support_pos!r}"
+            "support_pos must be 3 numbers (x, y, z of the pad's top centre, m), "
+            f"got {support_pos!r}"
         )
     return SupportParams((values[0], values[1], values[2]))
 
@@ -176,12 +194,13 @@ def check_pusher(
 def add_support(spec: mujoco.MjSpec, params: SupportParams) -> None:
     """Add the post (a static body :data:`SUPPORT_BODY`) to the scene's spec.
 
-    A cylinder from the table top to the centre of a sphere of the same radius whose top
-    is ``params.tip_m``; the fingertips' contact parameters (condim 4, friction, solref,
+    A cylinder from the table top to a square pad whose top face's centre is
+    ``params.tip_m``; the fingertips' contact parameters (condim 4, friction, solref,
     solimp); it collides with the object (contype 1) and the arms (conaffinity 2).
     """
     x, y, z = params.tip_m
     r = params.radius_m
+    pad, th = params.pad_half_m, SUPPORT_PAD_THICKNESS_M
     body = spec.worldbody.add_body(name=SUPPORT_BODY, pos=[x, y, 0.0])
     common = {
         "contype": 1,
@@ -195,15 +214,15 @@ def add_support(spec: mujoco.MjSpec, params: SupportParams) -> None:
     body.add_geom(
         name=f"{SUPPORT_BODY}/post",
         type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-        size=[r, 0.5 * (z - r), 0.0],
-        pos=[0.0, 0.0, 0.5 * (z - r)],
+        size=[r, 0.5 * (z - th), 0.0],
+        pos=[0.0, 0.0, 0.5 * (z - th)],
         **common,
     )
     body.add_geom(
-        name=f"{SUPPORT_BODY}/tip",
-        type=mujoco.mjtGeom.mjGEOM_SPHERE,
-        size=[r, 0.0, 0.0],
-        pos=[0.0, 0.0, z - r],
+        name=f"{SUPPORT_BODY}/pad",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[pad, pad, 0.5 * th],
+        pos=[0.0, 0.0, z - 0.5 * th],
         **common,
     )
 
@@ -256,8 +275,8 @@ class SupportPlan:
 
     Attributes:
         over: Above the stand-off (the carry's end).
-        standoff: The push point :data:`SUPPORT_STANDOFF_M` above the tip.
-        contact: The push point on the tip.
+        standoff: The push point :data:`SUPPORT_STANDOFF_M` above the pad.
+        contact: The push point on the pad.
         ends: The poses along the push (for a turn, halfway and at the end).
     """
 
@@ -390,7 +409,7 @@ class SupportExecutor(PrimitiveExecutor):
     def translation_plan(self, t: FloatArray, pose: FloatArray) -> SupportPlan | None:
         """The holder's poses of a slide by ``t`` (TCP frame, m) from ``pose`` (``T_O_G``).
 
-        The push point of Fig. 10a rests on the tip; the holder moves by ``R_g t`` (the
+        The push point of Fig. 10a rests on the pad; the holder moves by ``R_g t`` (the
         contacts slide by ``t`` on the object, which the support holds).
         """
         try:
@@ -408,7 +427,7 @@ class SupportExecutor(PrimitiveExecutor):
     ) -> SupportPlan | None:
         """The holder's poses of an arc push turning the object by ``object_angle`` (rad).
 
-        The push point of Fig. 10b (``lever`` m along the finger) rests on the tip; the
+        The push point of Fig. 10b (``lever`` m along the finger) rests on the pad; the
         holder turns about its own closing axis by ``-object_angle`` (the contact stays).
         """
         r = pose[:3, :3]
@@ -465,7 +484,9 @@ class SupportExecutor(PrimitiveExecutor):
             r_wo = axis_rotation(_UP, yaw) @ base
             p_wo = tip - r_wo @ point_o
 
-            def tcp(g: FloatArray, lift: float = 0.0, r_wo: FloatArray = r_wo) -> Pose:
+            def tcp(
+                g: FloatArray, lift: float = 0.0, r_wo: FloatArray = r_wo, p_wo: FloatArray = p_wo
+            ) -> Pose:
                 return p_wo + r_wo @ g[:3, 3] + lift * _UP, r_wo @ g[:3, :3]
 
             plan = SupportPlan(
@@ -493,7 +514,9 @@ class SupportExecutor(PrimitiveExecutor):
         lift = CLEARANCE_LIFT_M * _UP
         start_pos, start_mat = self.ctl.tracker.tcp_pose(self.holder)
         e = orientation_error(start_mat, plan.over[1])
-        half = axis_rotation(e / max(float(np.linalg.norm(e)), 1e-12), 0.5 * float(np.linalg.norm(e)))
+        half = axis_rotation(
+            e / max(float(np.linalg.norm(e)), 1e-12), 0.5 * float(np.linalg.norm(e))
+        )
         carry_mid = (0.5 * (start_pos + plan.over[0]), half @ start_mat)
         checks: list[tuple[Pose, FloatArray, Pose]] = []
         # carry midpoint: object at the same grasp, rigidly with the holder
@@ -543,7 +566,9 @@ class SupportExecutor(PrimitiveExecutor):
         ctl.move_to(self.holder, *plan.over)
         ctl.move_to(self.holder, *plan.standoff)
         pos, mat = plan.contact
-        ctl.move_to(self.holder, pos - SUPPORT_PRELOAD_M * _UP, mat, speed=ctl.params.approach_speed)
+        ctl.move_to(
+            self.holder, pos - SUPPORT_PRELOAD_M * _UP, mat, speed=ctl.params.approach_speed
+        )
 
     def _carry_out(self) -> None:
         """Lift the object off the tip and carry it back to the layout's holding pose."""
@@ -579,9 +604,7 @@ class SupportExecutor(PrimitiveExecutor):
                 self.ctl.object_in_gripper(self.holder)[1],
             )
             self._carry_in(plan)
-            res = support_translation(
-                self.ctl, self.holder, leg, self.support.tip, reference=ref
-            )
+            res = support_translation(self.ctl, self.holder, leg, self.support.tip, reference=ref)
             self._carry_out()
             ok = res.success
             if not ok:

@@ -40,7 +40,11 @@ def test_check_pusher_defaults_and_mirrors_the_support() -> None:
     left = check_pusher("support", None, "in-hand", "left", True)
     assert right is not None and left is not None
     assert right.tip_m == DEFAULT_SUPPORT_TIP_M
-    assert left.tip_m == (DEFAULT_SUPPORT_TIP_M[0], -DEFAULT_SUPPORT_TIP_M[1], DEFAULT_SUPPORT_TIP_M[2])
+    assert left.tip_m == (
+        DEFAULT_SUPPORT_TIP_M[0],
+        -DEFAULT_SUPPORT_TIP_M[1],
+        DEFAULT_SUPPORT_TIP_M[2],
+    )
     placed = check_pusher("support", (0.5, 0.0, 0.08), "in-hand", "right", True)
     assert placed is not None and placed.tip_m == (0.5, 0.0, 0.08)
 
@@ -53,7 +57,7 @@ def test_check_pusher_defaults_and_mirrors_the_support() -> None:
         ("support", None, "regrasp", 'use task="in-hand"'),
         ("support", None, "any", 'use task="in-hand"'),
         ("support", (0.5, 0.0), "in-hand", "3 numbers"),
-        ("support", (0.5, 0.0, -0.1), "in-hand", "tip height"),
+        ("support", (0.5, 0.0, -0.1), "in-hand", "pad height"),
         ("support", (np.nan, 0.0, 0.1), "in-hand", "finite"),
     ],
 )
@@ -104,8 +108,9 @@ def test_support_is_static_in_the_scene_and_the_arm_mode_has_none(
     m = u.model
     body = m.body(SUPPORT_BODY)
     assert int(m.body_jntnum[body.id]) == 0 and int(m.body_weldid[body.id]) == 0
-    tip = u.data.geom_xpos[m.geom(f"{SUPPORT_BODY}/tip").id]
-    assert np.allclose(tip + [0.0, 0.0, u.support.radius_m], u.support.tip)
+    pad = m.geom(f"{SUPPORT_BODY}/pad").id
+    top = u.data.geom_xpos[pad] + [0.0, 0.0, m.geom_size[pad][2]]
+    assert np.allclose(top, u.support.tip)
     assert u.task == "in-hand" and u.pusher == "support"
 
 
