@@ -438,6 +438,8 @@ class YumiInHandEnv(YumiSceneEnv):
             result = self.executor.translate(fields["translation_m"])
         elif kind == ROTATE:
             result = self.executor.rotate(-float(fields["rotation_rad"][0]))
+        elif self.support is not None:  # no second gripper to hand the object to
+            result = self.executor.regrasp(np.eye(4), np.eye(4))
         else:
             args = self.queries.regrasp_args(fields["regrasp"])
             result = (
