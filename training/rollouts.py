@@ -18,6 +18,8 @@ from planners.mesh.io import UNITS_M
 from training.rollout_episode import FAILURE_CLASSES, EpisodeRecord, run_episode
 
 TASKS = ("in-hand", "regrasp", "any")
+#: Who pushes (the env's ``pusher``).
+PUSHERS = ("arm", "support")
 
 
 @dataclass(frozen=True)
@@ -41,6 +43,8 @@ class RolloutConfig:
             keeps to pushes.
         obs_mode: The env's ``obs_mode``: ``"state"``, or ``"rgb"`` / ``"rgbd"`` to record
             the camera images too (:mod:`dmg_gym.envs.common.cameras`).
+        pusher: Who pushes (the env's ``pusher``): the second arm (``"arm"``) or the
+            fixed support (``"support"``, in-hand tasks only).
     """
 
     env_id: str = "dmg_gym/YumiInHand-v0"
@@ -53,11 +57,21 @@ class RolloutConfig:
     units: str = "m"
     drags: bool = True
     obs_mode: str = "state"
+    pusher: str = "arm"
 
     def __post_init__(self) -> None:
         if self.obs_mode not in OBS_MODES:
             raise InvalidParameterError(
                 f"--obs-mode must be one of {', '.join(OBS_MODES)}, got {self.obs_mode!r}"
+            )
+        if self.pusher not in PUSHERS:
+            raise InvalidParameterError(
+                f"--pusher must be one of {', '.join(PUSHERS)}, got {self.pusher!r}"
+            )
+        if self.pusher == "support" and self.task != "in-hand":
+            raise InvalidParameterError(
+                f"--pusher support makes in-hand primitives only (no regrasps), so --task "
+                f"{self.task} cannot be rolled out; pass --task in-hand"
             )
         if not isinstance(self.drags, bool):
             raise InvalidParameterError(f"drags must be True or False, got {self.drags!r}")
@@ -95,6 +109,8 @@ class RolloutConfig:
             del out["drags"]
         if out["obs_mode"] == "state":
             del out["obs_mode"]
+        if out["pusher"] == "arm":
+            del out["pusher"]
         return out
 
     def env_kwargs(self) -> dict[str, Any]:
@@ -108,6 +124,8 @@ class RolloutConfig:
             out["push_policy"] = self.push_policy
         if self.obs_mode != "state":
             out["obs_mode"] = self.obs_mode
+        if self.pusher != "arm":
+            out["pusher"] = self.pusher
         return out
 
 
@@ -121,6 +139,7 @@ def _env_and_expert(
     units: str = "m",
     drags: bool = True,
     obs_mode: str = "state",
+    pusher: str = "arm",
 ) -> tuple[Any, Any]:
     """One env and expert per (process, config), reused across that process's episodes."""
     import gymnasium as gym
@@ -135,6 +154,8 @@ def _env_and_expert(
         extra["drags"] = False
     if obs_mode != "state":
         extra["obs_mode"] = obs_mode
+    if pusher != "arm":
+        extra["pusher"] = pusher
     env = gym.make(env_id, object=obj, task=task, **extra)
     return env, DmgExpertPolicy(env, lookahead=lookahead)
 
@@ -150,6 +171,7 @@ def run_one(config: RolloutConfig, index: int) -> EpisodeRecord:
         config.units,
         config.drags,
         config.obs_mode,
+        config.pusher,
     )
     try:
         return run_episode(env, expert, index, config.seed + index)

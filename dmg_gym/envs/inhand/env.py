@@ -28,6 +28,13 @@ from dmg_gym.envs.inhand.primitives import REAR_CLEARANCE_M, PrimitiveExecutor
 from dmg_gym.envs.inhand.queries import FeasibilityQueries
 from dmg_gym.envs.inhand.result import NO_MOTION, GraspMotion, PrimitiveResult
 from dmg_gym.envs.inhand.second_motion import REGRASP_DIM
+from dmg_gym.envs.inhand.support import (
+    SupportExecutor,
+    SupportQueries,
+    add_support,
+    check_pusher,
+    park_other_arm,
+)
 from dmg_gym.policies.learned_push import LearnedPushPrimitive
 from dmg_gym.robot.kinematics import Side
 from dmg_gym.robot.motions import DualArmController
@@ -43,8 +50,17 @@ FloatArray = npt.NDArray[np.float64]
 TRANSLATE, ROTATE, REGRASP = 0, 1, 2
 #: ``info["failure"]`` values: the primitive was refused before any motion (unreachable
 #: direction, no push point, no handover poses), it ran but failed (``execution``), the
-#: object was dropped, or the simulation diverged.
-FAILURES = ("unreachable", "no_push_point", "no_handover", "execution", "drop", "sim_unstable")
+#: object was dropped, or the simulation diverged; ``unavailable``: a regrasp with
+#: ``pusher="support"`` (no second gripper).
+FAILURES = (
+    "unreachable",
+    "no_push_point",
+    "no_handover",
+    "execution",
+    "drop",
+    "sim_unstable",
+    "unavailable",
+)
 #: Narrowest grasp opening of objects without a candidate of 10 mm or more (e.g. a cup
 #: held only across its 4 mm wall), m.
 MIN_THIN_OPENING_M = MIN_GRASP_OPENING_M
@@ -165,6 +181,30 @@ class YumiInHandEnv(YumiSceneEnv):
     cannot hold raises :class:`~planners.errors.UnholdableObjectError` (why, and what size
     or shape would work).
 
+    ``pusher`` (``"arm"`` by default: the second gripper pushes, everything above):
+    ``"support"`` executes the translations and rotations with the holding arm alone against
+    a fixed support (paper VII-B, ECTS with alpha = 0; :mod:`dmg_gym.envs.inhand.support`):
+    a vertical post on the table with a flat 16 mm square pad on top, whose top centre is
+    ``support_pos`` (m, world; default ``(0.46, -0.06, 0.06)`` for the right arm, mirrored
+    for the left). The second arm is parked beside the torso at reset and never moves; the
+    holder carries the object so that the push point rests flush on the pad, makes the
+    dual-arm push's relative motion itself with the grip loosened, and returns to the
+    layout's holding pose. The feasibility queries answer for the support; regrasps are
+    ``"unavailable"`` (``primitive_ok = False``), there are no drags or wrist flips, and only
+    in-hand tasks exist (``task`` defaults to ``"in-hand"``; ``"regrasp"`` and ``"any"``
+    raise :class:`~planners.errors.InvalidParameterError`, as do ``support_pos`` without
+    the support and ``push_policy`` with it).
+
+    Arguments (see docs/envs.md for the full table): ``object``, ``task`` (``None``:
+    ``"any"``, ``"in-hand"`` with the support), ``holding_side``, ``frame_skip``,
+    ``settle_steps``, ``dmg_params``, ``render_mode``, ``width``, ``height``,
+    ``camera_name``, ``push_policy``, ``wall_grasps``, ``handover_wall_grasps``,
+    ``object_units``, ``drags``, ``pusher`` (``"arm"`` | ``"support"``), ``support_pos``
+    (``(x, y, z)`` m or ``None``).
+
+    Version History: v0, with ``pusher`` / ``support_pos`` added without a bump (the
+    default is the previous behaviour).
+
     ``push_policy``: path of a ``model.zip`` trained on ``YumiPush-v0`` by ``dmg-gym train``;
     its policy then executes the translation and rotation pushes instead of the scripted
     push (:class:`dmg_gym.policies.learned_push.LearnedPushPrimitive`; needs the ``rl`` extra).
@@ -205,7 +245,7 @@ class YumiInHandEnv(YumiSceneEnv):
     def __init__(
         self,
         object: ObjectSpec = "box",
-        task: str = "any",
+        task: str | None = None,
         holding_side: Side = "right",
         frame_skip: int = 10,
         settle_steps: int = 100,
@@ -219,11 +259,15 @@ class YumiInHandEnv(YumiSceneEnv):
         handover_wall_grasps: bool = True,
         object_units: str = "m",
         drags: bool = True,
+        pusher: str = "arm",
+        support_pos: npt.ArrayLike | None = None,
         obs_mode: str = "state",
         camera_width: int = DEFAULT_CAMERA_SIZE,
         camera_height: int = DEFAULT_CAMERA_SIZE,
     ) -> None:
         check_camera_kwargs(obs_mode, camera_width, camera_height)
+        if task is None:
+            task = "in-hand" if pusher == "support" else "any"
         if task not in FAMILIES:
             raise InvalidParameterError(f"task must be one of {FAMILIES}, got {task!r}")
         if dmg_params is not None and not isinstance(dmg_params, DmgParams):
@@ -246,6 +290,14 @@ class YumiInHandEnv(YumiSceneEnv):
                 "drags": drags,
             },
         )
+        #: The fixed support's parameters with ``pusher="support"`` (``None``: the arm).
+        self.support = check_pusher(pusher, support_pos, task, holding_side, drags)
+        if self.support is not None and push_policy is not None:
+            raise InvalidParameterError(
+                'push_policy drives the second arm\'s pushes; with pusher="support" the '
+                'holding arm pushes against the support: drop push_policy or use pusher="arm"'
+            )
+        self.pusher = str(pusher)
         self.task = task
         self.first: Side = holding_side
         self.settle_steps = settle_steps
@@ -323,16 +375,20 @@ class YumiInHandEnv(YumiSceneEnv):
         self.ctl = DualArmController(m, d)
         self.push_policy = push_policy
         push = None if push_policy is None else LearnedPushPrimitive(push_policy)
-        self.executor = PrimitiveExecutor(self.ctl, obj, holding_side, push, self)
+        self.executor: PrimitiveExecutor
+        if self.support is not None:
+            self.executor = SupportExecutor(self.ctl, obj, holding_side, self.support)
+        else:
+            self.executor = PrimitiveExecutor(self.ctl, obj, holding_side, push, self)
         self.executor.obj_geoms = np.asarray(self.object_geoms, dtype=np.int64)
-        if drags:
+        if drags and self.support is None:
             tips = self.candidates.fingertips_only
             self.executor.pinch_candidates = (
                 self.candidates.poses_in_object[tips],
                 self.candidates.openings_m[tips],
             )
         #: The feasibility queries (:mod:`dmg_gym.envs.inhand.queries`).
-        self.queries = FeasibilityQueries(self)
+        self.queries = FeasibilityQueries(self) if self.support is None else SupportQueries(self)
         self._desired = np.zeros(GRASP_GOAL_DIM)
         self.homes: dict[Side, tuple[FloatArray, FloatArray]] = {}
 
@@ -372,13 +428,21 @@ class YumiInHandEnv(YumiSceneEnv):
         mujoco.mj_forward(m, d)
         self.ctl.tracker.sync()
         self.executor.home_qpos = np.array(d.qpos)
-        self._clear_other_arm()
+        if self.support is None:
+            self._clear_other_arm()
+        else:
+            park_other_arm(self)
         self.executor.flipped = False
         self.ctl.grasp(h)
         mujoco.mj_step(m, d, nstep=self.settle_steps)
         self.ctl.tracker.sync()
         forces = self.sensors[h].forces(d)
         return bool(forces[HOLD_TIP_PRINCIPAL] > 0.0 and forces[HOLD_TIP_SECONDARY] > 0.0)
+
+    def _extend_spec(self, spec: mujoco.MjSpec) -> None:
+        """Add the fixed support with ``pusher="support"`` (:func:`.support.add_support`)."""
+        if self.support is not None:
+            add_support(spec, self.support)
 
     def _clear_other_arm(self) -> None:
         """Start the other arm outside the sphere the held object sweeps (large objects)."""
@@ -422,6 +486,8 @@ class YumiInHandEnv(YumiSceneEnv):
             result = self.executor.translate(fields["translation_m"])
         elif kind == ROTATE:
             result = self.executor.rotate(-float(fields["rotation_rad"][0]))
+        elif self.support is not None:  # no second gripper to hand the object to
+            result = self.executor.regrasp(np.eye(4), np.eye(4))
         else:
             args = self.queries.regrasp_args(fields["regrasp"])
             result = (
