@@ -25,6 +25,9 @@ FloatArray = npt.NDArray[np.float64]
 #: first gripper's grasp (4, 4), the ``S2`` motion, the (second, first) approach openings m.
 RegraspArgs = tuple[FloatArray, FloatArray, S2Motion, tuple[float, float]]
 
+#: Grasps whose DMG mapping and approach opening one env keeps (about 1 kB each).
+APPROACH_CACHE_SIZE = 4096
+
 
 class FeasibilityQueries:
     """Whether a primitive is executable from the env's state, without simulating.
@@ -42,6 +45,9 @@ class FeasibilityQueries:
         #: One ``MjData`` backup per nesting level of :meth:`grasp_assumed`.
         self._assumed_backups: list[mujoco.MjData] = []
         self._assumed_depth = 0
+        #: :meth:`_grasp_approach` by the grasp's bytes: a pure function of the object's
+        #: shape, asked for the same candidate grasps again and again by the expert.
+        self._approaches: dict[bytes, tuple[FloatArray, float, float | None] | None] = {}
 
     @contextmanager
     def grasp_assumed(self, grasp: npt.ArrayLike, flipped: bool | None = None) -> Iterator[bool]:
@@ -106,13 +112,32 @@ class FeasibilityQueries:
         """
         try:
             second, first, t2, gamma2 = split_regrasp(regrasp)
-            g2, g1 = (self._map6(v).grasp for v in (second, first))
-        except (InfeasibleGrasp, DmgError, ValueError):
+        except ValueError:
             return None
-        (p2, o2, w2), (p1, _, w1) = (self._approach(g) for g in (g2, g1))
+        a2, a1 = self._grasp_approach(second), self._grasp_approach(first)
+        if a2 is None or a1 is None:
+            return None
+        (p2, o2, w2), (p1, _, w1) = a2, a1
         if w2 is None or w1 is None:
             return None
-        return p2, p1, S2Motion(t2, gamma2, o2), (w2, w1)
+        return p2.copy(), p1.copy(), S2Motion(t2, gamma2, o2), (w2, w1)
+
+    def _grasp_approach(self, v: FloatArray) -> tuple[FloatArray, float, float | None] | None:
+        """:meth:`_approach` of the DMG grasp of a (6,) grasp, or ``None`` if it maps to none.
+
+        Cached per env (the object does not change); at most :data:`APPROACH_CACHE_SIZE`
+        grasps are kept.
+        """
+        key = np.ascontiguousarray(v, dtype=np.float64).tobytes()
+        if key not in self._approaches:
+            try:
+                entry = self._approach(self._map6(v).grasp)
+            except (InfeasibleGrasp, DmgError, ValueError):
+                entry = None
+            if len(self._approaches) >= APPROACH_CACHE_SIZE:
+                self._approaches.clear()
+            self._approaches[key] = entry
+        return self._approaches[key]
 
     def _map6(self, v: FloatArray) -> MappedGrasp:
         """DMG grasp of a (6,) grasp (principal contact m, finger direction), object frame.
