@@ -443,8 +443,23 @@ class PushFeasibility:
         ``"patch"``, ``"grasp"`` (the slide leaves the faces or reaches the base),
         ``"approach"``, ``"reach"``.
         """
+        why = self.push_point_refusal(t, opening_m, pose)
         flip = self.translation_flip(t)
-        if flip is None:
+        if why or flip is None:
+            return why or "pull"
+        poses = self.translation_poses(t, flip, pose)
+        if not self.approach_clear(poses[0], poses[1], self.object_pose_at(flip, pose)):
+            return "approach"
+        at = self.object_pose_at(flip, pose)
+        return "" if self.pusher_reachable(poses, flip, opening_m, at) else "reach"
+
+    def push_point_refusal(self, t: FloatArray, opening_m: float, pose: FloatArray) -> str:
+        """The tests of a push's point and slide whoever pushes, ``""`` if they pass.
+
+        ``"pull"`` (no flip state pushes from away from the holder), ``"lever"``,
+        ``"oblique"``, ``"patch"``, ``"grasp"``: see :meth:`push_feasible`.
+        """
+        if self.translation_flip(t) is None:
             return "pull"
         t_hat_o = pose[:3, :3] @ (t / np.linalg.norm(t))
         hit = last_exit(self.obj, pose[:3, 3], t_hat_o)
@@ -456,11 +471,7 @@ class PushFeasibility:
             return "patch"
         if not slide_keeps_grasp(self.obj, pose, t, opening_m):
             return "grasp"
-        poses = self.translation_poses(t, flip, pose)
-        if not self.approach_clear(poses[0], poses[1], self.object_pose_at(flip, pose)):
-            return "approach"
-        at = self.object_pose_at(flip, pose)
-        return "" if self.pusher_reachable(poses, flip, opening_m, at) else "reach"
+        return ""
 
     def rotation_flip(self, object_angle: float) -> bool:
         """Flip state in which a top-face arc push turns the object by ``object_angle``."""

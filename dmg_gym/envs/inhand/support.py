@@ -33,14 +33,8 @@ import numpy as np
 import numpy.typing as npt
 
 from dmg_gym.envs.common.object_cache import EnvObject
-from dmg_gym.envs.common.push_geometry import flat_patch, last_exit
+from dmg_gym.envs.common.push_geometry import flat_patch
 from dmg_gym.envs.common.pusher_volumes import Pose, axis_rotation
-from dmg_gym.envs.inhand.feasibility import (
-    MAX_PUSH_LEVER_M,
-    MAX_PUSH_OBLIQUITY_RAD,
-    PUSH_PATCH_HALF_M,
-    slide_keeps_grasp,
-)
 from dmg_gym.envs.inhand.primitives import PrimitiveExecutor
 from dmg_gym.envs.inhand.queries import FeasibilityQueries
 from dmg_gym.envs.inhand.result import PrimitiveResult, grasp_motion
@@ -369,21 +363,12 @@ class SupportExecutor(PrimitiveExecutor):
         """Why one push against the support cannot slide the grasp at ``pose`` by ``t``.
 
         The arm's tests of the push point (``"pull"``, ``"lever"``, ``"oblique"``,
-        ``"patch"``, ``"grasp"``, see :meth:`PushFeasibility.push_refusal`), then
+        ``"patch"``, ``"grasp"``, see :meth:`PushFeasibility.push_point_refusal`), then
         ``"reach"``: no :meth:`translation_plan`.
         """
-        if self.translation_flip(t) is None:
-            return "pull"
-        t_hat_o = pose[:3, :3] @ (t / np.linalg.norm(t))
-        hit = last_exit(self.obj, pose[:3, 3], t_hat_o)
-        if hit is None or float(np.linalg.norm(hit[0] - pose[:3, 3])) > MAX_PUSH_LEVER_M:
-            return "lever"
-        if float(hit[1] @ t_hat_o) < np.cos(MAX_PUSH_OBLIQUITY_RAD):
-            return "oblique"
-        if not flat_patch(self.obj, hit[0], hit[1], half_size_m=PUSH_PATCH_HALF_M):
-            return "patch"
-        if not slide_keeps_grasp(self.obj, pose, t, opening_m):
-            return "grasp"
+        why = self.push_point_refusal(t, opening_m, pose)
+        if why:
+            return why
         return "" if self.translation_plan(t, pose) is not None else "reach"
 
     def translation_executable(self, t_in_tcp: npt.ArrayLike, opening_m: float) -> bool:
