@@ -96,6 +96,10 @@ def approach_and_grasp(
     """
     if approach_distance < 0.0:
         raise InvalidParameterError(f"approach_distance must be >= 0, got {approach_distance}")
+    if max_position_error_m is not None and not max_position_error_m > 0.0:
+        raise InvalidParameterError(
+            f"max_position_error_m must be > 0 m or None, got {max_position_error_m!r}"
+        )
     pos = np.asarray(tcp_pos, dtype=np.float64)
     mat = np.asarray(tcp_mat, dtype=np.float64).reshape(3, 3)
     ctl.tracker.grippers[side].open(ctl.data, width)

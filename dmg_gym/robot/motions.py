@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 import numpy.typing as npt
@@ -13,6 +15,7 @@ from dmg_gym.robot.kinematics import Side
 from dmg_gym.robot.motion_types import MotionParams, MotionResult
 from dmg_gym.robot.push_approach import PushApproach, detour
 from dmg_gym.robot.push_motions import PushMotions, unit_vector
+from planners.errors import InvalidParameterError
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -123,6 +126,10 @@ class DualArmController(PushMotions, PushApproach):
             Result with the largest tracking error of the moving arm(s); unsuccessful if
             a guarded motion stopped.
         """
+        if max_lag_m is not None and not (math.isfinite(max_lag_m) and max_lag_m > 0.0):
+            raise InvalidParameterError(
+                f"max_lag_m must be a finite distance > 0 m or None, got {max_lag_m!r}"
+            )
         v = self.params.speed if speed is None else speed
         tr = self.tracker
         if max_lag_m is not None:  # a guarded motion starts where the TCP is

@@ -48,3 +48,31 @@ def test_a_free_guarded_motion_arrives_as_an_unguarded_one() -> None:
         assert np.linalg.norm(ctl.tracker.tcp_pose(side)[0] - goal) < 0.002
     finally:
         env.close()
+
+
+@pytest.mark.parametrize("bad", [0.0, -0.01, float("nan"), float("inf")])
+def test_a_bad_lag_bound_is_refused_before_any_motion(bad: float) -> None:
+    from planners.errors import InvalidParameterError
+
+    env, ctl, side = _ctl_and_pusher()
+    try:
+        before = ctl.data.qpos.copy()
+        pos, _ = ctl.tracker.tcp_pose(side)
+        with pytest.raises(InvalidParameterError, match="max_lag_m"):
+            ctl.move_to(side, pos + 0.01, max_lag_m=bad)
+        np.testing.assert_array_equal(ctl.data.qpos, before)
+    finally:
+        env.close()
+
+
+def test_a_bad_closing_tolerance_is_refused() -> None:
+    from dmg_gym.robot.handover import approach_and_grasp
+    from planners.errors import InvalidParameterError
+
+    env, ctl, side = _ctl_and_pusher()
+    try:
+        pos, mat = ctl.tracker.tcp_pose(side)
+        with pytest.raises(InvalidParameterError, match="max_position_error_m"):
+            approach_and_grasp(ctl, side, pos, mat, max_position_error_m=-1.0)
+    finally:
+        env.close()
