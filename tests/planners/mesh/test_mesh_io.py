@@ -322,13 +322,21 @@ def test_huge_binary_stl_header_is_read_cheaply(tmp_path: Path) -> None:
         load_object(str(path))
 
 
+# The peak is this process's own high-water mark (VmHWM). ru_maxrss is not: Linux carries the
+# parent's peak across fork/exec into it, so under a grown pytest worker it reads that instead.
 _BIG_SCRIPT = """
-import resource, sys, warnings
+import re, resource, sys, warnings
+from pathlib import Path
 from planners.mesh.io import load_object
 with warnings.catch_warnings(record=True) as caught:
     warnings.simplefilter("always")
     mesh, _ = load_object(sys.argv[1])
-print(len(mesh.faces), resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024)
+status = Path("/proc/self/status")
+if status.exists():
+    peak_mb = int(re.search(r"VmHWM:\\s+(\\d+) kB", status.read_text()).group(1)) // 1024
+else:
+    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024
+print(len(mesh.faces), peak_mb)
 print(" | ".join(str(w.message) for w in caught))
 """
 
