@@ -10,6 +10,8 @@ from dmg_gym.envs.common.object_cache import EnvObject
 from planners.errors import PlanningError
 from planners.planning.goal_grasp import angle_node
 from planners.planning.grasp import direction_to_angle
+from planners.planning.gripper_model import REAR_CLEARANCE_M
+from planners.planning.inhand_search import CostModel, GraspState
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -67,8 +69,12 @@ def sample_start_goal(
 
     ``in-hand``: the goal's principal node is in the start's DMG component (another node;
     on objects where no component has candidates at two nodes, e.g. a thin round handle,
-    the same node at an angle bin at least :data:`MIN_INHAND_TURN_RAD` away: a pure rotation);
-    ``regrasp``: in another component; ``any``: unconstrained (distinct candidates).
+    the same node at an angle bin at least :data:`MIN_INHAND_TURN_RAD` away: a pure rotation),
+    and the DMG's in-hand search reaches it from the start (:func:`inhand_reachable`: both
+    fingers stay on their components, every angle on the way is free, the object stays
+    clear of the palm). A goal the DMG itself cannot reach in hand is a regrasp task,
+    whatever executes the pushes. ``regrasp``: in another component; ``any``: unconstrained
+    (distinct candidates).
     A draw of a start or goal whose finger sides touch the object (not
     ``cands.fingertips_only``) is drawn again. Only the task grasps are drawn
     (``cands.tasks()``: a handover's extra grasps are never a start or a goal).
@@ -79,6 +85,7 @@ def sample_start_goal(
     k = obj.graph.params.n_angles
     min_bins = int(np.ceil(MIN_INHAND_TURN_RAD / (2 * np.pi / k)))
     multi = any(len(set(st[comp == c, 1].tolist())) > 1 for c in set(comp.tolist()))
+    reached: dict[tuple[int, int], bool] = {}
     for _ in range(256):
         s = int(rng.integers(len(comp)))
         if family == "in-hand" and not multi:
@@ -93,6 +100,32 @@ def sample_start_goal(
             pool = np.flatnonzero(np.arange(len(comp)) != s)
         if len(pool):
             g = int(pool[rng.integers(len(pool))])
-            if cands.fingertips_only[s] and cands.fingertips_only[g]:
-                return s, g
+            if not (cands.fingertips_only[s] and cands.fingertips_only[g]):
+                continue
+            if family == "in-hand":
+                key = (s, g)
+                if key not in reached:
+                    reached[key] = inhand_reachable(obj, st[s], st[g])
+                if not reached[key]:
+                    continue
+            return s, g
     raise RuntimeError(f"no start/goal grasp pair of family {family!r} for this object")
+
+
+def inhand_reachable(obj: EnvObject, start_state: npt.ArrayLike, goal_state: npt.ArrayLike) -> bool:
+    """Whether the DMG's in-hand search finds a path between two DMG states.
+
+    The search of the planner and the expert (:meth:`~planners.planning.inhand_search.
+    InHandSearch.search`) with the palm rule of the env's grasps
+    (:data:`~planners.planning.gripper_model.REAR_CLEARANCE_M`); edge costs do not change
+    whether a path exists.
+
+    Args:
+        obj: The env's object.
+        start_state: (4,) int ``(pair, node, secondary node, bin)``.
+        goal_state: (4,) int, the same.
+    """
+    start = GraspState(*(int(x) for x in np.asarray(start_state)))
+    goal = GraspState(*(int(x) for x in np.asarray(goal_state)))
+    result = obj.ctx.search.search(start, goal, CostModel(rear_clearance_m=REAR_CLEARANCE_M))
+    return result.path is not None

@@ -235,3 +235,30 @@ def test_a_malformed_secondary_reads_the_angle_on_the_nearest_face(secondary: An
     if secondary is None or len(secondary) != 3 or not np.all(np.isfinite(secondary)):
         assert node == plain
     assert angle_node(mug.ctx, inside, inside) == plain  # coincident: no direction
+
+
+@pytest.mark.sim
+@pytest.mark.parametrize("name", ["cylinder", "mug"])
+def test_in_hand_tasks_are_planned_in_hand_from_what_the_env_observes(name: str) -> None:
+    """An in-hand task's goal is one the DMG reaches in hand: the expert's own mapping of
+    the observed start and the goal vector, planned by ``plan()``, gives an in-hand plan.
+
+    On the cylinder and the mug most start/goal pairs on one principal component are not
+    (the secondary finger's component differs, or the palm blocks every route): drawing
+    by the principal component alone gave regrasp plans in 15 of 20 cylinder tasks.
+    """
+    from planners.expert.feasible import expert_cost
+    from planners.planning.goal_grasp import map_vector
+    from planners.planning.plan import plan
+
+    env = gym.make("dmg_gym/YumiInHand-v0", object=name, task="in-hand")
+    ctx = env.unwrapped.env_object.ctx
+    kinds = []
+    for seed in range(12):
+        obs, _ = env.reset(seed=seed)
+        start = map_vector(ctx, obs["achieved_goal"])
+        goal = map_vector(ctx, obs["desired_goal"], spread_bins=0)
+        result = plan(ctx.graph, None, start, goal, cost=expert_cost(), context=ctx)
+        kinds.append(result.kind)
+    env.close()
+    assert kinds == ["in-hand"] * 12
