@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import hashlib
 import itertools
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 import mujoco
 import numpy as np
@@ -77,6 +80,9 @@ WAY_IN_STEP_M = 0.02
 #: and the pusher arrives off its push point.
 WAY_IN_TOL_M = 0.005
 _DOWN = np.array([0.0, 0.0, -1.0])
+#: Answers of the costly no-simulation queries kept per executor (cleared at reset).
+QUERY_CACHE_SIZE = 4096
+_T = TypeVar("_T")
 
 
 def slide_keeps_grasp(obj: EnvObject, pose: FloatArray, t: FloatArray, opening_m: float) -> bool:
@@ -131,6 +137,45 @@ class PushFeasibility:
         self._links: dict[Side, npt.NDArray[np.int64]] = {}
         self._links_scratch = mujoco.MjData(ctl.model)
         self._way_scratch = mujoco.MjData(ctl.model)
+        self._answers: dict[tuple[Any, ...], Any] = {}
+
+    def state_key(self) -> bytes:
+        """Digest of all the state the feasibility queries read besides their arguments.
+
+        The joint and object positions (``qpos``), both arms' commanded TCP positions, the
+        holder side, its flip state and the IK's home start. Inside a ``grasp_assumed``
+        block this is the assumed state.
+        """
+        h = hashlib.blake2b(digest_size=16)
+        h.update(self.ctl.data.qpos.tobytes())
+        for side in ("left", "right"):
+            h.update(self.ctl.tracker.pos_des[side].tobytes())
+        h.update(f"{self.holder}:{int(self.flipped)}".encode())
+        if self.home_qpos is not None:
+            h.update(np.asarray(self.home_qpos, dtype=np.float64).tobytes())
+        return h.digest()
+
+    def cached(self, name: str, args: tuple[Any, ...], compute: Callable[[], _T]) -> _T:
+        """``compute()``, or its answer from an earlier call in the same state.
+
+        The queries are pure functions of their arguments and :meth:`state_key` (no
+        simulation; the model is fixed between resets, see :meth:`clear_cache`), and the
+        expert asks the same ones many times: for a step and its alternatives, for the
+        flip state a step leaves, and again in its lookahead's dry runs.
+        """
+        parts: list[Any] = [name, self.state_key()]
+        for a in args:
+            parts.append(None if a is None else np.asarray(a, dtype=np.float64).tobytes())
+        key = tuple(parts)
+        if key not in self._answers:
+            if len(self._answers) >= QUERY_CACHE_SIZE:
+                self._answers.clear()
+            self._answers[key] = compute()
+        return self._answers[key]
+
+    def clear_cache(self) -> None:
+        """Forget the cached answers (the model's physics may change at reset)."""
+        self._answers.clear()
 
     def arm_geoms(self, side: Side) -> npt.NDArray[np.int64]:
         """Geom ids of one arm (:func:`~dmg_gym.envs.inhand.arm_contacts.arm_geoms`, cached)."""
@@ -387,6 +432,20 @@ class PushFeasibility:
     ) -> list[FloatArray] | None:
         """Pushes (holder TCP frame, m) that make the translation, or ``None``.
 
+        :meth:`find_translation_legs`, cached (:meth:`cached`); the legs are copies.
+        """
+        legs = self.cached(
+            "translation_legs",
+            (t_in_tcp, opening_m, grasp),
+            lambda: self.find_translation_legs(t_in_tcp, opening_m, grasp),
+        )
+        return None if legs is None else [leg.copy() for leg in legs]
+
+    def find_translation_legs(
+        self, t_in_tcp: npt.ArrayLike, opening_m: float, grasp: FloatArray | None = None
+    ) -> list[FloatArray] | None:
+        """Pushes (holder TCP frame, m) that make the translation, or ``None``.
+
         One push along ``t`` if :meth:`push_feasible` and it meets the pushed face within
         :data:`SPLIT_OBLIQUITY_RAD` of its normal; else two, along the grasp-plane part of
         the pushed face's normal and across it, in either order (a box held across two faces
@@ -483,6 +542,19 @@ class PushFeasibility:
         return self.flipped
 
     def rotation_lever(
+        self,
+        object_angle: float,
+        grasp: FloatArray | None = None,
+        opening_m: float | None = None,
+    ) -> float | None:
+        """:meth:`find_rotation_lever`, cached (:meth:`cached`)."""
+        return self.cached(
+            "rotation_lever",
+            (object_angle, grasp, opening_m),
+            lambda: self.find_rotation_lever(object_angle, grasp, opening_m),
+        )
+
+    def find_rotation_lever(
         self,
         object_angle: float,
         grasp: FloatArray | None = None,

@@ -281,7 +281,7 @@ class PrimitiveExecutor(PushFeasibility):
         opening = self.ctl.tracker.grippers[self.holder].width(self.ctl.data)
         legs = self.translation_legs(t, opening)
         if legs is None:
-            plan = plan_drag(self, t, 0.0, opening)
+            plan = self.drag_plan(t, 0.0, opening)
             if plan is not None:
                 return self._drag(plan, t, 0.0)
             failure = "unreachable" if self.translation_flip(t) is None else "no_push_point"
@@ -303,7 +303,7 @@ class PrimitiveExecutor(PushFeasibility):
             return False
         if self.translation_legs(t, opening_m) is not None:
             return True
-        return plan_drag(self, t, 0.0, opening_m) is not None
+        return self.drag_plan(t, 0.0, opening_m) is not None
 
     def rotation_executable(self, object_angle: float) -> bool:
         """Whether an arc push (:meth:`rotation_lever`) or a drag turns the object so."""
@@ -312,7 +312,17 @@ class PrimitiveExecutor(PushFeasibility):
         if self.rotation_lever(object_angle) is not None:
             return True
         opening = self.ctl.tracker.grippers[self.holder].width(self.ctl.data)
-        return plan_drag(self, None, object_angle, opening) is not None
+        return self.drag_plan(None, object_angle, opening) is not None
+
+    def drag_plan(
+        self, t_in_tcp: FloatArray | None, object_angle: float, opening_m: float
+    ) -> DragPlan | None:
+        """:func:`~dmg_gym.envs.inhand.drag.plan_drag` from the current state (cached)."""
+        return self.cached(
+            "drag",
+            (t_in_tcp, object_angle, opening_m),
+            lambda: plan_drag(self, t_in_tcp, object_angle, opening_m),
+        )
 
     def _drag(self, plan: DragPlan, t: FloatArray | None, object_angle: float) -> PrimitiveResult:
         """Run a drag; a miss of the take or a lost grasp is an execution failure."""
@@ -355,7 +365,7 @@ class PrimitiveExecutor(PushFeasibility):
         lever = self.rotation_lever(-gamma)
         if lever is None:
             opening = self.ctl.tracker.grippers[self.holder].width(self.ctl.data)
-            plan = plan_drag(self, None, -gamma, opening)
+            plan = self.drag_plan(None, -gamma, opening)
             if plan is not None:
                 return self._drag(plan, None, -gamma)
             return PrimitiveResult(False, "no_push_point")
