@@ -106,7 +106,8 @@ def step_leads_to_goal(
         before = -np.asarray(env.executor.grasp_pose(env.first))[:3, 2]  # finger direction now
         outcomes += [turned_by(step, before, 1.0 + k * turn_error) for k in (1.0, -1.0)]
     return all(
-        _dry_run(env, decide, ep, s, achieved, observation, flipped, max_steps) for s in outcomes
+        _dry_run(env, decide, ep, s, achieved, observation, flipped, max_steps, i > 0)
+        for i, s in enumerate(outcomes)
     )
 
 
@@ -119,8 +120,14 @@ def _dry_run(
     observation: Any,
     flipped: bool,
     max_steps: int,
+    off_plan: bool = False,
 ) -> bool:
-    """One dry run of :func:`step_leads_to_goal` from ``step``'s expected grasp."""
+    """One dry run of :func:`step_leads_to_goal` from ``step``'s expected grasp.
+
+    ``off_plan``: ``step`` is a turn ended short or over. Where its grasp leaves the DMG
+    (no DMG node there: the fingers would collide with the object at that angle), the turn
+    cannot end there, and that outcome is not judged.
+    """
     sim = episode_copy(ep)
     sim.last, sim.executed = step, sim.executed + 1
     sim.before = np.array(achieved, dtype=np.float64)
@@ -130,12 +137,14 @@ def _dry_run(
         grasp6 = np.concatenate([nxt.expected_contact, nxt.expected_direction])
         with env.grasp_assumed(grasp6, flipped) as mapped:
             if not mapped:
-                return False
+                return off_plan and nxt is step  # an off-plan grasp off the DMG: not judged
             now = env.observation_now()
             o = now["observation"]
             o[13:17] = held
             action = decide(sim, o, now["achieved_goal"])
             flipped = flip_after(env, action)
+        if off_plan and nxt is step and sim.unmapped:
+            return True  # the off-plan grasp is not on the DMG: not judged
         if sim.status == REACHED:
             return True
         if sim.status != RUNNING or sim.last is None:

@@ -44,8 +44,9 @@ __all__ = [
 
 #: Distance of the contact from a regrasp's planned one beyond which it counts as failed, m.
 FAILED_REGRASP_M = 0.005
-#: Primitives in a row that may leave the goal error (mm + deg) no better by 0.5 before
-#: the expert gives up (a regrasp and slides that undo each other).
+#: Primitives in a row that may leave the goal error (mm + deg) no better by 0.5 and the
+#: plan from the new grasp no shorter before the expert gives up (a regrasp and slides
+#: that undo each other).
 MAX_STALLED_STEPS = 4
 
 
@@ -262,15 +263,17 @@ class DmgExpertPolicy:
         pos, ang = vector_errors(achieved, ep.desired)
         if ep.plans and pos <= self.contact_tol_m and ang <= self.angle_tol_rad:
             return self._stop(ep, REACHED, "goal reached")
-        # progress: 1 mm of contact error weighs as much as 1 degree
-        score = 1e3 * float(pos) + math.degrees(float(ang))
-        ep.stalled = 0 if score < ep.best - 0.5 else ep.stalled + 1
-        ep.best = min(ep.best, score)
-        if ep.stalled > MAX_STALLED_STEPS:
-            return self._stop(ep, GAVE_UP, f"no progress in {MAX_STALLED_STEPS} primitives")
         self._replan(ep, achieved)
         if ep.status != RUNNING:
             return noop_action()
+        # progress: the goal error falls (1 mm weighs as much as 1 degree), or the plan from
+        # here is shorter than any before (a route round an obstacle first moves away)
+        score = 1e3 * float(pos) + math.degrees(float(ang))
+        closer = score < ep.best - 0.5 or len(ep.steps) < ep.best_steps
+        ep.stalled = 0 if closer else ep.stalled + 1
+        ep.best, ep.best_steps = min(ep.best, score), min(ep.best_steps, len(ep.steps))
+        if ep.stalled > MAX_STALLED_STEPS:
+            return self._stop(ep, GAVE_UP, f"no progress in {MAX_STALLED_STEPS} primitives")
         if not ep.steps:
             return self._stop(ep, GAVE_UP, "the new plan has no step that reduces the error")
         if ep.handover_next:  # the last step was a turn for a handover: hand over now
@@ -368,6 +371,7 @@ class DmgExpertPolicy:
         try:
             start = map_vector(self.ctx, achieved)
         except (InfeasibleGrasp, PlanningError) as exc:
+            ep.unmapped = True
             self._stop(ep, INFEASIBLE if first else GAVE_UP, f"observed grasp: {exc}")
             return
         # plan() resolves a MappedGrasp as it is (exact grasp and state)

@@ -38,6 +38,10 @@ class EpisodeState:
     executed: int = 0
     refused: str = ""
     best: float = math.inf
+    #: The observed grasp did not map to the DMG (the episode gave up there).
+    unmapped: bool = False
+    #: Fewest steps a plan of the episode had left (the plan's own measure of progress).
+    best_steps: int = 2**31
     stalled: int = 0
     failed_regrasps: list[npt.NDArray[np.float64]] = field(default_factory=list)
     visited: list[npt.NDArray[np.float64]] = field(default_factory=list)

@@ -70,6 +70,10 @@ MAX_PINCH_TRIES = 48
 #: Preferred distance of the second gripper's TCP from the holder's, m: close enough for a
 #: short arc in a turn, far enough for the two finger pairs.
 PREFERRED_GAP_M = 0.05
+#: A pinch within this distance (m) and approach-axis angle (rad) of one whose drag failed
+#: in the episode is not planned again.
+MISSED_PINCH_M = 0.005
+MISSED_PINCH_RAD = float(np.radians(20.0))
 #: Closed-loop corrections of a drag's end pose at most, and the error that ends them (m,
 #: rad): each re-aims the second gripper from the two grips as they are.
 DRAG_CORRECTIONS = 4
@@ -181,7 +185,8 @@ def plan_drag(
     joint limits, and follow its way in round the object's sphere with the arm's links
     out of the object (:meth:`~dmg_gym.envs.inhand.feasibility.PushFeasibility.
     way_in_clear`). The holder must be able to keep the object still at the end
-    (:func:`hold_force_after`).
+    (:func:`hold_force_after`). A pinch near one whose drag failed in this episode
+    (``ex.missed_pinches``) is passed over.
 
     Args:
         ex: The executor (its holder holds the object).
@@ -216,6 +221,9 @@ def plan_drag(
     ]
     ok = (z[:, 2] <= TAKER_MAX_COS) & (z @ hold[1][:, 2] <= TAKER_MAX_COS)
     ok &= (gaps[0] >= MIN_DRAG_GAP_M) & (gaps[1] >= MIN_DRAG_GAP_M)
+    for missed in ex.missed_pinches:  # a take that failed fails again from about here
+        near = np.linalg.norm(poses[:, :3, 3] - missed[:3, 3], axis=1) < MISSED_PINCH_M
+        ok &= ~(near & (poses[:, :3, 2] @ missed[:3, 2] > np.cos(MISSED_PINCH_RAD)))
     order = np.flatnonzero(ok)
     across = np.round(np.abs(poses[order, :3, 0] @ pose[:3, 0]), 1)  # |cos| of the axes
     order = order[np.lexsort((np.abs(gaps[0][order] - PREFERRED_GAP_M), across))]

@@ -401,6 +401,7 @@ class YumiInHandEnv(YumiSceneEnv):
         rng = self.np_random
         self.randomizer.reset(DomainRandomization(), rng)
         self.executor.clear_cache()
+        self.executor.missed_pinches.clear()
         for _ in range(RESET_TRIES):
             s, g = sample_start_goal(rng, self.env_object, self.candidates, self.task)
             if self._hold_at(s):

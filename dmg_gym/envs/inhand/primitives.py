@@ -163,6 +163,9 @@ class PrimitiveExecutor(PushFeasibility):
         #: ``(T_O_G (C, 4, 4), openings (C,) m)`` of the grasps the second gripper may
         #: take for a drag (set by the env; ``None``: no drags).
         self.pinch_candidates: tuple[FloatArray, FloatArray] | None = None
+        #: ``T_O_G`` of the second gripper's grasps whose drag failed in this episode
+        #: (:func:`~dmg_gym.envs.inhand.drag.plan_drag` passes over them; cleared at reset).
+        self.missed_pinches: list[FloatArray] = []
 
     # --- motions -------------------------------------------------------------------------
     def set_flip(self, flipped: bool, park: bool = True) -> None:
@@ -328,6 +331,9 @@ class PrimitiveExecutor(PushFeasibility):
         """Run a drag; a miss of the take or a lost grasp is an execution failure."""
         before = self.grasp_pose(self.holder)
         ok = run_drag(self, plan, t, object_angle)
+        if not ok:  # not planned again this episode (the queries read this list)
+            self.missed_pinches.append(plan.pinch_in_object.copy())
+            self.clear_cache()
         motion = grasp_motion(before, self.grasp_pose(self.holder))
         return PrimitiveResult(ok, "" if ok else "execution", motion, method="drag")
 

@@ -217,3 +217,30 @@ def test_a_dry_run_changes_none_of_the_episodes_lists() -> None:
         if isinstance(value, list):
             value.append("dry run")
             assert getattr(ep, f.name) == [], f.name
+
+
+def test_a_turn_ended_short_or_over_off_the_dmg_is_not_judged() -> None:
+    """The over/short outcomes of a turn whose grasp maps to no DMG node (the fingers
+    would collide with the object there) cannot happen and do not fail the dry run; the
+    planned outcome must still map."""
+    turn = Step(ROTATE, np.zeros(3), np.array([0.0, 1.0, 0.0]), rotation_rad=math.pi / 2)
+
+    def deciding(planned_maps: bool) -> tuple[Any, _AssumingEnv]:
+        env = _AssumingEnv()
+
+        def decide(ep_: EpisodeState, o: Any, achieved: Any) -> dict[str, Any]:
+            d = env.assumed[-1][0][3:6]
+            planned = abs(math.degrees(math.atan2(d[1], d[2])) - 90.0) < 1e-6
+            if planned and planned_maps:
+                ep_.status = REACHED
+            else:  # what the expert does where the observed grasp does not map
+                ep_.status, ep_.unmapped = GAVE_UP, True
+            return noop_action()
+
+        return decide, env
+
+    decide, env = deciding(planned_maps=True)
+    assert step_leads_to_goal(env, decide, EpisodeState(), turn, np.zeros(8), _observation())
+    assert len(env.assumed) == 3  # planned, over, short: all asked
+    decide, env = deciding(planned_maps=False)
+    assert not step_leads_to_goal(env, decide, EpisodeState(), turn, np.zeros(8), _observation())

@@ -120,3 +120,26 @@ def test_a_turn_without_an_arc_push_point_is_dragged_within_3_degrees() -> None:
     assert abs(np.degrees(turned) - 30.0) <= 3.0, seed
     assert np.linalg.norm(after[:3] - before[:3]) < 0.002  # the contact stays
     env.close()
+
+
+@pytest.mark.sim
+def test_a_pinch_whose_drag_failed_is_not_planned_again_in_the_episode() -> None:
+    """A take that missed misses again from about the same state: the next plan takes the
+    object elsewhere (or no drag is offered), and a reset forgets it."""
+    env = gym.make(ENV_ID, object="box")
+    seed, t = _first(env, range(100, 140), _pull)
+    ex = env.unwrapped.executor
+    opening = float(env.unwrapped.observation_vector()[12])
+    first = ex.drag_plan(t, 0.0, opening)
+    assert first is not None
+    ex.missed_pinches.append(first.pinch_in_object.copy())  # what a failed drag records
+    ex.clear_cache()
+    again = ex.drag_plan(t, 0.0, opening)
+    if again is not None:
+        p, q = again.pinch_in_object, first.pinch_in_object
+        far = np.linalg.norm(p[:3, 3] - q[:3, 3]) >= 0.005
+        assert far or p[:3, 2] @ q[:3, 2] <= np.cos(np.radians(20.0))
+    env.reset(seed=seed)
+    assert ex.missed_pinches == []
+    assert ex.drag_plan(t, 0.0, opening) is not None
+    env.close()
