@@ -37,17 +37,22 @@ from planners.planning.inhand_search import CostModel
 #: Cost factor of "pull" translations (fingertip toward the gripper base): YumiInHand-v0
 #: refuses them (no push from the holder's side), so the planner avoids them.
 PULL_PENALTY = 20.0
+#: The same where the env makes no pulls at all (no drags, or the fixed support): a route
+#: with a pull is taken only where the DMG has no other.
+NO_PULL_PENALTY = 1000.0
 
 
-def expert_cost() -> CostModel:
+def expert_cost(makes_pulls: bool = True) -> CostModel:
     """The in-hand cost model of the expert.
 
-    Pulls cost :data:`PULL_PENALTY` times more, and the search keeps the object clear of
+    Pulls cost :data:`PULL_PENALTY` times more (:data:`NO_PULL_PENALTY` if the env cannot
+    make them: ``makes_pulls`` False), and the search keeps the object clear of
     the holder's palm (:data:`~planners.planning.gripper_model.REAR_CLEARANCE_M`, the
     env's own limit on slides): the DMG models the fingers only, and a route through
     states deeper in the hand is one the env refuses.
     """
-    return CostModel(pull_penalty=PULL_PENALTY, rear_clearance_m=REAR_CLEARANCE_M)
+    penalty = PULL_PENALTY if makes_pulls else NO_PULL_PENALTY
+    return CostModel(pull_penalty=penalty, rear_clearance_m=REAR_CLEARANCE_M)
 
 
 def step_feasible(env: InHandEnvLike | None, step: Step, action: dict[str, Any]) -> bool:

@@ -157,7 +157,7 @@ class DmgExpertPolicy:
         )
         #: The env's queries (``None``: an env without them, every step counts as feasible).
         self.env: InHandEnvLike | None = inner if hasattr(inner, "rotation_feasible") else None
-        self.cost = expert_cost()
+        self.cost = expert_cost(bool(getattr(self.env, "makes_pulls", True)))
         graph, self.graph_path = load_or_build_graph(
             obj.mesh, obj.graph.params, obj.name, prebuilt=obj.graph
         )

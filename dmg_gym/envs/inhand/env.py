@@ -575,6 +575,15 @@ class YumiInHandEnv(YumiSceneEnv):
         """
         return self.queries.grasp_approachable(grasp)
 
+    @property
+    def makes_pulls(self) -> bool:
+        """Whether this env can execute a pull (a translation with ``t_z < 0``).
+
+        No push makes one (the push point would face the holder's palm): only a drag by the
+        second gripper does, so ``False`` with ``drags=False`` and with ``pusher="support"``.
+        """
+        return self.executor.pinch_candidates is not None
+
     def translation_feasible(self, t_in_tcp: npt.ArrayLike) -> bool:
         """Whether a translation action (holder TCP frame, m) is executable from here.
 

@@ -143,3 +143,15 @@ def test_a_pinch_whose_drag_failed_is_not_planned_again_in_the_episode() -> None
     assert ex.missed_pinches == []
     assert ex.drag_plan(t, 0.0, opening) is not None
     env.close()
+
+
+def test_an_env_without_drags_makes_no_pulls_and_the_expert_plans_round_them() -> None:
+    from planners.expert.feasible import NO_PULL_PENALTY, PULL_PENALTY
+    from planners.expert.policy import DmgExpertPolicy
+
+    for kwargs, pulls in (({}, True), ({"drags": False}, False), ({"pusher": "support"}, False)):
+        env = gym.make(ENV_ID, object="box", task="in-hand", **kwargs)
+        assert env.unwrapped.makes_pulls is pulls, kwargs
+        penalty = DmgExpertPolicy(env).cost.pull_penalty
+        assert penalty == (PULL_PENALTY if pulls else NO_PULL_PENALTY), kwargs
+        env.close()
