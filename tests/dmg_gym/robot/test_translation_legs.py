@@ -41,6 +41,7 @@ def test_a_push_20_deg_oblique_to_its_face_is_split_into_normal_and_across() -> 
     # one push within the allowed obliquity is what a laxer split angle makes of it
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(feasibility, "SPLIT_OBLIQUITY_RAD", np.radians(25.0))
+        ex.clear_cache()  # the cached answers are the old constant's
         single = ex.translation_legs(t, width)
     assert single is not None and len(single) == 1
     np.testing.assert_allclose(single[0], t)

@@ -369,7 +369,9 @@ def test_turn_into_the_holders_base_is_refused(monkeypatch: pytest.MonkeyPatch) 
     assert not u.rotation_feasible(gamma)
     with monkeypatch.context() as m:
         m.setattr(feasibility, "base_clear_over_turn", lambda *args: True)
+        u.executor.clear_cache()  # the cached answers are the real test's
         assert u.rotation_feasible(gamma)  # refused for the base only
+    u.executor.clear_cache()
     _, _, term, _, info = e.step(_action(1, gamma=gamma))
     assert not info["primitive_ok"] and info["failure"] == "no_push_point" and not term
     assert info["held"] and info["contact_slip_m"] < 1e-4

@@ -223,6 +223,7 @@ def test_the_turn_whose_pusher_fingers_sit_in_a_notch_is_refused(
     u = e.unwrapped
     assert not u.rotation_feasible(math.radians(-30.0))
     monkeypatch.setattr(feasibility, "ARC_PUSHER_FINGER_POINTS", PUSHER_FINGER_POINTS)
+    u.executor.clear_cache()  # the cached answers are the old constant's
     assert u.rotation_feasible(math.radians(-30.0))
     e.close()
 
