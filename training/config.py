@@ -43,6 +43,15 @@ RUN_KEYS = (
     "drop_penalty",
     "residual_scale",
     "actor_burn_in",
+    "demos",
+    "demo_fraction",
+    "bc_steps",
+    "bc_log_std",
+    "bc_weight",
+    "critic_warmup",
+    "eval_freq",
+    "eval_seed",
+    "eval_episodes",
 )
 #: ``YumiPush-v0`` kwargs of domain randomization (dropped for nominal evaluation).
 DR_KEYS = ("friction_scale_range", "mass_range_kg", "camera_pos_noise_m", "camera_rot_noise_rad")
@@ -75,16 +84,19 @@ def resolve(
     n_envs: int | None = None,
     path: Path | None = None,
     env_overrides: dict[str, Any] | None = None,
+    demos: str | None = None,
 ) -> RunConfig:
     """Merge the YAML entry with the command-line values into a :class:`RunConfig`.
 
     ``env_overrides`` (e.g. ``object`` and ``task`` from the command line) replace the
-    entry's ``env_kwargs`` of the same name.
+    entry's ``env_kwargs`` of the same name; ``demos`` (``--demos``) the entry's ``demos``.
     """
     entry = load_hyperparams(algo, env_id, path)
     run = {k: entry.pop(k) for k in RUN_KEYS if k in entry}
     if n_envs is not None:
         run["n_envs"] = n_envs
+    if demos is not None:
+        run["demos"] = demos
     if env_overrides:
         run["env_kwargs"] = {**(run.get("env_kwargs") or {}), **env_overrides}
     return RunConfig(

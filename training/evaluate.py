@@ -11,9 +11,18 @@ import numpy as np
 from dmg_gym.policies.deps import require
 from dmg_gym.policies.load import load_run
 from planners.errors import InvalidParameterError
-from training.config import eval_env_kwargs
+from training.config import RunConfig, eval_env_kwargs
 
-__all__ = ["Episode", "HoldAtGoal", "evaluate_push", "load_run", "run_episode", "summarize"]
+__all__ = [
+    "Episode",
+    "HoldAtGoal",
+    "evaluate_policy",
+    "evaluate_push",
+    "load_run",
+    "run_episode",
+    "run_policies",
+    "summarize",
+]
 
 
 @dataclass(frozen=True)
@@ -119,6 +128,62 @@ def summarize(episodes: list[Episode]) -> dict[str, Any]:
     }
 
 
+def _make_policy(name: str, model: Any, cfg: RunConfig, env: Any, scripted: Any) -> Any:
+    """Policy ``name`` (``learned`` / ``scripted`` / ``learned_hold``) of ``model`` on ``env``."""
+    if name == "scripted":
+        return scripted
+    learned = model
+    if cfg.residual_scale:
+        from dmg_gym.policies.residual import ResidualPolicy
+
+        learned = ResidualPolicy(model, scripted, cfg.residual_scale)
+    if name == "learned":
+        return learned
+    u = env.unwrapped
+    return HoldAtGoal(learned, float(u.metric.pos_tol_m), float(u.metric.rot_tol_rad))
+
+
+def run_policies(
+    model: Any, cfg: RunConfig, seeds: list[int], randomize: bool, names: tuple[str, ...]
+) -> dict[str, dict[str, Any]]:
+    """Summaries (:func:`summarize`) of the policies ``names`` on the reset ``seeds``.
+
+    The env is the run's (``cfg.env_id``, :func:`training.config.eval_env_kwargs`);
+    ``names`` are ``"learned"`` (``model``, as scripted + residual for a residual run),
+    ``"scripted"`` and ``"learned_hold"`` (the learned one in :class:`HoldAtGoal`).
+    """
+    gym = require("gymnasium")
+    import dmg_gym  # noqa: F401  (registers the ids)
+    from dmg_gym.envs.push.scripted import ScriptedPushPolicy
+
+    env = gym.make(cfg.env_id, **eval_env_kwargs(cfg, randomize))
+    try:
+        scripted = ScriptedPushPolicy(env)
+        return {
+            name: summarize(
+                [run_episode(_make_policy(name, model, cfg, env, scripted), env, s) for s in seeds]
+            )
+            for name in names
+        }
+    finally:
+        env.close()
+
+
+def evaluate_policy(
+    policy: Any, cfg: RunConfig, seed: int, episodes: int, randomize: bool
+) -> dict[str, Any]:
+    """Summary of one policy on goals ``seed .. seed + episodes - 1`` of the run's env.
+
+    ``policy``: an SB3 model of the run, or ``"scripted"`` for the scripted push
+    (used by :class:`training.callbacks.HeldOutEval` for checkpoint selection).
+    """
+    seeds = list(range(seed, seed + episodes))
+    name = "scripted" if isinstance(policy, str) and policy == "scripted" else "learned"
+    return run_policies(None if name == "scripted" else policy, cfg, seeds, randomize, (name,))[
+        name
+    ]
+
+
 def evaluate_push(
     model_path: Path, episodes: int, seed: int, randomize: bool = False, hold: bool = False
 ) -> dict[str, Any]:
@@ -142,30 +207,10 @@ def evaluate_push(
     if seed < 0:
         raise InvalidParameterError(f"--seed must be >= 0, got {seed}")
     model, cfg = load_run(model_path)
-    gym = require("gymnasium")
-    import dmg_gym  # noqa: F401  (registers the ids)
-    from dmg_gym.envs.push.scripted import ScriptedPushPolicy
-
     kwargs = eval_env_kwargs(cfg, randomize)
     seeds = list(range(seed, seed + episodes))
-    out: dict[str, Any] = {}
-    env = gym.make(cfg.env_id, **kwargs)
-    try:
-        scripted = ScriptedPushPolicy(env)
-        learned = model
-        if cfg.residual_scale:
-            from dmg_gym.policies.residual import ResidualPolicy
-
-            learned = ResidualPolicy(model, scripted, cfg.residual_scale)
-        policies: dict[str, Any] = {"learned": learned, "scripted": scripted}
-        if hold:
-            u = env.unwrapped
-            tol = (float(u.metric.pos_tol_m), float(u.metric.rot_tol_rad))
-            policies["learned_hold"] = HoldAtGoal(learned, *tol)
-        for name, policy in policies.items():
-            out[name] = summarize([run_episode(policy, env, s) for s in seeds])
-    finally:
-        env.close()
+    names = ("learned", "scripted", "learned_hold") if hold else ("learned", "scripted")
+    out: dict[str, Any] = dict(run_policies(model, cfg, seeds, randomize, names))
     out.update(
         env_id=cfg.env_id,
         env_kwargs={k: list(v) if isinstance(v, tuple) else v for k, v in kwargs.items()},

@@ -278,7 +278,7 @@ def write_dataset(
                 id=i,
                 seed=r.seed,
                 observations=without_images(r.observations, images),
-                actions=dict(r.actions),
+                actions=r.actions if isinstance(r.actions, np.ndarray) else dict(r.actions),
                 rewards=list(r.rewards),
                 terminations=list(r.terminations),
                 truncations=list(r.truncations),

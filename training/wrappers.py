@@ -9,6 +9,19 @@ import gymnasium as gym
 from planners.errors import InvalidParameterError
 
 
+def drop_reward(reward: float, remaining: int, gamma: float) -> float:
+    """The reward of a drop step with ``remaining`` cut-off steps charged, discounted.
+
+    ``reward * (1 - gamma**(1 + remaining)) / (1 - gamma)`` (``reward * (1 + remaining)``
+    at ``gamma == 1``): the discounted return of staying in the dropped state until the
+    time limit. Used by :class:`DropPenalty` and for recorded demonstrations
+    (:func:`training.demos.load_transitions`).
+    """
+    n = 1 + max(int(remaining), 0)
+    g = float(gamma)
+    return float(reward) * (n if g == 1.0 else (1.0 - g**n) / (1.0 - g))
+
+
 class DropPenalty(gym.Wrapper[Any, Any, Any, Any]):
     """Charges the reward of a drop step again for every step the drop cut off, discounted.
 
@@ -49,8 +62,6 @@ class DropPenalty(gym.Wrapper[Any, Any, Any, Any]):
         self.t += 1
         if term and info.get("dropped", False):
             remaining = max(self.max_steps - self.t, 0)
-            n = 1 + remaining
-            g = self.gamma
-            reward = float(reward) * (n if g == 1.0 else (1.0 - g**n) / (1.0 - g))
+            reward = drop_reward(float(reward), remaining, self.gamma)
             info = {**info, "drop_repeat": remaining}
         return obs, float(reward), term, trunc, info

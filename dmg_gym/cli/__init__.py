@@ -20,6 +20,7 @@ SUBCOMMAND_MODULES: tuple[str, ...] = (
     "dmg_gym.cli.demo",
     "dmg_gym.cli.plan",
     "dmg_gym.cli.train",
+    "dmg_gym.cli.push_demos",
     "dmg_gym.cli.evaluate_push",
     "dmg_gym.cli.rollouts",
     "dmg_gym.cli.objects",

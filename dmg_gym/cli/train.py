@@ -24,7 +24,13 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--env", default="dmg_gym/YumiPush-v0", help="registered env id")
     p.add_argument("--algo", choices=("sac", "ppo"), default="sac")
-    p.add_argument("--timesteps", type=int, required=True, metavar="N", help="total env steps")
+    p.add_argument(
+        "--timesteps",
+        type=int,
+        required=True,
+        metavar="N",
+        help="total env steps (with --resume: the new total, counting the steps done)",
+    )
     p.add_argument("--seed", type=int, default=0, metavar="S")
     p.add_argument(
         "--object",
@@ -39,6 +45,23 @@ def register(subparsers: Any) -> None:
     p.add_argument("--n-envs", type=int, default=None, metavar="K", help="override n_envs")
     p.add_argument("--config", type=Path, default=None, metavar="YML", help="hyperparameter file")
     p.add_argument("--max-minutes", type=float, default=None, metavar="M", help="wall-clock budget")
+    p.add_argument(
+        "--demos",
+        default=None,
+        metavar="DATASET_ID",
+        help="Minari dataset of push demonstrations (dmg-gym collect-push-demos) that seeds "
+        "SAC's replay buffer: demo_fraction of each batch comes from it (default: the "
+        "YAML's demos key)",
+    )
+    p.add_argument(
+        "--resume",
+        type=Path,
+        default=None,
+        metavar="CHECKPOINT",
+        help="continue a run from DIR/checkpoints/<algo>_<N>_steps.zip (or DIR/model.zip) "
+        "with its replay buffer and step count; the run config is the checkpoint's "
+        "(--config/--object/--task/--demos/--n-envs/--env/--algo are not taken)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("-v", "--verbose", type=int, default=0, choices=(0, 1, 2))
     p.set_defaults(func=run)
@@ -86,11 +109,37 @@ def check_overrides(env_id: str, obj: str | None, task: str | None) -> dict[str,
     return out
 
 
+def _resumed_config(args: argparse.Namespace, command: str) -> Any:
+    """The run config of ``--resume``: the checkpoint's, with the new timesteps and command."""
+    import dataclasses
+
+    from training.evaluate import load_run
+
+    taken = [
+        f"--{name.replace('_', '-')}"
+        for name in ("config", "object", "task", "demos", "n_envs")
+        if getattr(args, name) is not None
+    ]
+    if taken:
+        raise InvalidParameterError(
+            f"--resume takes the checkpoint's run config; drop {', '.join(taken)}"
+        )
+    cfg = load_run(args.resume)[1]
+    return dataclasses.replace(
+        cfg, timesteps=int(args.timesteps), command=command, trained_timesteps=None
+    )
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``dmg-gym train``; returns the exit code."""
     from training.config import resolve
-    from training.train import train
 
+    if args.resume is not None:
+        words = ["dmg-gym", "train", "--resume", str(args.resume), "--out", str(args.out)]
+        words += ["--timesteps", str(args.timesteps)]
+        if args.max_minutes is not None:
+            words += ["--max-minutes", str(args.max_minutes)]
+        return _train(args, _resumed_config(args, shlex.join(words)))
     overrides = check_overrides(args.env, args.object, args.task)
     words = ["dmg-gym", "train", "--env", args.env, "--algo", args.algo]
     words += ["--timesteps", str(args.timesteps), "--seed", str(args.seed), "--out", str(args.out)]
@@ -100,6 +149,8 @@ def run(args: argparse.Namespace) -> int:
         words += ["--n-envs", str(args.n_envs)]
     if args.config is not None:
         words += ["--config", str(args.config)]
+    if args.demos is not None:
+        words += ["--demos", args.demos]
     if args.max_minutes is not None:
         words += ["--max-minutes", str(args.max_minutes)]
     command = shlex.join(words)
@@ -112,13 +163,22 @@ def run(args: argparse.Namespace) -> int:
         args.n_envs,
         args.config,
         env_overrides=overrides,
+        demos=args.demos,
     )
+    return _train(args, cfg)
+
+
+def _train(args: argparse.Namespace, cfg: Any) -> int:
+    """Train ``cfg`` with the command line's output options; report the model path."""
+    from training.train import train
+
     path = train(
         cfg,
         args.out,
         progress_bar=not args.no_progress,
         verbose=args.verbose,
         max_minutes=args.max_minutes,
+        resume=args.resume,
     )
     sys.stdout.write(f"model written to {path}\n")
     return 0

@@ -43,6 +43,22 @@ class RunConfig:
             (:mod:`training.residual`; not with ``HerReplayBuffer``).
         actor_burn_in: Env steps during which a residual policy's deterministic output is
             held at zero while the critic learns (:class:`training.callbacks.ActorBurnIn`).
+        demos: Minari dataset id of push demonstrations (``dmg-gym collect-push-demos``);
+            ``""``: none. SAC then samples ``demo_fraction`` of every batch from them
+            (:class:`training.demos.DemoReplayBuffer`, RLPD-style).
+        demo_fraction: Share of each SAC batch drawn from the demonstrations, in (0, 1).
+        bc_steps: Behaviour-cloning gradient steps of the actor on the demonstrations
+            before RL (:func:`training.demos.behaviour_clone`).
+        bc_log_std: Log standard deviation the cloned actor is fitted to (its exploration).
+        bc_weight: Weight of a behaviour-cloning term in SAC's actor loss during RL, relative
+            to the Q scale (:func:`training.demo_buffer.add_bc_term`); ``0``: none.
+        critic_warmup: SAC gradient steps on the demonstrations with the actor and the
+            entropy coefficient frozen, after cloning and before RL.
+        eval_freq: Env steps between held-out evaluations for checkpoint selection
+            (:class:`training.callbacks.HeldOutEval`); ``0``: none.
+        eval_seed: First reset seed of the held-out evaluation goals.
+        eval_episodes: Held-out goals per evaluation (each at nominal physics and with
+            ``eval_randomization``).
         hyperparams: Keyword arguments of the algorithm (YAML values; see
             :func:`training.train.algo_kwargs` for the string-to-class mapping).
         command: The command line that produced the run.
@@ -62,6 +78,15 @@ class RunConfig:
     drop_penalty: bool = False
     residual_scale: float = 0.0
     actor_burn_in: int = 0
+    demos: str = ""
+    demo_fraction: float = 0.5
+    bc_steps: int = 0
+    bc_log_std: float = -2.0
+    bc_weight: float = 0.0
+    critic_warmup: int = 0
+    eval_freq: int = 0
+    eval_seed: int = 5000
+    eval_episodes: int = 20
     hyperparams: dict[str, Any] = field(default_factory=dict)
     command: str = ""
     trained_timesteps: int | None = None
@@ -80,6 +105,7 @@ class RunConfig:
             raise InvalidParameterError("actor_burn_in must be >= 0")
         if self.actor_burn_in and not self.residual_scale:
             raise InvalidParameterError("actor_burn_in needs a residual run (residual_scale > 0)")
+        self._check_demos()
         if self.residual_scale:
             check_scale(self.residual_scale)
             if self.hyperparams.get("replay_buffer_class") == "HerReplayBuffer":
@@ -87,6 +113,37 @@ class RunConfig:
                     "residual_scale and HerReplayBuffer do not mix: relabelling the goal "
                     "changes the scripted action the stored residual was added to"
                 )
+
+    def _check_demos(self) -> None:
+        for name in ("bc_steps", "critic_warmup", "eval_freq", "eval_seed"):
+            if int(getattr(self, name)) < 0:
+                raise InvalidParameterError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if int(self.eval_episodes) < 1:
+            raise InvalidParameterError(f"eval_episodes must be >= 1, got {self.eval_episodes}")
+        if not 0.0 < float(self.demo_fraction) < 1.0:
+            raise InvalidParameterError(
+                f"demo_fraction must be in (0, 1), got {self.demo_fraction}"
+            )
+        if not -20.0 <= float(self.bc_log_std) <= 2.0:
+            raise InvalidParameterError(f"bc_log_std must be in [-20, 2], got {self.bc_log_std}")
+        if not float(self.bc_weight) >= 0.0:
+            raise InvalidParameterError(f"bc_weight must be >= 0, got {self.bc_weight}")
+        if not self.demos:
+            if self.bc_steps or self.critic_warmup or self.bc_weight:
+                raise InvalidParameterError(
+                    "bc_steps, bc_weight and critic_warmup need demos (--demos)"
+                )
+            return
+        if self.algo != "sac":
+            raise InvalidParameterError(f"demos need algo 'sac', got {self.algo!r}")
+        if self.residual_scale:
+            raise InvalidParameterError(
+                "demos and residual_scale do not mix: the scripted push's residual is zero"
+            )
+        if "replay_buffer_class" in self.hyperparams:
+            raise InvalidParameterError(
+                "demos bring their own replay buffer (DemoReplayBuffer); drop replay_buffer_class"
+            )
 
     def to_dict(self) -> dict[str, Any]:
         """Plain YAML/JSON-safe dict."""
