@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +17,10 @@ FloatArray = npt.NDArray[np.float64]
 
 
 def read_monitors(folder: Path) -> FloatArray:
-    """Episodes of every ``*.monitor.csv`` in ``folder``, merged in wall-time order.
+    """Episodes of every ``*.monitor.csv`` in ``folder`` and below, merged in wall-time order.
+
+    A row's time is its file's ``t_start`` plus its ``t``, so the files of a resumed run
+    (``monitor/resumed_<steps>/``, :func:`training.train.make_env`) follow the first ones.
 
     Returns:
         ``(E, 4)`` float64: cumulative env steps at the episode end (over all envs),
@@ -25,17 +29,18 @@ def read_monitors(folder: Path) -> FloatArray:
     Raises:
         InvalidParameterError: No monitor file in ``folder``.
     """
-    files = sorted(folder.glob("*.monitor.csv"))
+    files = sorted(folder.rglob("*.monitor.csv"))
     if not files:
         raise InvalidParameterError(f"no *.monitor.csv in {str(folder)!r}; train first")
     rows: list[tuple[float, float, float, float]] = []
     for path in files:
         with open(path, encoding="utf-8") as f:
-            next(f)  # '#{"t_start": ...}' header
+            header = json.loads(next(f)[1:])  # '#{"t_start": ...}'
+            t0 = float(header.get("t_start", 0.0))
             for r in csv.DictReader(f):
                 ok = r.get("is_success")
                 succ = float(ok in ("True", "1", "1.0")) if ok not in (None, "") else np.nan
-                rows.append((float(r["t"]), float(r["r"]), float(r["l"]), succ))
+                rows.append((t0 + float(r["t"]), float(r["r"]), float(r["l"]), succ))
     if not rows:
         return np.zeros((0, 4))
     a = np.array(sorted(rows))

@@ -67,18 +67,23 @@ def make_env(
         monitor_dir: Folder of the monitor CSVs (``None``: no files).
         seed: Seed of env 0 (default ``cfg.seed``; a resumed run passes another so that it
             does not replay the first goals).
-        append: Append to existing monitor files (a resumed run).
+        append: A resumed run: its monitor files go to ``monitor_dir/resumed_<seed>/``
+            (the first segment's stay; :func:`training.plot_curve.read_monitors` merges
+            them in wall-time order).
     """
     env_util = require("stable_baselines3.common.env_util")
     vec = require("stable_baselines3.common.vec_env")
     import dmg_gym  # noqa: F401  (registers the ids)
 
+    env_seed = cfg.seed if seed is None else int(seed)
+    if append and monitor_dir is not None:
+        monitor_dir = monitor_dir / f"resumed_{env_seed}"
     return env_util.make_vec_env(
         cfg.env_id,
         n_envs=cfg.n_envs,
-        seed=cfg.seed if seed is None else int(seed),
+        seed=env_seed,
         monitor_dir=None if monitor_dir is None else str(monitor_dir),
-        monitor_kwargs={"info_keywords": ("is_success",), "override_existing": not append},
+        monitor_kwargs={"info_keywords": ("is_success",)},
         env_kwargs={"render_mode": None, **env_kwargs(cfg)},
         vec_env_cls=vec.SubprocVecEnv if cfg.vec_env == "subproc" else vec.DummyVecEnv,
         wrapper_class=_training_wrappers,
@@ -233,7 +238,8 @@ def train(
     """Train ``cfg`` and write the run folder.
 
     Writes ``out/config.yml`` (the resolved :class:`RunConfig`), ``out/tb/`` (TensorBoard),
-    ``out/checkpoints/`` (models, and the newest replay buffer), ``out/monitor/<i>.monitor.csv``,
+    ``out/checkpoints/`` (models, and the newest replay buffer), ``out/monitor/<i>.monitor.csv``
+    (a resumed segment's in ``out/monitor/resumed_<seed>/``),
     ``out/model.zip`` (with the run config stored in the model data), ``out/replay_buffer.pkl``
     (SAC), ``out/train_log.json`` (wall time and steps/s of each segment),
     ``out/learning_curve.png`` and, with ``cfg.eval_freq``, ``out/selection.csv``,
@@ -249,7 +255,7 @@ def train(
             An interrupt (Ctrl-C, SIGINT) stops it the same way.
         resume: A checkpoint (or ``model.zip``) of this run to continue from: its model,
             replay buffer and step count; training runs on to ``cfg.timesteps`` env steps,
-            the envs reset from seed ``cfg.seed + steps so far``, the monitor files grow.
+            the envs reset from seed ``cfg.seed + steps so far``.
 
     Returns:
         Path of the saved model.

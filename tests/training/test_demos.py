@@ -19,6 +19,7 @@ from dmg_gym.policies.run_config import RunConfig
 from planners.errors import InvalidParameterError
 from training.config import CONFIG_DIR
 from training.demos import load_transitions
+from training.plot_curve import read_monitors
 from training.wrappers import drop_reward
 
 DEMOS = "test/push-demos-v0"
@@ -236,9 +237,11 @@ def test_resume_continues_the_step_count_with_the_buffer(
     assert record["trained_timesteps"] == 180 and record["demos"] == DEMOS
     log = json.loads((out / "train_log.json").read_text())
     assert [(s["start_steps"], s["end_steps"]) for s in log["segments"]] == [(0, 120), (120, 180)]
-    monitor = (out / "monitor" / "0.monitor.csv").read_text().splitlines()
-    assert monitor[1] == "r,l,t,is_success" and "r,l,t,is_success" not in monitor[2:]
-    assert len(monitor) - 2 == 180 // STEPS  # the episodes of both segments, appended
+    first = (out / "monitor" / "0.monitor.csv").read_text().splitlines()
+    resumed = (out / "monitor" / "resumed_120" / "0.monitor.csv").read_text().splitlines()
+    assert (len(first) - 2, len(resumed) - 2) == (120 // STEPS, 60 // STEPS)
+    episodes = read_monitors(out / "monitor")
+    assert episodes[-1, 0] == 180  # both segments, in order
 
 
 @pytest.mark.sim
