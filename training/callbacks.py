@@ -260,3 +260,43 @@ class DemoRegularizer(BaseCallback):
 
     def _on_step(self) -> bool:
         return True
+
+
+class ActorFreeze(BaseCallback):
+    """Holds SAC's actor (and its optimizer state) as it was at the start for ``steps`` env steps.
+
+    Before every rollout (after the gradient steps) while fewer than ``steps`` env steps
+    ran, the actor's weights and Adam state are restored from a copy taken at the start
+    of training, after :class:`DemoStart`; the critics meanwhile learn from the cloned
+    actor's own (online) transitions. Without it the first actor steps follow a critic
+    that has only seen the demonstrations' actions, and the cloned push falls from 0.7 to
+    0.1 success within 10k steps (docs/rl_push.md). Saved checkpoints of that span hold
+    the start's actor; a resumed run past ``steps`` does nothing.
+
+    Args:
+        steps: Freeze length, env steps over all envs (>= 0).
+    """
+
+    def __init__(self, steps: int) -> None:
+        super().__init__()
+        self.steps = int(steps)
+        self.saved: tuple[Any, Any] | None = None
+
+    def _on_training_start(self) -> None:
+        if self.num_timesteps < self.steps:
+            import copy
+
+            actor = self.model.actor  # type: ignore[attr-defined]
+            self.saved = (
+                copy.deepcopy(actor.state_dict()),
+                copy.deepcopy(actor.optimizer.state_dict()),
+            )
+
+    def _on_rollout_start(self) -> None:
+        if self.saved is not None and self.num_timesteps < self.steps:
+            actor = self.model.actor  # type: ignore[attr-defined]
+            actor.load_state_dict(self.saved[0])
+            actor.optimizer.load_state_dict(self.saved[1])
+
+    def _on_step(self) -> bool:
+        return True

@@ -49,6 +49,7 @@ RUN_KEYS = (
     "bc_log_std",
     "bc_weight",
     "critic_warmup",
+    "actor_freeze",
     "eval_freq",
     "eval_seed",
     "eval_episodes",

@@ -182,6 +182,8 @@ def _callbacks(cfg: RunConfig, out: Path, kwargs: dict[str, Any], max_minutes: f
     if cfg.demos and (cfg.bc_steps or cfg.critic_warmup):
         batch = int(kwargs.get("batch_size", 256))
         cbs.append(cb.DemoStart(cfg.bc_steps, cfg.critic_warmup, batch, cfg.bc_log_std))
+    if cfg.actor_freeze:
+        cbs.append(cb.ActorFreeze(cfg.actor_freeze))
     if cfg.demos and cfg.bc_weight:
         batch = round(int(kwargs.get("batch_size", 256)) * cfg.demo_fraction)
         cbs.append(cb.DemoRegularizer(cfg.bc_weight, max(batch, 1)))
@@ -252,7 +254,7 @@ def train(
         verbose: SB3 verbosity.
         max_minutes: Wall-clock budget of ``learn``; when it runs out, training stops early
             and the model is saved (``config.yml`` then records ``trained_timesteps``).
-            An interrupt (Ctrl-C, SIGINT) stops it the same way.
+            An interrupt (Ctrl-C; SIGTERM under ``dmg-gym train``) stops it the same way.
         resume: A checkpoint (or ``model.zip``) of this run to continue from: its model,
             replay buffer and step count; training runs on to ``cfg.timesteps`` env steps,
             the envs reset from seed ``cfg.seed + steps so far``.
@@ -306,7 +308,7 @@ def train(
                 tb_log_name=cfg.algo,
                 reset_num_timesteps=resume is None,
             )
-        except KeyboardInterrupt:  # Ctrl-C / SIGINT: stop as the budget does, save the run
+        except KeyboardInterrupt:  # Ctrl-C (dmg-gym train: SIGTERM too): stop, save the run
             sys.stderr.write(f"interrupted at {model.num_timesteps} steps; saving the run\n")
         _append_timing(out, done, int(model.num_timesteps), time.monotonic() - start)
         record = dataclasses.replace(cfg, trained_timesteps=int(model.num_timesteps)).to_dict()

@@ -106,7 +106,7 @@ def default_dataset_id(obj: str, task: str, pusher: str = "arm") -> str:
 
 
 @contextlib.contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
+def sigterm_as_interrupt() -> Iterator[None]:
     """Within the block, SIGTERM raises ``KeyboardInterrupt`` (so a killed run cleans up)."""
     if threading.current_thread() is not threading.main_thread():
         yield
@@ -168,7 +168,7 @@ def run(args: argparse.Namespace) -> int:
     made = missing_parents(scratch.parent)
     done = open_scratch(dataset_id, config.to_dict(), args.resume)
     try:
-        with _sigterm_as_interrupt(), warnings.catch_warnings():
+        with sigterm_as_interrupt(), warnings.catch_warnings():
             warnings.simplefilter("ignore", MeshRepairWarning)
             recs, seconds = timed_collect(
                 config,

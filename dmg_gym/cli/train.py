@@ -170,15 +170,17 @@ def run(args: argparse.Namespace) -> int:
 
 def _train(args: argparse.Namespace, cfg: Any) -> int:
     """Train ``cfg`` with the command line's output options; report the model path."""
+    from dmg_gym.cli.rollouts import sigterm_as_interrupt
     from training.train import train
 
-    path = train(
-        cfg,
-        args.out,
-        progress_bar=not args.no_progress,
-        verbose=args.verbose,
-        max_minutes=args.max_minutes,
-        resume=args.resume,
-    )
+    with sigterm_as_interrupt():  # a killed run stops as at its budget and saves
+        path = train(
+            cfg,
+            args.out,
+            progress_bar=not args.no_progress,
+            verbose=args.verbose,
+            max_minutes=args.max_minutes,
+            resume=args.resume,
+        )
     sys.stdout.write(f"model written to {path}\n")
     return 0

@@ -54,6 +54,8 @@ class RunConfig:
             to the Q scale (:func:`training.demo_buffer.add_bc_term`); ``0``: none.
         critic_warmup: SAC gradient steps on the demonstrations with the actor and the
             entropy coefficient frozen, after cloning and before RL.
+        actor_freeze: Env steps during which SAC's actor is held as it was at the start
+            (after cloning) while the critics learn (:class:`training.callbacks.ActorFreeze`).
         eval_freq: Env steps between held-out evaluations for checkpoint selection
             (:class:`training.callbacks.HeldOutEval`); ``0``: none.
         eval_seed: First reset seed of the held-out evaluation goals.
@@ -84,6 +86,7 @@ class RunConfig:
     bc_log_std: float = -2.0
     bc_weight: float = 0.0
     critic_warmup: int = 0
+    actor_freeze: int = 0
     eval_freq: int = 0
     eval_seed: int = 5000
     eval_episodes: int = 20
@@ -115,7 +118,7 @@ class RunConfig:
                 )
 
     def _check_demos(self) -> None:
-        for name in ("bc_steps", "critic_warmup", "eval_freq", "eval_seed"):
+        for name in ("bc_steps", "critic_warmup", "actor_freeze", "eval_freq", "eval_seed"):
             if int(getattr(self, name)) < 0:
                 raise InvalidParameterError(f"{name} must be >= 0, got {getattr(self, name)}")
         if int(self.eval_episodes) < 1:

@@ -19,8 +19,9 @@ dmg_gym/YumiPush-v0:
   demo_fraction: 0.5
   bc_steps: 5000
   bc_log_std: -2.0
-  bc_weight: 1.0  # cloning term in the actor loss during RL (TD3+BC-style, x mean |Q|)
+  bc_weight: 0.4  # cloning term in the actor loss during RL (TD3+BC-style, x mean |Q|)
   critic_warmup: 5000
+  actor_freeze: 10000  # the critics first learn the cloned actor's own transitions
   eval_freq: 10000
   eval_seed: 5000
   eval_episodes: 20
@@ -39,12 +40,12 @@ dmg_gym/YumiPush-v0:
     camera_rot_noise_rad: 0.02
   policy: MultiInputPolicy
   buffer_size: 200000
-  learning_starts: 1000
+  learning_starts: 0  # the cloned actor acts from the first step (SB3 acts at random before)
   batch_size: 256
-  learning_rate: 0.0003
+  learning_rate: 0.0001
   gamma: 0.95
   tau: 0.01
-  ent_coef: auto
+  ent_coef: auto_0.01  # "auto" starts at 1: the entropy term then swamps the cloned actor
   train_freq: 1
   gradient_steps: 1
   policy_kwargs:
