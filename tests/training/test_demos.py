@@ -191,6 +191,7 @@ def _tiny_demo_config(folder: Path) -> Path:
         batch_size=16,
         buffer_size=1000,
         checkpoint_freq=60,
+        actor_freeze=120,
     )
     entry["env_kwargs"] = {**ENV_KWARGS, "max_episode_steps": STEPS}
     entry["policy_kwargs"]["net_arch"] = [32, 32]
@@ -214,6 +215,13 @@ def test_resume_continues_the_step_count_with_the_buffer(
     saved = out / "checkpoints" / "sac_replay_buffer_120_steps.pkl"
     assert ckpt.is_file() and saved.is_file()
     assert not (out / "checkpoints" / "sac_replay_buffer_60_steps.pkl").exists()  # newest only
+    import torch
+
+    frozen = [
+        SAC.load(out / "checkpoints" / f"sac_{n}_steps.zip", device="cpu").actor.state_dict()
+        for n in (60, 120)
+    ]
+    assert all(torch.equal(frozen[0][k], frozen[1][k]) for k in frozen[0])  # actor_freeze
     probe = SAC.load(ckpt, device="cpu")
     probe.load_replay_buffer(saved)
     assert probe.num_timesteps == 120 and probe.replay_buffer.size() == 120
@@ -232,6 +240,8 @@ def test_resume_continues_the_step_count_with_the_buffer(
     assert code == 0, err
     model = SAC.load(out / "model.zip", device="cpu")
     model.load_replay_buffer(out / "replay_buffer.pkl")
+    moved = model.actor.state_dict()
+    assert not all(torch.equal(moved[k], frozen[1][k]) for k in moved)  # past the freeze
     assert model.num_timesteps == 180 and model.replay_buffer.size() == 180
     record = yaml.safe_load((out / "config.yml").read_text())
     assert record["trained_timesteps"] == 180 and record["demos"] == DEMOS
