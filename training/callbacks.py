@@ -240,23 +240,31 @@ class HeldOutEval(BaseCallback):
 
 
 class DemoRegularizer(BaseCallback):
-    """Keeps SAC's actor near the demonstrations (:func:`training.demo_buffer.add_bc_term`).
+    """The demonstrations' hold on SAC's actor during RL.
 
-    Installed at the start of every ``learn`` (fresh or resumed), after :class:`DemoStart`.
+    ``"bc"``: a cloning term in SAC's actor loss (:func:`training.demo_buffer.add_bc_term`,
+    ``weight`` relative to the Q scale); ``"awac"``: the actor update replaced by an
+    advantage-weighted regression (:func:`training.demo_buffer.use_awac_actor`, ``weight``
+    the advantage temperature). Installed at the start of every ``learn`` (fresh or
+    resumed), after :class:`DemoStart`.
 
     Args:
-        weight: Relative weight of the cloning term (> 0).
-        batch_size: Demonstrations per actor step.
+        weight: Cloning weight or advantage temperature (> 0).
+        batch_size: Transitions per actor step.
+        kind: ``"bc"`` or ``"awac"``.
     """
 
-    def __init__(self, weight: float, batch_size: int) -> None:
+    def __init__(self, weight: float, batch_size: int, kind: str = "bc") -> None:
         super().__init__()
-        self.weight, self.batch_size = float(weight), int(batch_size)
+        self.weight, self.batch_size, self.kind = float(weight), int(batch_size), kind
 
     def _on_training_start(self) -> None:
-        from training.demo_buffer import add_bc_term
+        from training.demo_buffer import add_bc_term, use_awac_actor
 
-        add_bc_term(self.model, self.weight, self.batch_size)
+        if self.kind == "awac":
+            use_awac_actor(self.model, self.weight, self.batch_size)
+        else:
+            add_bc_term(self.model, self.weight, self.batch_size)
 
     def _on_step(self) -> bool:
         return True

@@ -50,6 +50,8 @@ RUN_KEYS = (
     "bc_weight",
     "critic_warmup",
     "actor_freeze",
+    "actor_update",
+    "awac_temperature",
     "eval_freq",
     "eval_seed",
     "eval_episodes",

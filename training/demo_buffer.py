@@ -24,7 +24,14 @@ from stable_baselines3.common.buffers import DictReplayBuffer
 from planners.errors import InvalidParameterError
 from training.demos import Transitions, load_transitions
 
-__all__ = ["DemoReplayBuffer", "add_bc_term", "behaviour_clone", "fill_buffer", "warm_critic"]
+__all__ = [
+    "DemoReplayBuffer",
+    "add_bc_term",
+    "behaviour_clone",
+    "fill_buffer",
+    "use_awac_actor",
+    "warm_critic",
+]
 
 
 def _concat_samples(a: Any, b: Any) -> Any:
@@ -202,6 +209,55 @@ def add_bc_term(model: Any, weight: float, batch_size: int) -> None:
         with th.no_grad():
             scale = th.cat(model.critic(data.observations, pi), dim=1).abs().mean()
         loss = opt.dmg_bc_weight * scale * th.nn.functional.mse_loss(pi, data.actions)
+        loss.backward()
+        return original(closure)
+
+    opt.step = step
+
+
+#: Largest advantage weight of :func:`use_awac_actor` (AWR's clip).
+MAX_AWAC_WEIGHT = 20.0
+
+
+def use_awac_actor(model: Any, temperature: float, batch_size: int) -> None:
+    """Replace SAC's actor update by an advantage-weighted regression (AWAC-style).
+
+    The actor's optimizer ``step`` is wrapped (once; not saved, reinstalled on resume):
+    it drops the gradient of SAC's actor loss and descends instead
+    ``mean(w * |tanh(mean(s)) - a|^2)`` over a batch of the replay buffer (half
+    demonstrations, half online, :meth:`DemoReplayBuffer.sample`), with
+    ``w = min(exp(A / temperature), 20)`` and ``A = Q(s, a) - Q(s, tanh(mean(s)))`` (the
+    smaller of the critics, not differentiated). The actor only imitates stored actions,
+    more those the critic rates above its own, so it never follows the critic's
+    extrapolation to actions no transition tried, which pulled SAC's actor away from the
+    cloned push in every run with the SAC actor loss (docs/rl_push.md). The exploration
+    noise (``log_std``) stays as cloned.
+
+    Args:
+        model: A SAC model with a :class:`DemoReplayBuffer`.
+        temperature: Advantage temperature (> 0), in reward units.
+        batch_size: Transitions per step.
+    """
+    if not temperature > 0:
+        raise InvalidParameterError(f"awac_temperature must be positive, got {temperature}")
+    opt = model.actor.optimizer
+    opt.dmg_awac_temperature = float(temperature)
+    if getattr(opt, "dmg_awac", False):
+        return
+    opt.dmg_awac = True
+    original = opt.step
+
+    def step(closure: Any = None) -> Any:
+        opt.zero_grad()  # SAC's actor loss gradient
+        data = model.replay_buffer.sample(batch_size)
+        mean, _, _ = model.actor.get_action_dist_params(data.observations)
+        pi = th.tanh(mean)
+        with th.no_grad():
+            q_data = th.min(th.cat(model.critic(data.observations, data.actions), dim=1), dim=1)[0]
+            q_pi = th.min(th.cat(model.critic(data.observations, pi), dim=1), dim=1)[0]
+            adv = q_data - q_pi
+            w = th.clamp(th.exp(adv / opt.dmg_awac_temperature), max=MAX_AWAC_WEIGHT)
+        loss = (w * ((pi - data.actions) ** 2).sum(dim=1)).mean()
         loss.backward()
         return original(closure)
 

@@ -184,7 +184,10 @@ def _callbacks(cfg: RunConfig, out: Path, kwargs: dict[str, Any], max_minutes: f
         cbs.append(cb.DemoStart(cfg.bc_steps, cfg.critic_warmup, batch, cfg.bc_log_std))
     if cfg.actor_freeze:
         cbs.append(cb.ActorFreeze(cfg.actor_freeze))
-    if cfg.demos and cfg.bc_weight:
+    if cfg.demos and cfg.actor_update == "awac":
+        batch = int(kwargs.get("batch_size", 256))
+        cbs.append(cb.DemoRegularizer(cfg.awac_temperature, batch, "awac"))
+    elif cfg.demos and cfg.bc_weight:
         batch = round(int(kwargs.get("batch_size", 256)) * cfg.demo_fraction)
         cbs.append(cb.DemoRegularizer(cfg.bc_weight, max(batch, 1)))
     if cfg.eval_freq:

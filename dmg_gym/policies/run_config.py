@@ -16,6 +16,8 @@ from planners.errors import InvalidParameterError
 
 ALGOS = ("sac", "ppo")
 VEC_ENVS = ("dummy", "subproc")
+#: Actor updates of a run with demonstrations (:attr:`RunConfig.actor_update`).
+ACTOR_UPDATES = ("sac", "awac")
 #: File next to a saved model holding its run config.
 CONFIG_NAME = "config.yml"
 #: Attribute of the saved SB3 model (stored in the .zip's data) holding the run config.
@@ -56,6 +58,10 @@ class RunConfig:
             entropy coefficient frozen, after cloning and before RL.
         actor_freeze: Env steps during which SAC's actor is held as it was at the start
             (after cloning) while the critics learn (:class:`training.callbacks.ActorFreeze`).
+        actor_update: ``"sac"`` (SAC's actor loss, with ``bc_weight``'s term) or ``"awac"``
+            (advantage-weighted regression on the buffer's actions,
+            :func:`training.demo_buffer.use_awac_actor`; needs demos).
+        awac_temperature: Advantage temperature of ``"awac"``, reward units.
         eval_freq: Env steps between held-out evaluations for checkpoint selection
             (:class:`training.callbacks.HeldOutEval`); ``0``: none.
         eval_seed: First reset seed of the held-out evaluation goals.
@@ -87,6 +93,8 @@ class RunConfig:
     bc_weight: float = 0.0
     critic_warmup: int = 0
     actor_freeze: int = 0
+    actor_update: str = "sac"
+    awac_temperature: float = 1.0
     eval_freq: int = 0
     eval_seed: int = 5000
     eval_episodes: int = 20
@@ -129,6 +137,16 @@ class RunConfig:
             )
         if not -20.0 <= float(self.bc_log_std) <= 2.0:
             raise InvalidParameterError(f"bc_log_std must be in [-20, 2], got {self.bc_log_std}")
+        if self.actor_update not in ACTOR_UPDATES:
+            raise InvalidParameterError(
+                f"actor_update must be one of {ACTOR_UPDATES}, got {self.actor_update!r}"
+            )
+        if not float(self.awac_temperature) > 0.0:
+            raise InvalidParameterError(
+                f"awac_temperature must be positive, got {self.awac_temperature}"
+            )
+        if self.actor_update == "awac" and not self.demos:
+            raise InvalidParameterError("actor_update 'awac' needs demos (--demos)")
         if not float(self.bc_weight) >= 0.0:
             raise InvalidParameterError(f"bc_weight must be >= 0, got {self.bc_weight}")
         if not self.demos:

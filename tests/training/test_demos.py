@@ -179,6 +179,48 @@ def test_cloning_fits_the_actor_to_the_demonstrations(demos: dict[str, Any]) -> 
     assert last < 0.25 * first
 
 
+@pytest.mark.sim
+def test_awac_actor_regresses_on_the_buffer_actions(demos: dict[str, Any]) -> None:
+    import torch
+    from stable_baselines3 import SAC
+
+    from training.demo_buffer import DemoReplayBuffer, use_awac_actor
+
+    env = gym.make(ENV_ID, max_episode_steps=STEPS, **ENV_KWARGS)
+    kw = {"demos": DEMOS, "gamma": 0.95, "drop_penalty": True, "max_episode_steps": STEPS}
+    torch.manual_seed(0)
+    model = SAC(
+        "MultiInputPolicy",
+        env,
+        buffer_size=32,
+        replay_buffer_class=DemoReplayBuffer,
+        replay_buffer_kwargs=kw,
+        policy_kwargs={"net_arch": [32, 32]},
+        learning_rate=3e-3,
+        seed=0,
+        device="cpu",
+    )
+    from stable_baselines3.common.logger import configure
+
+    model.set_logger(configure(None, []))
+    demo = model.replay_buffer.demo
+
+    def demo_error() -> float:
+        mean, _, _ = model.actor.get_action_dist_params(
+            {k: torch.as_tensor(v[:, 0]) for k, v in demo.observations.items()}
+        )
+        return float(((torch.tanh(mean) - torch.as_tensor(demo.actions[:, 0])) ** 2).mean())
+
+    use_awac_actor(model, 1.0, 24)
+    use_awac_actor(model, 1.0, 24)  # installed once
+    before = demo_error()
+    model.train(gradient_steps=150, batch_size=24)  # online buffer empty: all demonstrations
+    env.close()
+    assert demo_error() < 0.5 * before
+    with pytest.raises(InvalidParameterError):
+        use_awac_actor(model, 0.0, 24)
+
+
 def _tiny_demo_config(folder: Path) -> Path:
     table = yaml.safe_load((CONFIG_DIR / "sac_demos.yml").read_text())
     entry = table[ENV_ID]
@@ -282,8 +324,12 @@ def test_run_config_refuses_demos_where_they_do_not_fit() -> None:
         {"demos": "d/x-v0", "hyperparams": {"replay_buffer_class": "HerReplayBuffer"}},
         {"demos": "d/x-v0", "demo_fraction": 1.0},
         {"eval_episodes": 0},
+        {"actor_update": "awac"},  # needs demos
+        {"demos": "d/x-v0", "actor_update": "td3"},
+        {"demos": "d/x-v0", "actor_update": "awac", "awac_temperature": 0.0},
     ]
     for extra in bad:
         with pytest.raises(InvalidParameterError):
             RunConfig(**{**base, **extra})
     RunConfig(**{**base, "demos": "d/x-v0", "bc_steps": 10, "critic_warmup": 10})
+    RunConfig(**{**base, "demos": "d/x-v0", "actor_update": "awac", "actor_freeze": 5})

@@ -6,7 +6,7 @@
 # in the actor loss (bc_weight) that keeps the actor near the demonstrations.
 # YumiInHand-v0's side layout, translations and rotations ("mixed"), trained under the
 # domain randomization; checkpoints picked on held-out goals (eval_seed .. +eval_episodes).
-#   dmg-gym collect-push-demos --dataset-id dmg-gym/yumipush-side-scripted-v0 --episodes 200
+#   dmg-gym collect-push-demos --dataset-id dmg-gym/yumipush-side-scripted-v0 --episodes 300
 #   dmg-gym train --algo sac --config training/configs/sac_demos.yml --timesteps 300000 ...
 # Run keys: RUN_KEYS of training/config.py; every other key goes to stable_baselines3.SAC
 # (no HER: the demonstrations' goals are the scripted push's, see docs/rl_push.md).
@@ -17,11 +17,11 @@ dmg_gym/YumiPush-v0:
   drop_penalty: true
   demos: dmg-gym/yumipush-side-scripted-v0
   demo_fraction: 0.5
-  bc_steps: 5000
+  bc_steps: 10000
   bc_log_std: -2.0
-  bc_weight: 0.4  # cloning term in the actor loss during RL (TD3+BC-style, x mean |Q|)
+  bc_weight: 5.0  # cloning term in the actor loss during RL (TD3+BC-style, x mean |Q|)
   critic_warmup: 5000
-  actor_freeze: 10000  # the critics first learn the cloned actor's own transitions
+  actor_freeze: 5000  # the critics first learn the cloned actor's own transitions
   eval_freq: 10000
   eval_seed: 5000
   eval_episodes: 20
