@@ -112,10 +112,10 @@ class CheckpointWithBuffer(BaseCallback):
 
     def save(self) -> Path:
         """Write the checkpoint pair now; returns the model path."""
-        from training.train import buffer_path, save_buffer_atomic, save_model_atomic
+        from training.train import buffer_path, save_buffer_atomic, save_snapshot
 
         path = self.save_path / f"{self.prefix}_{self.num_timesteps}_steps.zip"
-        save_model_atomic(self.model, path)
+        save_snapshot(self.model, path)
         if getattr(self.model, "replay_buffer", None) is not None:
             buf = buffer_path(path, int(self.num_timesteps), self.prefix)
             save_buffer_atomic(self.model, buf)
@@ -224,7 +224,7 @@ class HeldOutEval(BaseCallback):
 
     def evaluate(self) -> float:
         """Score the current model now (row, log, saved models); returns its mean."""
-        from training.train import save_model_atomic
+        from training.train import save_snapshot
 
         nominal, randomized = self._score(self.model)
         mean = (nominal + randomized) / 2
@@ -232,10 +232,10 @@ class HeldOutEval(BaseCallback):
         self.logger.record("heldout/nominal", nominal)
         self.logger.record("heldout/randomized", randomized)
         self.logger.record("heldout/mean", mean)
-        save_model_atomic(self.model, self.out / "selection" / f"model_{self.num_timesteps}.zip")
+        save_snapshot(self.model, self.out / "selection" / f"model_{self.num_timesteps}.zip")
         if mean > self.best:
             self.best = mean
-            save_model_atomic(self.model, self.out / "best_model.zip")
+            save_snapshot(self.model, self.out / "best_model.zip")
         return mean
 
 

@@ -218,6 +218,6 @@ def evaluate_push(
         seeds=[seeds[0], seeds[-1]],
         algo=cfg.algo,
         residual_scale=cfg.residual_scale,
-        trained_timesteps=cfg.trained_timesteps or cfg.timesteps,
+        trained_timesteps=cfg.timesteps if cfg.trained_timesteps is None else cfg.trained_timesteps,
     )
     return out

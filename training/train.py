@@ -119,6 +119,22 @@ def save_model_atomic(model: Any, path: Path) -> None:
         model.save(tmp)
 
 
+def save_snapshot(model: Any, path: Path) -> None:
+    """:func:`save_model_atomic` of a model mid-run, its run config at the steps done.
+
+    The stored run config's ``trained_timesteps`` is set to ``model.num_timesteps``, so
+    ``evaluate-push`` reports a checkpoint's own step count, not the run's target.
+    """
+    record = getattr(model, CONFIG_ATTR, None)
+    if isinstance(record, dict):
+        setattr(model, CONFIG_ATTR, {**record, "trained_timesteps": int(model.num_timesteps)})
+    try:
+        save_model_atomic(model, path)
+    finally:
+        if isinstance(record, dict):
+            setattr(model, CONFIG_ATTR, record)
+
+
 def make_run_folder(out: Path) -> None:
     """Create the run folder ``out`` and its missing parents.
 

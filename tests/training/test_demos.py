@@ -19,6 +19,7 @@ from dmg_gym.policies.run_config import RunConfig
 from planners.errors import InvalidParameterError
 from training.config import CONFIG_DIR
 from training.demos import load_transitions
+from training.evaluate import load_run
 from training.plot_curve import read_monitors
 from training.wrappers import drop_reward
 
@@ -264,6 +265,7 @@ def test_resume_continues_the_step_count_with_the_buffer(
         for n in (60, 120)
     ]
     assert all(torch.equal(frozen[0][k], frozen[1][k]) for k in frozen[0])  # actor_freeze
+    assert load_run(ckpt)[1].trained_timesteps == 120  # the checkpoint's own steps
     probe = SAC.load(ckpt, device="cpu")
     probe.load_replay_buffer(saved)
     assert probe.num_timesteps == 120 and probe.replay_buffer.size() == 120
