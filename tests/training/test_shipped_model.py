@@ -58,3 +58,30 @@ def test_shipped_residual_model_runs_as_the_in_hand_push() -> None:
     env.close()
     # measured: 13.5 mm of the 20 mm (the learned push stops short), the object still held
     assert info["held"] and not term and 0.005 < moved < 0.025
+
+
+PUSH_POLICY = MODEL.parent / "push_policy.zip"
+
+
+@pytest.mark.skipif(not PUSH_POLICY.is_file(), reason="no shipped push_policy.zip")
+@pytest.mark.sim
+def test_shipped_push_policy_records_its_demo_run_and_acts_as_the_clone() -> None:
+    """The round-3 model: the cloned actor of the AWAC demo run, 0 online steps."""
+    assert PUSH_POLICY.stat().st_size < 5 * 1024 * 1024
+    model, cfg = load_run(PUSH_POLICY)  # loads without the demo dataset
+    assert cfg.demos == "dmg-gym/yumipush-side-scripted-v0" and cfg.actor_update == "awac"
+    assert cfg.env_kwargs["layout"] == "side" and cfg.trained_timesteps == 0
+    assert "sac_demos_awac.yml" in cfg.command
+    env = gym.make("dmg_gym/YumiPush-v0", task="mixed", layout="side", reward_type="sparse")
+    from dmg_gym.envs.push.scripted import ScriptedPushPolicy
+
+    scripted = ScriptedPushPolicy(env)
+    obs, _ = env.reset(seed=1000)
+    gaps = []
+    for _ in range(5):
+        action, _ = model.predict(obs, deterministic=True)
+        gaps.append(float(np.abs(action - scripted.action(obs)).max()))
+        obs, *_ = env.step(action)
+    env.close()
+    # measured: 0.062, 0.015, 0.025, 0.029, 0.031 from the scripted push's actions
+    assert max(gaps) < 0.1, gaps
