@@ -50,6 +50,28 @@ FAILED_REGRASP_M = 0.005
 MAX_STALLED_STEPS = 4
 
 
+def record_progress(ep: EpisodeState, pos_m: float, ang_rad: float, plan_steps: int) -> bool:
+    """Update ``ep``'s progress count; ``False`` once it stalled too long.
+
+    A primitive made progress when the goal error fell by more than 0.5 (1 mm weighs as
+    much as 1 degree) below the best so far, or the plan from the new grasp has fewer
+    steps than every plan before (a route round an obstacle first moves away from the
+    goal). More than :data:`MAX_STALLED_STEPS` primitives in a row without either stall
+    the episode. Both bests only fall, so a loop of primitives stalls.
+
+    Args:
+        ep: The episode (its ``best``, ``best_steps`` and ``stalled`` are updated).
+        pos_m: Principal-contact error, m.
+        ang_rad: Finger-angle error, rad.
+        plan_steps: Steps of the plan from here.
+    """
+    score = 1e3 * pos_m + math.degrees(ang_rad)
+    closer = score < ep.best - 0.5 or plan_steps < ep.best_steps
+    ep.stalled = 0 if closer else ep.stalled + 1
+    ep.best, ep.best_steps = min(ep.best, score), min(ep.best_steps, plan_steps)
+    return ep.stalled <= MAX_STALLED_STEPS
+
+
 def _unmoved(before: Any, after: Any) -> bool:
     """Whether a step left the grasp where it was (< 0.2 mm and < 0.2 deg)."""
     pos, ang = vector_errors(before, after)
@@ -266,13 +288,7 @@ class DmgExpertPolicy:
         self._replan(ep, achieved)
         if ep.status != RUNNING:
             return noop_action()
-        # progress: the goal error falls (1 mm weighs as much as 1 degree), or the plan from
-        # here is shorter than any before (a route round an obstacle first moves away)
-        score = 1e3 * float(pos) + math.degrees(float(ang))
-        closer = score < ep.best - 0.5 or len(ep.steps) < ep.best_steps
-        ep.stalled = 0 if closer else ep.stalled + 1
-        ep.best, ep.best_steps = min(ep.best, score), min(ep.best_steps, len(ep.steps))
-        if ep.stalled > MAX_STALLED_STEPS:
+        if not record_progress(ep, float(pos), float(ang), len(ep.steps)):
             return self._stop(ep, GAVE_UP, f"no progress in {MAX_STALLED_STEPS} primitives")
         if not ep.steps:
             return self._stop(ep, GAVE_UP, "the new plan has no step that reduces the error")
