@@ -153,12 +153,12 @@ def test_batches_take_the_demo_fraction(demos: dict[str, Any], fraction: float) 
     assert torch.equal(sample.rewards[: 256 - online], sample.rewards[: 256 - online].clamp(max=0))
 
 
-@pytest.mark.sim
-def test_cloning_fits_the_actor_to_the_demonstrations(demos: dict[str, Any]) -> None:
+def _sac_on_demos() -> tuple[gym.Env, Any]:
+    """A small seeded SAC whose replay buffer holds the demonstrations."""
     import torch
     from stable_baselines3 import SAC
 
-    from training.demo_buffer import DemoReplayBuffer, behaviour_clone
+    from training.demo_buffer import DemoReplayBuffer
 
     env = gym.make(ENV_ID, max_episode_steps=STEPS, **ENV_KWARGS)
     kw = {"demos": DEMOS, "gamma": 0.95, "drop_penalty": True, "max_episode_steps": STEPS}
@@ -174,6 +174,14 @@ def test_cloning_fits_the_actor_to_the_demonstrations(demos: dict[str, Any]) -> 
         seed=0,
         device="cpu",
     )
+    return env, model
+
+
+@pytest.mark.sim
+def test_cloning_fits_the_actor_to_the_demonstrations(demos: dict[str, Any]) -> None:
+    from training.demo_buffer import behaviour_clone
+
+    env, model = _sac_on_demos()
     first = behaviour_clone(model, model.replay_buffer, 1, 24, -2.0)
     last = behaviour_clone(model, model.replay_buffer, 300, 24, -2.0)
     env.close()
@@ -183,25 +191,11 @@ def test_cloning_fits_the_actor_to_the_demonstrations(demos: dict[str, Any]) -> 
 @pytest.mark.sim
 def test_awac_actor_regresses_on_the_buffer_actions(demos: dict[str, Any]) -> None:
     import torch
-    from stable_baselines3 import SAC
-
-    from training.demo_buffer import DemoReplayBuffer, use_awac_actor
-
-    env = gym.make(ENV_ID, max_episode_steps=STEPS, **ENV_KWARGS)
-    kw = {"demos": DEMOS, "gamma": 0.95, "drop_penalty": True, "max_episode_steps": STEPS}
-    torch.manual_seed(0)
-    model = SAC(
-        "MultiInputPolicy",
-        env,
-        buffer_size=32,
-        replay_buffer_class=DemoReplayBuffer,
-        replay_buffer_kwargs=kw,
-        policy_kwargs={"net_arch": [32, 32]},
-        learning_rate=3e-3,
-        seed=0,
-        device="cpu",
-    )
     from stable_baselines3.common.logger import configure
+
+    from training.demo_buffer import use_awac_actor
+
+    env, model = _sac_on_demos()
 
     model.set_logger(configure(None, []))
     demo = model.replay_buffer.demo
