@@ -85,7 +85,6 @@ def sample_start_goal(
     k = obj.graph.params.n_angles
     min_bins = int(np.ceil(MIN_INHAND_TURN_RAD / (2 * np.pi / k)))
     multi = any(len(set(st[comp == c, 1].tolist())) > 1 for c in set(comp.tolist()))
-    reached: dict[tuple[int, int], bool] = {}
     for _ in range(256):
         s = int(rng.integers(len(comp)))
         if family == "in-hand" and not multi:
@@ -102,12 +101,8 @@ def sample_start_goal(
             g = int(pool[rng.integers(len(pool))])
             if not (cands.fingertips_only[s] and cands.fingertips_only[g]):
                 continue
-            if family == "in-hand":
-                key = (s, g)
-                if key not in reached:
-                    reached[key] = inhand_reachable(obj, st[s], st[g])
-                if not reached[key]:
-                    continue
+            if family == "in-hand" and not inhand_reachable(obj, st[s], st[g]):
+                continue
             return s, g
     raise RuntimeError(f"no start/goal grasp pair of family {family!r} for this object")
 

@@ -244,8 +244,8 @@ def test_in_hand_tasks_are_planned_in_hand_from_what_the_env_observes(name: str)
     the observed start and the goal vector, planned by ``plan()``, gives an in-hand plan.
 
     On the cylinder and the mug most start/goal pairs on one principal component are not
-    (the secondary finger's component differs, or the palm blocks every route): drawing
-    by the principal component alone gave regrasp plans in 15 of 20 cylinder tasks.
+    (the secondary finger's component differs, or the palm blocks every route), so a
+    sampler that checks the principal component alone draws regrasp tasks as in-hand ones.
     """
     from planners.expert.feasible import expert_cost
     from planners.planning.goal_grasp import map_vector
