@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from operator import truediv
@@ -162,6 +163,16 @@ def _speed_limited(qdot: FloatArray, vmax: FloatArray) -> FloatArray:
     """``qdot`` scaled down as a whole so that no joint exceeds its speed ``vmax``."""
     ratio = float(np.max(np.abs(qdot) / vmax))
     return qdot / ratio if ratio > 1.0 else qdot
+
+
+#: Stall test of :meth:`ArmIK.solve`: iterations over which the pose error must fall by
+#: :data:`STALL_DROP` (a fraction); orientation errors weigh :data:`STALL_ROT_WEIGHT_M`
+#: metres per radian; the test starts after :data:`STALL_MIN_ITERS` iterations (solves that
+#: sit on a plateau for 40 iterations and then converge take up to about 70 in all).
+STALL_ITERS = 40
+STALL_MIN_ITERS = 100
+STALL_DROP = 0.05
+STALL_ROT_WEIGHT_M = 0.1
 
 
 @dataclass(frozen=True)
@@ -403,11 +414,16 @@ class ArmIK:
         rot_tol: float = 1e-3,
         max_iter: int = 300,
         gain: float = 0.5,
+        stall_iters: int | None = STALL_ITERS,
     ) -> IKResult:
         """Iterate the differential IK to a target pose, on a scratch copy of ``data``.
 
         ``data`` itself is not modified. Each iteration asks for the twist ``gain`` times the
         pose error per unit time and integrates one unit step (speed and joint limits hold).
+        After :data:`STALL_MIN_ITERS` iterations it stops early when the pose error
+        (position in m plus :data:`STALL_ROT_WEIGHT_M` per rad) has not fallen by
+        :data:`STALL_DROP` over the last ``stall_iters`` iterations: the arm is stuck at
+        its limits or the target is out of reach.
 
         Args:
             data: State to start from (other joints stay as they are).
@@ -417,6 +433,7 @@ class ArmIK:
             rot_tol: Orientation tolerance, rad.
             max_iter: Iteration budget.
             gain: Fraction of the error corrected per iteration, in (0, 1].
+            stall_iters: Window of the stall test; ``None``: iterate up to ``max_iter``.
 
         Returns:
             The :class:`IKResult` (``q`` is the best iterate).
@@ -434,6 +451,8 @@ class ArmIK:
         xpos, xmat = scratch.site_xpos[self.site_id], scratch.site_xmat[self.site_id]
         xmat33 = xmat.reshape(3, 3)
         q = scratch.qpos[self._qpos_ix]  # a view for an arm's consecutive joints
+        window = stall_iters or 0
+        history = [math.inf] * window  # the pose errors of the last ``window`` iterations
         for it in range(max_iter + 1):
             mujoco.mj_kinematics(self.model, scratch)
             mujoco.mj_comPos(self.model, scratch)
@@ -444,6 +463,11 @@ class ArmIK:
             pos_err, rot_err = mujoco.mju_norm3(e_pos), mujoco.mju_norm3(e_rot)
             if (pos_err < pos_tol and rot_err < rot_tol) or it == max_iter:
                 break
+            if window:
+                err = pos_err + STALL_ROT_WEIGHT_M * rot_err
+                if it >= STALL_MIN_ITERS and err > (1.0 - STALL_DROP) * history[it % window]:
+                    break  # no real progress over the window: stuck
+                history[it % window] = err
             twist *= gain / dt
             # the nullspace pull toward home would bias the converged pose: solve without it
             self.velocity_into(scratch, twist, dt, qdot, nullspace=False)

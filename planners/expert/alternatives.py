@@ -9,13 +9,25 @@ import numpy as np
 import numpy.typing as npt
 
 from planners.expert.env_protocol import InHandEnvLike
-from planners.expert.feasible import alternatives, regrasp_alternative, turns_before_slide
+from planners.expert.feasible import (
+    alternatives,
+    regrasp_alternative,
+    step_feasible,
+    turns_before_slide,
+)
 from planners.expert.landing import inhand_start_check
+from planners.expert.refusals import Refusal, avoiding, refusal, same_refusal
 from planners.expert.state import EpisodeState
-from planners.expert.steps import REGRASP, TRANSLATE, Step
+from planners.expert.steps import REGRASP, TRANSLATE, Step, plan_steps
 from planners.expert.turn_take import turn_for_handover
 from planners.planning.context import PlannerContext
+from planners.planning.inhand_path import plan_in_hand
 from planners.planning.inhand_search import CostModel
+from planners.planning.plan_types import Plan
+
+#: In-hand routes round refused steps tried for one refused step (each new route's first
+#: step is avoided by the next, whether the env refused it or the lookahead judged it).
+MAX_REROUTES = 4
 
 
 def step_alternatives(
@@ -26,19 +38,20 @@ def step_alternatives(
     observation: Any,
     angles: str,
     cost: CostModel,
+    reroute: bool = True,
 ) -> Iterator[list[Step]]:
-    """Replacements of a refused step, lazily, best first.
+    """Replacements of a refused step, lazily, best first: in-hand ones before regrasps.
 
-    The same step made otherwise (:func:`~planners.expert.feasible.alternatives`), an
-    executable regrasp (:func:`~planners.expert.feasible.regrasp_alternative`; first
-    grasps the episode's regrasps reached before, and the current grasp, are avoided,
-    and a grasp near the goal is only landed at if the in-hand plan from there can
-    start: :func:`~planners.expert.landing.inhand_start_check`),
-    for a translation the plan's next turns made first
-    (:func:`~planners.expert.feasible.turns_before_slide`; arc pushes risk more), and
-    last a turn after which a regrasp to the goal is executable
-    (:func:`~planners.expert.turn_take.turn_for_handover`, kept in
-    ``ep.turn_for_handover``; the regrasp is the next action).
+    The same step made otherwise (:func:`~planners.expert.feasible.alternatives`), other
+    in-hand routes to the goal round it (:func:`reroutes`, if ``reroute``), for a
+    translation the plan's next turns made first
+    (:func:`~planners.expert.feasible.turns_before_slide`); then an executable regrasp
+    (:func:`~planners.expert.feasible.regrasp_alternative`; first grasps the episode's
+    regrasps reached before, and the current grasp, are avoided, and a grasp near the
+    goal is only landed at if the in-hand plan from there can start:
+    :func:`~planners.expert.landing.inhand_start_check`), and last a turn after which a
+    regrasp to the goal is executable (:func:`~planners.expert.turn_take.turn_for_handover`,
+    kept in ``ep.turn_for_handover``; the regrasp is the next action).
 
     Args:
         env: The unwrapped YumiInHand-v0 env, or ``None`` (no env checks).
@@ -48,8 +61,17 @@ def step_alternatives(
         observation: The env's (17,) ``observation`` vector.
         angles: The planner's angle strategy.
         cost: The planner's in-hand cost model.
+        reroute: Whether to search routes round the step (the lookahead's dry runs do
+            not: their next plans avoid the step already, ``ep.refusals``).
     """
     yield from alternatives(step, observation)
+    if step.kind != REGRASP:
+        if reroute:
+            yield from reroutes(env, ctx, ep, step, observation, angles, cost)
+        if step.kind == TRANSLATE and ep.start is not None:
+            turns = turns_before_slide(ctx, ep.start, ep.steps)
+            if turns:
+                yield turns
     if env is not None:
         landing = None
         if ep.goal is not None and hasattr(env, "grasp_assumed"):
@@ -57,14 +79,58 @@ def step_alternatives(
         yield from regrasp_alternative(
             env, ctx, ep.desired, step, avoided_landings(ep), ep.failed_regrasps, landing
         )
-    if step.kind == TRANSLATE and ep.start is not None:
-        turns = turns_before_slide(ctx, ep.start, ep.steps)
-        if turns:
-            yield turns
     if env is not None and ep.start is not None:
         ep.turn_for_handover = turn_for_handover(env, ctx, ep.start, ep.desired, ep.failed_regrasps)
         if ep.turn_for_handover:
             yield ep.turn_for_handover
+
+
+def reroutes(
+    env: InHandEnvLike | None,
+    ctx: PlannerContext,
+    ep: EpisodeState,
+    step: Step,
+    observation: Any,
+    angles: str,
+    cost: CostModel,
+) -> Iterator[list[Step]]:
+    """In-hand routes to the goal round a refused step, lazily, cheapest first.
+
+    The DMG's in-hand search again from the current grasp, with ``step`` and the episode's
+    refusals (``ep.refusals``) avoided (:func:`~planners.expert.refusals.avoiding`). A new
+    route whose first step the env refuses too is added to ``ep.refusals`` and the search
+    runs again; one whose first step is yielded and then passed over (the lookahead judged
+    it) is avoided by the next search of this call only. At most :data:`MAX_REROUTES`
+    searches; none without the episode's grasp and goal on the DMG.
+    """
+    if ep.start is None or ep.goal is None:
+        return
+    first = refusal(ep.start, step)
+    if first is None:
+        return
+    passed: list[Refusal] = [first]
+    for _ in range(MAX_REROUTES):
+        avoid = ep.refusals + [r for r in passed if not any(r is e for e in ep.refusals)]
+        seq, _why = plan_in_hand(ctx, ep.start, ep.goal, angles, avoiding(ctx, cost, avoid))
+        if seq is None:
+            return
+        steps = plan_steps(
+            ctx,
+            Plan(kind="in-hand", in_hand=seq),
+            ep.start.grasp.contact_in_object,
+            ep.start.state.node,
+            ep.start.angle_rad,
+        )
+        if not steps or steps[0].kind == REGRASP:
+            return
+        r = refusal(ep.start, steps[0])
+        if r is None or any(same_refusal(a, r) for a in avoid):
+            return  # the search cannot avoid it any more
+        passed.append(r)
+        if not step_feasible(env, steps[0], steps[0].action(observation)):
+            ep.refusals.append(r)
+            continue
+        yield steps
 
 
 def handover_now(env: InHandEnvLike | None, ctx: PlannerContext, ep: EpisodeState) -> list[Step]:

@@ -33,6 +33,7 @@ def episode_copy(ep: EpisodeState) -> EpisodeState:
         failed_regrasps=list(ep.failed_regrasps),
         visited=list(ep.visited),
         regrasp_reasons=list(ep.regrasp_reasons),
+        refusals=list(ep.refusals),
     )
 
 
@@ -63,7 +64,20 @@ def turned_by(step: Step, before_direction: Any, scale: float) -> Step:
     return replace(step, expected_direction=d)
 
 
-def step_leads_to_goal(
+#: Outcomes of a dry run: the goal reached in hand (or not judged), a regrasp on the way,
+#: or a stop short of the goal.
+GOAL, VIA_REGRASP, FAILS = "goal", "regrasp", "fails"
+
+
+def step_leads_to_goal(*args: Any, **kwargs: Any) -> bool:
+    """Whether the expert, after a step has gone as planned, would reach the goal.
+
+    :func:`step_outcome` (same arguments) is :data:`GOAL` or :data:`VIA_REGRASP`.
+    """
+    return step_outcome(*args, **kwargs) != FAILS
+
+
+def step_outcome(
     env: InHandEnvLike,
     decide: Decide,
     ep: EpisodeState,
@@ -72,43 +86,51 @@ def step_leads_to_goal(
     observation: Any,
     max_steps: int = LOOKAHEAD_STEPS,
     turn_error: float = TURN_ERROR_FRACTION,
-) -> bool:
-    """Whether the expert, after ``step`` has gone as planned, would reach the goal.
+) -> str:
+    """Where the expert's own next decisions lead after ``step`` has gone as planned.
 
     A dry run, no simulation: the object is assumed where ``step`` expects it
     (``env.grasp_assumed`` of its expected contact and finger direction, the holder's wrist
     in the flip state the step leaves it in: :func:`flip_after`), the expert decides
     its next step there (``decide`` on a copy of the episode), that step is assumed done in
-    turn, and so on. The run succeeds when the expert reports the goal reached, or its next
-    step is a regrasp (regrasps are checked executable before they are sent, and the
-    expert replans from wherever they land), or after ``max_steps`` decisions (not judged);
-    it fails when the expert stops (a refused step with no alternative, no plan, no
-    progress) or a grasp it expects does not map to the DMG. The holding tips' forces of
-    ``observation`` are kept (the assumed state has no contact dynamics). A turn must
-    lead to the goal also when it ends ``turn_error`` of its angle short or over
-    (:func:`turned_by`, from the holder's current finger direction).
+    turn, and so on. :data:`GOAL` when the expert reports the goal reached, or after
+    ``max_steps`` decisions (not judged); :data:`VIA_REGRASP` when a next step is a regrasp
+    (regrasps are checked executable before they are sent, and the expert replans from
+    wherever they land); :data:`FAILS` when the expert stops (a refused step with no
+    alternative, no plan, no progress) or a grasp it expects does not map to the DMG. The
+    holding tips' forces of ``observation`` are kept (the assumed state has no contact
+    dynamics). A turn must lead to the goal also when it ends ``turn_error`` of its
+    angle short or over (:func:`turned_by`, from the holder's current finger direction):
+    such an outcome fails the step if it fails, and counts as the goal if it leads there
+    by a regrasp (the real decision there may still find an in-hand way: the dry runs
+    do not search routes round refused steps). A regrasp ``step`` itself is
+    :data:`VIA_REGRASP`.
 
     Args:
         env: The unwrapped YumiInHand-v0 env (``grasp_assumed``, ``observation_now``).
         decide: The expert's decision rule (see :data:`Decide`).
         ep: The episode, before ``step`` (not changed).
-        step: The step the expert is about to send (a slide or a turn).
+        step: The step the expert is about to send.
         achieved: (8,) the observed grasp before ``step``.
         observation: (17,) the env observation before ``step``.
         max_steps: Decisions to follow.
         turn_error: Fraction of a turn it is also assumed to end short or over (0: none).
     """
     if step.kind == REGRASP:
-        return True
+        return VIA_REGRASP
     flipped = flip_after(env, step.action(observation))
     outcomes = [step]  # as planned first, then ended over and short
     if step.kind == ROTATE and turn_error > 0.0:
         before = -np.asarray(env.executor.grasp_pose(env.first))[:3, 2]  # finger direction now
         outcomes += [turned_by(step, before, 1.0 + k * turn_error) for k in (1.0, -1.0)]
-    return all(
-        _dry_run(env, decide, ep, s, achieved, observation, flipped, max_steps, i > 0)
-        for i, s in enumerate(outcomes)
-    )
+    worst = GOAL
+    for i, s in enumerate(outcomes):
+        out = _dry_run(env, decide, ep, s, achieved, observation, flipped, max_steps, i > 0)
+        if out == FAILS:
+            return FAILS
+        if out == VIA_REGRASP and i == 0:  # off plan, a regrasp is as good as the goal:
+            worst = VIA_REGRASP  # the real decision there may still find a way in hand
+    return worst
 
 
 def _dry_run(
@@ -121,8 +143,8 @@ def _dry_run(
     flipped: bool,
     max_steps: int,
     off_plan: bool = False,
-) -> bool:
-    """One dry run of :func:`step_leads_to_goal` from ``step``'s expected grasp.
+) -> str:
+    """One dry run of :func:`step_outcome` from ``step``'s expected grasp.
 
     ``off_plan``: ``step`` is a turn ended short or over. Where its grasp leaves the DMG
     (no DMG node there: the fingers would collide with the object at that angle), the turn
@@ -137,19 +159,20 @@ def _dry_run(
         grasp6 = np.concatenate([nxt.expected_contact, nxt.expected_direction])
         with env.grasp_assumed(grasp6, flipped) as mapped:
             if not mapped:
-                return off_plan and nxt is step  # an off-plan grasp off the DMG: not judged
+                # an off-plan grasp off the DMG: not judged
+                return GOAL if off_plan and nxt is step else FAILS
             now = env.observation_now()
             o = now["observation"]
             o[13:17] = held
             action = decide(sim, o, now["achieved_goal"])
             flipped = flip_after(env, action)
         if off_plan and nxt is step and sim.unmapped:
-            return True  # the off-plan grasp is not on the DMG: not judged
+            return GOAL  # the off-plan grasp is not on the DMG: not judged
         if sim.status == REACHED:
-            return True
+            return GOAL
         if sim.status != RUNNING or sim.last is None:
-            return False
+            return FAILS
         if sim.last.kind == REGRASP:
-            return True
+            return VIA_REGRASP
         nxt = sim.last
-    return True
+    return GOAL

@@ -17,7 +17,8 @@ from planners.expert.budget import BudgetedQueries, QueryBudget
 from planners.expert.env_protocol import InHandEnvLike
 from planners.expert.feasible import expert_cost, step_feasible
 from planners.expert.graph_cache import load_or_build_graph
-from planners.expert.lookahead import episode_copy, step_leads_to_goal
+from planners.expert.lookahead import GOAL, VIA_REGRASP, episode_copy, step_outcome
+from planners.expert.refusals import avoiding, refusal
 from planners.expert.state import (
     GAVE_UP,
     INFEASIBLE,
@@ -48,6 +49,9 @@ FAILED_REGRASP_M = 0.005
 #: plan from the new grasp no shorter before the expert gives up (a regrasp and slides
 #: that undo each other).
 MAX_STALLED_STEPS = 4
+#: Times per episode a new refusal restarts the count of the fewest plan steps (each
+#: refusal lengthens the plans; more restarts would let refusals feed a loop).
+MAX_PROGRESS_RESETS = 3
 
 
 def record_progress(ep: EpisodeState, pos_m: float, ang_rad: float, plan_steps: int) -> bool:
@@ -56,8 +60,11 @@ def record_progress(ep: EpisodeState, pos_m: float, ang_rad: float, plan_steps: 
     A primitive made progress when the goal error fell by more than 0.5 (1 mm weighs as
     much as 1 degree) below the best so far, or the plan from the new grasp has fewer
     steps than every plan before (a route round an obstacle first moves away from the
-    goal). More than :data:`MAX_STALLED_STEPS` primitives in a row without either stall
-    the episode. Both bests only fall, so a loop of primitives stalls.
+    goal; the fewest steps count afresh from a new refused step, ``ep.refusals``, as the
+    plans round it are longer: at most :data:`MAX_PROGRESS_RESETS` times an episode).
+    More than :data:`MAX_STALLED_STEPS` primitives in a row without either stall the
+    episode. Both bests only fall but at those restarts, so a loop of primitives
+    stalls.
 
     Args:
         ep: The episode (its ``best``, ``best_steps`` and ``stalled`` are updated).
@@ -65,6 +72,10 @@ def record_progress(ep: EpisodeState, pos_m: float, ang_rad: float, plan_steps: 
         ang_rad: Finger-angle error, rad.
         plan_steps: Steps of the plan from here.
     """
+    if len(ep.refusals) != ep.progress_refusals and ep.progress_resets < MAX_PROGRESS_RESETS:
+        # a new refusal: the plans round it are longer
+        ep.progress_refusals, ep.best_steps = len(ep.refusals), 2**31
+        ep.progress_resets += 1
     score = 1e3 * pos_m + math.degrees(ang_rad)
     closer = score < ep.best - 0.5 or plan_steps < ep.best_steps
     ep.stalled = 0 if closer else ep.stalled + 1
@@ -141,7 +152,7 @@ class DmgExpertPolicy:
         angle_tol_rad: Goal tolerance on the finger angle, rad.
         max_plans: Plans allowed per episode (the first included).
         lookahead: Judge each step by a dry run of the expert's next decisions from where
-            it leads (:func:`~planners.expert.lookahead.step_leads_to_goal`): a step that
+            it leads (:func:`~planners.expert.lookahead.step_outcome`): a step that
             ends in a refused one is passed over for the next alternative, and an episode
             none of whose first steps leads to the goal is declared infeasible before any
             motion.
@@ -289,7 +300,12 @@ class DmgExpertPolicy:
         if ep.status != RUNNING:
             return noop_action()
         if not record_progress(ep, float(pos), float(ang), len(ep.steps)):
-            return self._stop(ep, GAVE_UP, f"no progress in {MAX_STALLED_STEPS} primitives")
+            # in hand it stalls: a regrasp to the goal, once, if one is executable
+            found = [] if ep.stall_regrasp is not None else handover_now(self.env, self.ctx, ep)
+            if not found:
+                return self._stop(ep, GAVE_UP, f"no progress in {MAX_STALLED_STEPS} primitives")
+            ep.stalled, ep.stall_regrasp = 0, found[0]
+            ep.steps = found + ep.steps
         if not ep.steps:
             return self._stop(ep, GAVE_UP, "the new plan has no step that reduces the error")
         if ep.handover_next:  # the last step was a turn for a handover: hand over now
@@ -307,7 +323,9 @@ class DmgExpertPolicy:
         sent, rest, ep.handover_next = chosen
         if sent.kind == REGRASP:
             ep.regrasp_reasons.append(
-                f"the plan's regrasp ({ep.first_kind} plan)"
+                f"no progress in {MAX_STALLED_STEPS} in-hand primitives"
+                if sent is ep.stall_regrasp
+                else f"the plan's regrasp ({ep.first_kind} plan)"
                 if step.kind == REGRASP
                 else "no executable in-hand step: the env refuses the plan's "
                 f"{['translation', 'rotation', 'regrasp'][step.kind]} and its in-hand "
@@ -331,33 +349,57 @@ class DmgExpertPolicy:
         executed yet, and every executable choice leads, by the lookahead, to a refused
         step.
 
-        The plan's step comes first, then :func:`step_alternatives`, each sent only if
-        :func:`step_allowed` and :func:`step_feasible`; with ``lookahead`` (and
-        :attr:`lookahead`) only if the expert's own next decisions from where it leads
-        reach the goal (:func:`~planners.expert.lookahead.step_leads_to_goal`). If none
-        does after the first step, the first executable one is sent (the prediction may
-        be wrong, and the object has moved already).
+        The plan's step comes first, then :func:`step_alternatives` (in-hand ones before
+        regrasps), each sent only if :func:`step_allowed` and :func:`step_feasible`; a
+        plan's step the env refuses is kept in ``ep.refusals`` (the next plans avoid it).
+        With ``lookahead`` (and :attr:`lookahead`) a step is sent only if the expert's own
+        next decisions from where it leads reach the goal
+        (:func:`~planners.expert.lookahead.step_outcome`), in hand where the plan is
+        in-hand: a step of an in-hand plan whose decisions reach the goal only by a
+        regrasp is sent if no in-hand choice reaches it in hand, before any regrasp (a
+        later decision may find an in-hand way round). If none leads to the goal after
+        the first step, the first executable one is sent (the prediction may be wrong,
+        and the object has moved already).
         """
         judge = lookahead and self.lookahead and hasattr(self.env, "grasp_assumed")
         judged = self.env if judge else None  # the env the dry runs ask
         first: tuple[Step, list[Step], bool] | None = None
+        via_regrasp: tuple[Step, list[Step], bool] | None = None
+        # an in-hand plan's step should reach the goal in hand; a regrasp plan's may regrasp
+        regrasp_planned = step.kind == REGRASP or any(s.kind == REGRASP for s in ep.steps)
 
         def options() -> Iterator[tuple[Step, list[Step], bool]]:
             yield step, [], False
-            for alt in step_alternatives(self.env, self.ctx, ep, step, o, self.angles, self.cost):
+            alts = step_alternatives(
+                self.env, self.ctx, ep, step, o, self.angles, self.cost, reroute=lookahead
+            )
+            for alt in alts:
                 yield alt[0], alt[1:], alt is ep.turn_for_handover
 
         for cand in options():
             ok = step_allowed(ep, cand[0]) and step_feasible(self.env, cand[0], cand[0].action(o))
             if not ok:
+                if cand[0] is step and ep.start is not None:
+                    r = refusal(ep.start, step)  # the next plans avoid it
+                    if r is not None:
+                        ep.refusals.append(r)
                 continue
             if judged is None:
                 return cand
+            if cand[0].kind == REGRASP and via_regrasp is not None:
+                return via_regrasp  # in hand as far as it goes: a later decision may reroute
             first = first or cand
             trial = episode_copy(ep)
             trial.steps, trial.handover_next = cand[1] + ep.steps, cand[2]
-            if step_leads_to_goal(judged, self._decide, trial, cand[0], achieved, o):
+            outcome = step_outcome(judged, self._decide, trial, cand[0], achieved, o)
+            if outcome == GOAL or (
+                outcome == VIA_REGRASP and (regrasp_planned or cand[0].kind == REGRASP)
+            ):
                 return cand
+            if outcome == VIA_REGRASP and via_regrasp is None:
+                via_regrasp = cand
+        if via_regrasp is not None:
+            return via_regrasp
         if first is None or ep.executed > 0:
             return first
         return (
@@ -390,16 +432,13 @@ class DmgExpertPolicy:
             ep.unmapped = True
             self._stop(ep, INFEASIBLE if first else GAVE_UP, f"observed grasp: {exc}")
             return
-        # plan() resolves a MappedGrasp as it is (exact grasp and state)
-        result = plan(
-            self.ctx.graph,
-            None,
-            cast(Any, start),
-            cast(Any, goal),
-            self.angles,
-            cost=self.cost,
-            context=self.ctx,
-        )
+        # plan() resolves a MappedGrasp as it is (exact grasp and state); the steps the
+        # env refused are avoided where an in-hand plan remains without them
+        result = self._plan(start, goal, avoiding(self.ctx, self.cost, ep.refusals))
+        if ep.refusals and result.kind != "in-hand":
+            unavoided = self._plan(start, goal, self.cost)
+            if unavoided.kind == "in-hand":
+                result = unavoided
         if first:
             ep.first_kind, ep.first_plan = result.kind, result
         if result.kind == "infeasible":
@@ -410,6 +449,17 @@ class DmgExpertPolicy:
             self.ctx, result, start.grasp.contact_in_object, start.state.node, start.angle_rad
         )
         ep.last = None
+
+    def _plan(self, start: Any, goal: Any, cost: Any) -> Any:
+        return plan(
+            self.ctx.graph,
+            None,
+            cast(Any, start),
+            cast(Any, goal),
+            self.angles,
+            cost=cost,
+            context=self.ctx,
+        )
 
     def decision_info(self, i: int = 0) -> dict[str, Any]:
         """What the last ``predict`` decided for episode ``i`` beyond its action.

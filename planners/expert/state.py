@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from planners.expert.refusals import Refusal
 from planners.expert.steps import Step
 from planners.planning.grasp_map import MappedGrasp
 from planners.planning.plan_types import Plan
@@ -51,6 +52,15 @@ class EpisodeState:
     turn_for_handover: list[Step] | None = None
     #: The step sent was that turn: the next action is the regrasp it made possible.
     handover_next: bool = False
+    #: In-hand steps the env refused in this episode; the next plans avoid them
+    #: (:func:`~planners.expert.refusals.avoiding`).
+    refusals: list[Refusal] = field(default_factory=list)
+    #: ``len(refusals)`` when ``best_steps`` was last reset.
+    progress_refusals: int = 0
+    #: Times that count was restarted (at most ``MAX_PROGRESS_RESETS``).
+    progress_resets: int = 0
+    #: The regrasp sent because the in-hand primitives made no progress (once an episode).
+    stall_regrasp: Step | None = None
     #: Why each regrasp sent was chosen (the plan's regrasp, or no in-hand step accepted).
     regrasp_reasons: list[str] = field(default_factory=list)
     #: The last decision ran out of its feasibility checks (``expert_budget_exhausted``).

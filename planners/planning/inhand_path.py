@@ -89,9 +89,17 @@ def sequence_from_path(
             pairs.append(s.pair)
     penalty = ctx.search.translation_penalties(pairs, cost or CostModel())
     masks = t.joint[pairs]
-    if cost is not None and cost.rear_clearance_m is not None:
-        # the angles stay where the object clears the palm, as the search did
-        masks = masks & ctx.search.palm_mask(cost.rear_clearance_m)[pairs]
+    if cost is not None and (cost.rear_clearance_m is not None or cost.blocked_states):
+        # the angles stay where the object clears the palm and off the blocked states,
+        # as the search did
+        if cost.rear_clearance_m is not None:
+            masks = masks & ctx.search.palm_mask(cost.rear_clearance_m)[pairs]
+        else:
+            masks = masks.copy()
+        for i, p in enumerate(pairs):
+            for p_b, b_b in cost.blocked_states:
+                if p_b == p:
+                    masks[i, b_b] = False
         masks[0, start.state.bin] = t.joint[pairs[0], start.state.bin]
         masks[-1, goal.state.bin] = t.joint[pairs[-1], goal.state.bin]
     seq = choose_angles(masks, start.state.bin, goal.state.bin, strategy, penalty)

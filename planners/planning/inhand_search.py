@@ -44,6 +44,9 @@ class CostModel:
             the object's convex hull more than ``rear_clearance_m`` behind the TCP along the
             finger direction (the gripper's palm; the DMG models the fingers only). The
             start and goal states are kept as they are. ``None``: the paper's DMG.
+        blocked_states: ``(pair, bin)`` states the search and the angle choice keep out
+            of (the start and goal states are kept as they are): states an executor
+            cannot reach, e.g. the angles a turn the env refused would sweep.
     """
 
     rotation_cost_m_per_rad: float = 0.01
@@ -53,6 +56,7 @@ class CostModel:
     secondary_rule: str = "adjacent"
     extra_cost: EdgeCostHook | None = None
     rear_clearance_m: float | None = None
+    blocked_states: frozenset[tuple[int, int]] = frozenset()
 
     def __post_init__(self) -> None:
         if self.rear_clearance_m is not None and not (
@@ -246,11 +250,15 @@ class InHandSearch:
                 return InHandResult(None, f"the {name} angle is not free for both fingers")
         succ = self.successors(cost.secondary_rule)
         bits = self.bits
-        if cost.rear_clearance_m is not None:
-            palm = self.palm_bits(cost.rear_clearance_m)
-            bits = [b & m for b, m in zip(self.bits, palm, strict=True)]
+        if cost.rear_clearance_m is not None or cost.blocked_states:
+            bits = list(self.bits)
+            if cost.rear_clearance_m is not None:
+                palm = self.palm_bits(cost.rear_clearance_m)
+                bits = [b & m for b, m in zip(bits, palm, strict=True)]
+            for p_b, b_b in cost.blocked_states:
+                bits[p_b] &= ~(1 << b_b)
             for st in (start, goal):  # their own states are the env's: kept
-                bits[st.pair] |= 1 << st.bin
+                bits[st.pair] |= self.bits[st.pair] & (1 << st.bin)
         rot = cost.rotation_cost_m_per_rad * self.res
         big_bins = cost.large_rotation_threshold_rad / self.res
         big = cost.large_rotation_cost_m_per_rad * self.res

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import dmg_gym  # noqa: F401
-from planners.expert.lookahead import step_leads_to_goal
+from planners.expert.lookahead import FAILS, GOAL, VIA_REGRASP, step_leads_to_goal, step_outcome
 from planners.expert.policy import GAVE_UP, INFEASIBLE, REACHED, RUNNING, DmgExpertPolicy
 from planners.expert.state import EpisodeState
 from planners.expert.steps import REGRASP, ROTATE, TRANSLATE, Step, noop_action
@@ -244,3 +244,38 @@ def test_a_turn_ended_short_or_over_off_the_dmg_is_not_judged() -> None:
     assert len(env.assumed) == 3  # planned, over, short: all asked
     decide, env = deciding(planned_maps=False)
     assert not step_leads_to_goal(env, decide, EpisodeState(), turn, np.zeros(8), _observation())
+
+
+def _turn_decider(env: _AssumingEnv, planned: Step, on_plan: Any, off_plan: Any) -> Any:
+    """Decides ``on_plan`` at the planned turn's grasp, ``off_plan`` at its short/over ones."""
+    decide_on, decide_off = _decider([on_plan]), _decider([off_plan])
+
+    def decide(ep: EpisodeState, o: Any, achieved: Any) -> dict[str, Any]:
+        d = env.assumed[-1][0][3:6]
+        on = np.allclose(d, planned.expected_direction, atol=1e-9)
+        return (decide_on if on else decide_off)(ep, o, achieved)
+
+    return decide
+
+
+@pytest.mark.parametrize(
+    ("on_plan", "off_plan", "expected"),
+    [
+        (REACHED, REACHED, GOAL),
+        (REACHED, _step(REGRASP, 0.0), GOAL),  # off plan the real decision may do better
+        (_step(REGRASP, 0.0), REACHED, VIA_REGRASP),  # as planned it needs a regrasp
+        (REACHED, GAVE_UP, FAILS),  # a dead end off plan fails the turn
+    ],
+    ids=["goal", "regrasp-off-plan", "regrasp-on-plan", "dead-end-off-plan"],
+)
+def test_a_turn_is_judged_by_its_planned_outcome_and_dead_ends_of_the_others(
+    on_plan: Any, off_plan: Any, expected: str
+) -> None:
+    env, ep = _AssumingEnv(), EpisodeState()
+    a = 0.3
+    turn = Step(ROTATE, np.zeros(3), np.array([0.0, math.sin(a), math.cos(a)]), rotation_rad=a)
+    decide = _turn_decider(env, turn, on_plan, off_plan)
+    out = step_outcome(env, decide, ep, turn, np.zeros(8), _observation(), turn_error=0.1)
+    assert out == expected
+    # the planned grasp, then 10 % over and 10 % short (a dead end ends the judging)
+    assert len(env.assumed) == (2 if expected == FAILS else 3)

@@ -31,3 +31,39 @@ def test_primitives_that_neither_reduce_the_error_nor_shorten_the_plan_stall() -
     assert ep.stalled == 2
     record_progress(ep, 0.0086, 0.0, 3)
     assert ep.stalled == 0
+
+
+def test_after_a_refusal_the_longer_route_round_it_counts_from_its_own_length() -> None:
+    import numpy as np
+
+    from planners.expert.refusals import Refusal
+
+    ep = EpisodeState()
+    assert record_progress(ep, 0.010, 0.0, 3)  # a 3-step plan
+    # the env refuses its step; the route round it has 9 steps and first moves away
+    ep.refusals.append(Refusal(1, np.zeros(3), 0.0, 0, 0, np.zeros(3), 0.5))
+    for k in range(7):
+        assert record_progress(ep, 0.011 + 0.001 * k, 0.0, 9 - k), k
+    assert ep.stalled == 0
+    # without the refusal, the same steps stall: none is shorter than the 3-step plan
+    ep = EpisodeState()
+    record_progress(ep, 0.010, 0.0, 3)
+    assert not all(record_progress(ep, 0.011 + 0.001 * k, 0.0, 9 - k) for k in range(7))
+
+
+def test_refusals_restart_the_plan_length_count_a_bounded_number_of_times() -> None:
+    import numpy as np
+
+    from planners.expert.policy import MAX_PROGRESS_RESETS
+    from planners.expert.refusals import Refusal
+
+    ep = EpisodeState()
+    record_progress(ep, 0.010, 0.0, 3)
+    # a loop whose every lap adds a refusal: the count restarts only so often, then stalls
+    stalled = False
+    for _ in range(40):
+        ep.refusals.append(Refusal(1, np.zeros(3), 0.0, 0, 0, np.zeros(3), 0.5))
+        if not record_progress(ep, 0.010, 0.0, 5):
+            stalled = True
+            break
+    assert stalled and ep.progress_resets == MAX_PROGRESS_RESETS
