@@ -38,12 +38,12 @@ def step_alternatives(
     observation: Any,
     angles: str,
     cost: CostModel,
-    reroute: bool = True,
+    max_reroutes: int = MAX_REROUTES,
 ) -> Iterator[list[Step]]:
     """Replacements of a refused step, lazily, best first: in-hand ones before regrasps.
 
     The same step made otherwise (:func:`~planners.expert.feasible.alternatives`), other
-    in-hand routes to the goal round it (:func:`reroutes`, if ``reroute``), for a
+    in-hand routes to the goal round it (:func:`reroutes`, at most ``max_reroutes`` searches), for a
     translation the plan's next turns made first
     (:func:`~planners.expert.feasible.turns_before_slide`); then an executable regrasp
     (:func:`~planners.expert.feasible.regrasp_alternative`; first grasps the episode's
@@ -61,13 +61,14 @@ def step_alternatives(
         observation: The env's (17,) ``observation`` vector.
         angles: The planner's angle strategy.
         cost: The planner's in-hand cost model.
-        reroute: Whether to search routes round the step (the lookahead's dry runs do
-            not: their next plans avoid the step already, ``ep.refusals``).
+        max_reroutes: Searches for routes round the step (:data:`MAX_REROUTES`; the
+            lookahead's dry runs make fewer or none: their next plans avoid the refused
+            step already, ``ep.refusals``).
     """
     yield from alternatives(step, observation)
     if step.kind != REGRASP:
-        if reroute:
-            yield from reroutes(env, ctx, ep, step, observation, angles, cost)
+        if max_reroutes > 0:
+            yield from reroutes(env, ctx, ep, step, observation, angles, cost, max_reroutes)
         if step.kind == TRANSLATE and ep.start is not None:
             turns = turns_before_slide(ctx, ep.start, ep.steps)
             if turns:
@@ -93,6 +94,7 @@ def reroutes(
     observation: Any,
     angles: str,
     cost: CostModel,
+    max_searches: int = MAX_REROUTES,
 ) -> Iterator[list[Step]]:
     """In-hand routes to the goal round a refused step, lazily, cheapest first.
 
@@ -100,7 +102,7 @@ def reroutes(
     refusals (``ep.refusals``) avoided (:func:`~planners.expert.refusals.avoiding`). A new
     route whose first step the env refuses too is added to ``ep.refusals`` and the search
     runs again; one whose first step is yielded and then passed over (the lookahead judged
-    it) is avoided by the next search of this call only. At most :data:`MAX_REROUTES`
+    it) is avoided by the next search of this call only. At most ``max_searches``
     searches; none without the episode's grasp and goal on the DMG.
     """
     if ep.start is None or ep.goal is None:
@@ -109,7 +111,7 @@ def reroutes(
     if first is None:
         return
     passed: list[Refusal] = [first]
-    for _ in range(MAX_REROUTES):
+    for _ in range(max_searches):
         avoid = ep.refusals + [r for r in passed if not any(r is e for e in ep.refusals)]
         seq, _why = plan_in_hand(ctx, ep.start, ep.goal, angles, avoiding(ctx, cost, avoid))
         if seq is None:

@@ -12,7 +12,12 @@ import numpy as np
 import numpy.typing as npt
 
 from planners.errors import PlanningError
-from planners.expert.alternatives import handover_now, step_allowed, step_alternatives
+from planners.expert.alternatives import (
+    MAX_REROUTES,
+    handover_now,
+    step_allowed,
+    step_alternatives,
+)
 from planners.expert.budget import BudgetedQueries, QueryBudget
 from planners.expert.env_protocol import InHandEnvLike
 from planners.expert.feasible import expert_cost, step_feasible
@@ -371,7 +376,14 @@ class DmgExpertPolicy:
         def options() -> Iterator[tuple[Step, list[Step], bool]]:
             yield step, [], False
             alts = step_alternatives(
-                self.env, self.ctx, ep, step, o, self.angles, self.cost, reroute=lookahead
+                self.env,
+                self.ctx,
+                ep,
+                step,
+                o,
+                self.angles,
+                self.cost,
+                MAX_REROUTES if lookahead else 0,  # dry runs' plans avoid refusals already
             )
             for alt in alts:
                 yield alt[0], alt[1:], alt is ep.turn_for_handover

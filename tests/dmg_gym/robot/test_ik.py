@@ -163,3 +163,31 @@ def test_velocity_into_follows_a_change_of_params() -> None:
         params=ik.params,
     )
     np.testing.assert_allclose(ik.velocity(data, twist, 0.004), want, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("side", ["right", "left"])
+def test_a_solve_stuck_out_of_reach_stops_early_and_reachable_ones_are_unchanged(
+    side: str,
+) -> None:
+    from dmg_gym.robot.ik import STALL_MIN_ITERS
+
+    model = load_yumi_model()
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    ik = _arm(model, side)
+    rng = np.random.default_rng(3)
+    home = ik.q(data)
+    for _ in range(4):  # reachable: the same answer with the stall test and without
+        q_goal = np.clip(home + rng.uniform(-0.6, 0.6, 7), ik.lower, ik.upper)
+        tcp = arm_fk(side, q_goal).tcp
+        a = ik.solve(data, tcp[:3, 3], tcp[:3, :3])
+        b = ik.solve(data, tcp[:3, 3], tcp[:3, :3], stall_iters=None)
+        assert a.converged and b.converged
+        assert a.iterations == b.iterations and np.array_equal(a.q, b.q)
+    # 1.5 m in front of the robot is beyond either arm: stuck, it stops once the test starts
+    far = np.array([1.5, 0.0, 0.3])
+    stuck = ik.solve(data, far, np.eye(3), max_iter=300)
+    full = ik.solve(data, far, np.eye(3), max_iter=300, stall_iters=None)
+    assert not stuck.converged and not full.converged
+    assert STALL_MIN_ITERS <= stuck.iterations < full.iterations == 300
+    assert stuck.pos_error == pytest.approx(full.pos_error, rel=0.05)
