@@ -32,14 +32,19 @@ def _arm(model: mujoco.MjModel, side: str) -> ArmIK:
     return ArmIK(model, names.tcp_site, names.joints, speeds)
 
 
-@pytest.mark.parametrize("side", ["right", "left"])
-def test_reaches_poses_of_random_reachable_configurations(side: str) -> None:
+def _at_home(side: str) -> tuple[mujoco.MjData, ArmIK, np.ndarray]:
+    """The YuMi at its home keyframe, the arm's IK and its home joint angles."""
     model = load_yumi_model()
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
     ik = _arm(model, side)
+    return data, ik, ik.q(data)
+
+
+@pytest.mark.parametrize("side", ["right", "left"])
+def test_reaches_poses_of_random_reachable_configurations(side: str) -> None:
+    data, ik, home = _at_home(side)
     rng = np.random.default_rng(1)
-    home = ik.q(data)
     for _ in range(5):
         q_goal = np.clip(home + rng.uniform(-0.4, 0.4, 7), ik.lower, ik.upper)
         tcp = arm_fk(side, q_goal).tcp  # independent numpy FK gives the target pose
@@ -171,12 +176,8 @@ def test_a_solve_stuck_out_of_reach_stops_early_and_reachable_ones_are_unchanged
 ) -> None:
     from dmg_gym.robot.ik import STALL_MIN_ITERS
 
-    model = load_yumi_model()
-    data = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
-    ik = _arm(model, side)
+    data, ik, home = _at_home(side)
     rng = np.random.default_rng(3)
-    home = ik.q(data)
     for _ in range(4):  # reachable: the same answer with the stall test and without
         q_goal = np.clip(home + rng.uniform(-0.6, 0.6, 7), ik.lower, ik.upper)
         tcp = arm_fk(side, q_goal).tcp
