@@ -27,8 +27,8 @@ class QueryBudget:
     """How many feasibility checks of the costly kind one expert decision may ask.
 
     Attributes:
-        max_regrasp_checks: ``regrasp_feasible`` calls per decision (its lookahead dry
-            runs included); ``None`` for no bound.
+        max_regrasp_checks: ``regrasp_feasible`` calls per decision, and as many again
+            for its lookahead dry runs together; ``None`` for no bound.
     """
 
     max_regrasp_checks: int | None = DEFAULT_MAX_REGRASP_CHECKS

@@ -204,6 +204,7 @@ class DmgExpertPolicy:
         self.contact_tol_m = contact_tol_m
         self.angle_tol_rad = angle_tol_rad
         self.max_plans = max_plans
+        self._dry_runs_exhausted = False  # the current decision's dry runs ran out of checks
         self.lookahead = lookahead
         self.episodes: list[EpisodeState] = []
 
@@ -269,6 +270,7 @@ class DmgExpertPolicy:
             env = self.env if self.row_envs is None else self.row_envs[i]
             queries = None if env is None else BudgetedQueries(env, self.budget)
             self.env = cast(InHandEnvLike | None, queries)
+            self._dry_runs_exhausted = False
             try:
                 actions.append(
                     self._act(self.episodes[i], obs["observation"][i], obs["achieved_goal"][i])
@@ -276,7 +278,9 @@ class DmgExpertPolicy:
             finally:
                 self.env = env
             ep = self.episodes[i]
-            ep.last_budget_exhausted = queries is not None and queries.exhausted
+            ep.last_budget_exhausted = self._dry_runs_exhausted or (
+                queries is not None and queries.exhausted
+            )
             ep.budget_exhausted_decisions += int(ep.last_budget_exhausted)
         status = np.array([e.status for e in self.episodes], dtype=np.int64)
         if not batched:
@@ -368,6 +372,12 @@ class DmgExpertPolicy:
         """
         judge = lookahead and self.lookahead and hasattr(self.env, "grasp_assumed")
         judged = self.env if judge else None  # the env the dry runs ask
+        # the dry runs share a budget of their own: the decision's own regrasp
+        # alternatives are checked on the decision's budget however long they ran
+        dry = None
+        if judged is not None:
+            inner = judged.env if isinstance(judged, BudgetedQueries) else judged
+            dry = BudgetedQueries(inner, self.budget)
         first: tuple[Step, list[Step], bool] | None = None
         via_regrasp: tuple[Step, list[Step], bool] | None = None
         # an in-hand plan's step should reach the goal in hand; a regrasp plan's may regrasp
@@ -403,7 +413,13 @@ class DmgExpertPolicy:
             first = first or cand
             trial = episode_copy(ep)
             trial.steps, trial.handover_next = cand[1] + ep.steps, cand[2]
-            outcome = step_outcome(judged, self._decide, trial, cand[0], achieved, o)
+            top, self.env = self.env, cast(InHandEnvLike, dry)
+            try:
+                outcome = step_outcome(self.env, self._decide, trial, cand[0], achieved, o)
+            finally:
+                self.env = top
+                # the decision reports that its dry runs ran out (their own budget)
+                self._dry_runs_exhausted |= dry is not None and dry.exhausted
             if outcome == GOAL or (
                 outcome == VIA_REGRASP and (regrasp_planned or cand[0].kind == REGRASP)
             ):

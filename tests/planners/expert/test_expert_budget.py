@@ -87,3 +87,34 @@ def test_a_decision_without_budget_says_so_in_the_episode_record() -> None:
         assert fed.decision_info() == {"expert_budget_exhausted": False}
     finally:
         env.close()
+
+
+@pytest.mark.sim
+def test_dry_runs_cannot_spend_the_checks_of_the_decisions_own_regrasp() -> None:
+    """Known bug: the in-hand choices' dry runs spent the decision's budget of handover
+    checks, so an executable regrasp from the start went unchecked and a feasible task
+    was declared infeasible (box, in-hand, reset seed 14)."""
+    import gymnasium as gym
+
+    import dmg_gym  # noqa: F401
+    from planners.expert.alternatives import avoided_landings
+    from planners.expert.policy import INFEASIBLE, DmgExpertPolicy
+    from planners.expert.steps import REGRASP
+
+    env = gym.make("dmg_gym/YumiInHand-v0", object="box", task="in-hand")
+    ex = DmgExpertPolicy(env)
+    obs, _ = env.reset(seed=14)
+    ex.reset()
+    ep = ex.episodes[0]
+    ep.desired = np.asarray(obs["desired_goal"], dtype=np.float64).copy()
+    ex._replan(ep, obs["achieved_goal"])
+    # independently of the decision: a regrasp from the start is executable
+    found = feasible.regrasp_alternative(
+        env.unwrapped, ex.ctx, ep.desired, ep.steps[0], avoided_landings(ep), []
+    )
+    assert next(iter(found), None) is not None
+    ex.reset()
+    action, status = ex.predict(obs)
+    assert int(status) != INFEASIBLE, ex.episode_summary()["reason"]
+    assert int(action["type"]) == REGRASP  # no in-hand choice leads to the goal here
+    env.close()
