@@ -451,6 +451,10 @@ class ArmIK:
         xpos, xmat = scratch.site_xpos[self.site_id], scratch.site_xmat[self.site_id]
         xmat33 = xmat.reshape(3, 3)
         q = scratch.qpos[self._qpos_ix]  # a view for an arm's consecutive joints
+        if stall_iters is not None and (isinstance(stall_iters, bool) or stall_iters < 1):
+            raise InvalidParameterError(
+                f"stall_iters must be an int >= 1 (e.g. {STALL_ITERS}) or None, got {stall_iters!r}"
+            )
         window = stall_iters or 0
         history = [math.inf] * window  # the pose errors of the last ``window`` iterations
         for it in range(max_iter + 1):

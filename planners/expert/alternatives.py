@@ -110,9 +110,9 @@ def reroutes(
     first = refusal(ep.start, step)
     if first is None:
         return
-    passed: list[Refusal] = [first]
+    passed: list[Refusal] = [first]  # avoided by this call only (ep.refusals: the episode)
     for _ in range(max_searches):
-        avoid = ep.refusals + [r for r in passed if not any(r is e for e in ep.refusals)]
+        avoid = ep.refusals + passed
         seq, _why = plan_in_hand(ctx, ep.start, ep.goal, angles, avoiding(ctx, cost, avoid))
         if seq is None:
             return
@@ -128,10 +128,10 @@ def reroutes(
         r = refusal(ep.start, steps[0])
         if r is None or any(same_refusal(a, r) for a in avoid):
             return  # the search cannot avoid it any more
-        passed.append(r)
         if not step_feasible(env, steps[0], steps[0].action(observation)):
             ep.refusals.append(r)
             continue
+        passed.append(r)
         yield steps
 
 

@@ -69,14 +69,6 @@ def turned_by(step: Step, before_direction: Any, scale: float) -> Step:
 GOAL, VIA_REGRASP, FAILS = "goal", "regrasp", "fails"
 
 
-def step_leads_to_goal(*args: Any, **kwargs: Any) -> bool:
-    """Whether the expert, after a step has gone as planned, would reach the goal.
-
-    :func:`step_outcome` (same arguments) is :data:`GOAL` or :data:`VIA_REGRASP`.
-    """
-    return step_outcome(*args, **kwargs) != FAILS
-
-
 def step_outcome(
     env: InHandEnvLike,
     decide: Decide,

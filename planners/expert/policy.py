@@ -35,8 +35,10 @@ from planners.expert.state import (
 from planners.expert.steps import REGRASP, Step, noop_action, plan_steps
 from planners.planning.context import PlannerContext
 from planners.planning.goal_grasp import map_vector, vector_errors
-from planners.planning.grasp_map import InfeasibleGrasp
+from planners.planning.grasp_map import InfeasibleGrasp, MappedGrasp
+from planners.planning.inhand_search import CostModel
 from planners.planning.plan import plan
+from planners.planning.plan_types import Plan
 
 __all__ = [
     "GAVE_UP",
@@ -370,13 +372,11 @@ class DmgExpertPolicy:
         the first step, the first executable one is sent (the prediction may be wrong,
         and the object has moved already).
         """
-        judge = lookahead and self.lookahead and hasattr(self.env, "grasp_assumed")
-        judged = self.env if judge else None  # the env the dry runs ask
-        # the dry runs share a budget of their own: the decision's own regrasp
+        # the env the dry runs ask, on a budget of their own: the decision's own regrasp
         # alternatives are checked on the decision's budget however long they ran
         dry = None
-        if judged is not None:
-            inner = judged.env if isinstance(judged, BudgetedQueries) else judged
+        if lookahead and self.lookahead and hasattr(self.env, "grasp_assumed"):
+            inner = self.env.env if isinstance(self.env, BudgetedQueries) else self.env
             dry = BudgetedQueries(inner, self.budget)
         first: tuple[Step, list[Step], bool] | None = None
         via_regrasp: tuple[Step, list[Step], bool] | None = None
@@ -406,7 +406,7 @@ class DmgExpertPolicy:
                     if r is not None:
                         ep.refusals.append(r)
                 continue
-            if judged is None:
+            if dry is None:
                 return cand
             if cand[0].kind == REGRASP and via_regrasp is not None:
                 return via_regrasp  # in hand as far as it goes: a later decision may reroute
@@ -418,8 +418,7 @@ class DmgExpertPolicy:
                 outcome = step_outcome(self.env, self._decide, trial, cand[0], achieved, o)
             finally:
                 self.env = top
-                # the decision reports that its dry runs ran out (their own budget)
-                self._dry_runs_exhausted |= dry is not None and dry.exhausted
+                self._dry_runs_exhausted |= dry.exhausted  # reported with the decision's
             if outcome == GOAL or (
                 outcome == VIA_REGRASP and (regrasp_planned or cand[0].kind == REGRASP)
             ):
@@ -478,7 +477,7 @@ class DmgExpertPolicy:
         )
         ep.last = None
 
-    def _plan(self, start: Any, goal: Any, cost: Any) -> Any:
+    def _plan(self, start: MappedGrasp, goal: MappedGrasp, cost: CostModel) -> Plan:
         return plan(
             self.ctx.graph,
             None,

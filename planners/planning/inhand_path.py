@@ -94,12 +94,9 @@ def sequence_from_path(
         # as the search did
         if cost.rear_clearance_m is not None:
             masks = masks & ctx.search.palm_mask(cost.rear_clearance_m)[pairs]
-        else:
-            masks = masks.copy()
-        for i, p in enumerate(pairs):
-            for p_b, b_b in cost.blocked_states:
-                if p_b == p:
-                    masks[i, b_b] = False
+        pair_of_station = np.asarray(pairs)
+        for p_b, b_b in cost.blocked_states:  # masks is a copy (fancy indexing)
+            masks[pair_of_station == p_b, b_b] = False
         masks[0, start.state.bin] = t.joint[pairs[0], start.state.bin]
         masks[-1, goal.state.bin] = t.joint[pairs[-1], goal.state.bin]
     seq = choose_angles(masks, start.state.bin, goal.state.bin, strategy, penalty)

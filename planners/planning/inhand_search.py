@@ -256,9 +256,14 @@ class InHandSearch:
                 palm = self.palm_bits(cost.rear_clearance_m)
                 bits = [b & m for b, m in zip(bits, palm, strict=True)]
             for p_b, b_b in cost.blocked_states:
+                if not (0 <= p_b < len(bits) and 0 <= b_b < k):
+                    raise InvalidParameterError(
+                        f"blocked state {(p_b, b_b)} is not a (pair, bin) of this DMG: pairs "
+                        f"0..{len(bits) - 1}, bins 0..{k - 1}"
+                    )
                 bits[p_b] &= ~(1 << b_b)
             for st in (start, goal):  # their own states are the env's: kept
-                bits[st.pair] |= self.bits[st.pair] & (1 << st.bin)
+                bits[st.pair] |= 1 << st.bin
         rot = cost.rotation_cost_m_per_rad * self.res
         big_bins = cost.large_rotation_threshold_rad / self.res
         big = cost.large_rotation_cost_m_per_rad * self.res

@@ -192,3 +192,12 @@ def test_a_solve_stuck_out_of_reach_stops_early_and_reachable_ones_are_unchanged
     assert not stuck.converged and not full.converged
     assert STALL_MIN_ITERS <= stuck.iterations < full.iterations == 300
     assert stuck.pos_error == pytest.approx(full.pos_error, rel=0.05)
+
+
+@pytest.mark.parametrize("bad", [0, -3, True])
+def test_a_bad_stall_window_is_refused_with_its_name(bad) -> None:
+    from planners.errors import InvalidParameterError
+
+    data, ik, _ = _at_home("right")
+    with pytest.raises(InvalidParameterError, match="stall_iters"):
+        ik.solve(data, np.array([0.4, -0.2, 0.3]), np.eye(3), stall_iters=bad)

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import dmg_gym  # noqa: F401
-from planners.expert.lookahead import FAILS, GOAL, VIA_REGRASP, step_leads_to_goal, step_outcome
+from planners.expert.lookahead import FAILS, GOAL, VIA_REGRASP, step_outcome
 from planners.expert.policy import GAVE_UP, INFEASIBLE, REACHED, RUNNING, DmgExpertPolicy
 from planners.expert.state import EpisodeState
 from planners.expert.steps import REGRASP, ROTATE, TRANSLATE, Step, noop_action
@@ -83,7 +83,7 @@ def _decider(plan: list[Any]) -> Any:
 def _run(plan: list[Any], first: Step | None = None, **kw: Any) -> tuple[bool, Any, EpisodeState]:
     env, ep = _AssumingEnv(), EpisodeState()
     first = first or _step(ROTATE, 0.0)
-    ok = step_leads_to_goal(env, _decider(plan), ep, first, np.zeros(8), _observation(), **kw)
+    ok = step_outcome(env, _decider(plan), ep, first, np.zeros(8), _observation(), **kw) != FAILS
     return ok, env, ep
 
 
@@ -141,7 +141,7 @@ def test_a_turn_must_lead_to_the_goal_also_ended_short_and_over() -> None:
         ep_.status = REACHED
         return noop_action()
 
-    assert step_leads_to_goal(env, decide, ep, turn, np.zeros(8), _observation())
+    assert step_outcome(env, decide, ep, turn, np.zeros(8), _observation()) != FAILS
     # planned, 10 % over, 10 % short (from +z toward +y)
     tilts = [math.degrees(math.atan2(d[1], d[2])) for d in seen]
     assert tilts == pytest.approx([90.0, 99.0, 81.0])
@@ -240,10 +240,10 @@ def test_a_turn_ended_short_or_over_off_the_dmg_is_not_judged() -> None:
         return decide, env
 
     decide, env = deciding(planned_maps=True)
-    assert step_leads_to_goal(env, decide, EpisodeState(), turn, np.zeros(8), _observation())
+    assert step_outcome(env, decide, EpisodeState(), turn, np.zeros(8), _observation()) != FAILS
     assert len(env.assumed) == 3  # planned, over, short: all asked
     decide, env = deciding(planned_maps=False)
-    assert not step_leads_to_goal(env, decide, EpisodeState(), turn, np.zeros(8), _observation())
+    assert step_outcome(env, decide, EpisodeState(), turn, np.zeros(8), _observation()) == FAILS
 
 
 def _turn_decider(env: _AssumingEnv, planned: Step, on_plan: Any, off_plan: Any) -> Any:

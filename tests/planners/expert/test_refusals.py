@@ -178,3 +178,13 @@ def test_a_refused_turn_is_replaced_by_an_in_hand_route_before_a_regrasp() -> No
         assert ep.regrasp_reasons == []
     assert tried >= 2
     env.close()
+
+
+@pytest.mark.parametrize("state", [(10**6, 0), (0, 10**6), (-1, 0)])
+def test_a_blocked_state_off_the_dmg_is_refused_with_its_name(box_ctx, state) -> None:
+    from planners.errors import InvalidParameterError
+
+    start = map_grasp(box_ctx, top(5, 15), angle_rad=math.radians(90))
+    goal = map_grasp(box_ctx, top(55, 15), angle_rad=math.radians(90))
+    with pytest.raises(InvalidParameterError, match="blocked state"):
+        plan_in_hand(box_ctx, start, goal, cost=CostModel(blocked_states=frozenset({state})))
